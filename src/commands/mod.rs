@@ -1,0 +1,3 @@
+//! One module per subcommand; each turns flags into library calls and results into text.
+
+pub mod pag;

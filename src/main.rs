@@ -1,0 +1,47 @@
+//! The `hoipage` command line: parse flags, call the library crates, print for people.
+
+mod commands;
+mod fsutil;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// hoipage turns part affordance graphs and upstream model outputs into 4D human–object
+/// interactions.
+#[derive(Parser)]
+#[command(name = "hoipage", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Part affordance graphs: check (and repair) an LLM's reply.
+    #[command(subcommand)]
+    Pag(commands::pag::PagCommand),
+}
+
+/// Exit codes shared by all subcommands.
+pub mod exit {
+    /// Success; for checks, the input is valid.
+    pub const OK: u8 = 0;
+    /// The input was read but is invalid.
+    pub const INVALID: u8 = 1;
+    /// Usage or I/O error.
+    pub const USAGE_OR_IO: u8 = 2;
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Pag(cmd) => commands::pag::run(cmd),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(err) => {
+            eprintln!("hoipage: error: {err:#}");
+            ExitCode::from(exit::USAGE_OR_IO)
+        }
+    }
+}

@@ -9,7 +9,14 @@ use std::process::ExitCode;
 /// hoipage turns part affordance graphs and upstream model outputs into 4D human–object
 /// interactions.
 #[derive(Parser)]
-#[command(name = "hoipage", version, about, long_about = None, propagate_version = true)]
+#[command(
+    name = "hoipage",
+    version,
+    about,
+    long_about = None,
+    propagate_version = true,
+    after_help = "Example:\n  hoipage pag check assets/pag/umbrella_suitcase.json"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -18,7 +25,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Part affordance graphs: check (and repair) an LLM's reply.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Example:\n  hoipage pag check --repair reply.txt -o pag.json"
+    )]
     Pag(commands::pag::PagCommand),
 }
 

@@ -14,7 +14,7 @@ pub enum PagCommand {
     /// Check a PAG file or a raw LLM reply and report every problem at once.
     ///
     /// The file may be plain PAG JSON or an LLM reply with the JSON inside prose, code fences
-    /// or a <think> block. Exit status: 0 valid (warnings allowed), 1 invalid, 2 usage or I/O
+    /// or a `<think>` block. Exit status: 0 valid (warnings allowed), 1 invalid, 2 usage or I/O
     /// error.
     ///
     /// Example:

@@ -1,1 +1,25 @@
-//! placeholder
+//! Geometry for hoipage: every loss term and metric is a distance query, and they all live here.
+//!
+//! - [`mesh`]: the triangle-mesh type, its loaders (OBJ, glTF/GLB, PLY) and topology checks;
+//! - [`sample`]: deterministic area-weighted and blue-noise surface sampling;
+//! - [`query`]: BVH closest point, signed distance (pseudo-normals or winding numbers), k-d tree
+//!   nearest neighbours;
+//! - [`grid`]: precomputed signed and unsigned distance grids with exact trilinear gradients;
+//! - [`camera`]: the pinhole camera, projection Jacobians and back-projection.
+//!
+//! Lengths are metres. Mesh data is f32; query results that feed gradients are f64.
+
+pub mod camera;
+pub mod grid;
+pub mod mesh;
+pub mod query;
+pub mod rng;
+pub mod sample;
+pub mod shapes;
+
+pub use camera::PinholeCamera;
+pub use grid::{DistanceGrid, Outside};
+pub use mesh::{Labels, MeshError, PointCloud, TriMesh};
+pub use query::{ClosestPoint, KdTree, MeshBvh, MeshSdf, SignMethod};
+pub use rng::Rng;
+pub use sample::{SurfaceSample, sample_surface, sample_surface_even};

@@ -1,0 +1,252 @@
+//! Nearest neighbours in 2D and 3D point sets: a static k-d tree, plus the reductions the
+//! objective needs (one-sided Chamfer distance and the paper's minimum distance "MD").
+//!
+//! The tree keeps points in f64 and reorders a copy of them so that each leaf's points are
+//! contiguous; queries descend the nearer side first and skip a side whose splitting plane is
+//! farther than the best distance so far.
+
+use rayon::prelude::*;
+
+const LEAF_SIZE: usize = 8;
+
+#[derive(Debug, Clone, Copy)]
+enum Node {
+    Leaf {
+        start: u32,
+        end: u32,
+    },
+    Split {
+        axis: u8,
+        value: f64,
+        left: u32,
+        right: u32,
+    },
+}
+
+/// A static k-d tree over `D`-dimensional points.
+#[derive(Debug, Clone)]
+pub struct KdTree<const D: usize> {
+    nodes: Vec<Node>,
+    points: Vec<[f64; D]>,
+    index: Vec<u32>,
+}
+
+/// How per-point nearest distances are reduced to one number.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reduction {
+    /// Mean of squared distances.
+    Mean,
+    /// Minimum of squared distances.
+    Min,
+}
+
+impl<const D: usize> KdTree<D> {
+    /// Builds the tree; an empty set gives a tree whose queries return `None`.
+    pub fn new(points: &[[f64; D]]) -> KdTree<D> {
+        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
+        if !points.is_empty() {
+            build(points, &mut order, 0, &mut nodes);
+        }
+        let sorted = order.iter().map(|&i| points[i as usize]).collect();
+        KdTree {
+            nodes,
+            points: sorted,
+            index: order,
+        }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the tree holds no point.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Index (into the input slice) and squared distance of the nearest point to `q`.
+    pub fn nearest(&self, q: &[f64; D]) -> Option<(usize, f64)> {
+        if self.points.is_empty() {
+            return None;
+        }
+        let mut best = (u32::MAX, f64::INFINITY);
+        self.search(0, q, &mut best);
+        Some((self.index[best.0 as usize] as usize, best.1))
+    }
+
+    /// The nearest point itself (coordinates), with its input index and squared distance.
+    pub fn nearest_point(&self, q: &[f64; D]) -> Option<([f64; D], usize, f64)> {
+        if self.points.is_empty() {
+            return None;
+        }
+        let mut best = (u32::MAX, f64::INFINITY);
+        self.search(0, q, &mut best);
+        Some((
+            self.points[best.0 as usize],
+            self.index[best.0 as usize] as usize,
+            best.1,
+        ))
+    }
+
+    fn search(&self, n: usize, q: &[f64; D], best: &mut (u32, f64)) {
+        match self.nodes[n] {
+            Node::Leaf { start, end } => {
+                for s in start..end {
+                    let p = &self.points[s as usize];
+                    let mut d = 0.0;
+                    for k in 0..D {
+                        let t = p[k] - q[k];
+                        d += t * t;
+                    }
+                    if d < best.1 {
+                        *best = (s, d);
+                    }
+                }
+            }
+            Node::Split {
+                axis,
+                value,
+                left,
+                right,
+            } => {
+                let diff = q[axis as usize] - value;
+                let (near, far) = if diff <= 0.0 {
+                    (left, right)
+                } else {
+                    (right, left)
+                };
+                self.search(near as usize, q, best);
+                if diff * diff < best.1 {
+                    self.search(far as usize, q, best);
+                }
+            }
+        }
+    }
+
+    /// Nearest neighbours of many queries, in parallel.
+    pub fn nearest_many(&self, queries: &[[f64; D]]) -> Vec<Option<(usize, f64)>> {
+        queries.par_iter().map(|q| self.nearest(q)).collect()
+    }
+}
+
+fn build<const D: usize>(
+    points: &[[f64; D]],
+    order: &mut [u32],
+    offset: u32,
+    nodes: &mut Vec<Node>,
+) -> u32 {
+    let id = nodes.len() as u32;
+    if order.len() <= LEAF_SIZE {
+        nodes.push(Node::Leaf {
+            start: offset,
+            end: offset + order.len() as u32,
+        });
+        return id;
+    }
+    // Split the widest axis at the median.
+    let mut lo = [f64::INFINITY; D];
+    let mut hi = [f64::NEG_INFINITY; D];
+    for &i in order.iter() {
+        for k in 0..D {
+            lo[k] = lo[k].min(points[i as usize][k]);
+            hi[k] = hi[k].max(points[i as usize][k]);
+        }
+    }
+    let axis = (0..D)
+        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
+        .unwrap_or(0);
+    if hi[axis] - lo[axis] <= 0.0 {
+        // All points coincide: one (possibly large) leaf.
+        nodes.push(Node::Leaf {
+            start: offset,
+            end: offset + order.len() as u32,
+        });
+        return id;
+    }
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        points[a as usize][axis].total_cmp(&points[b as usize][axis])
+    });
+    let value = points[order[mid] as usize][axis];
+    nodes.push(Node::Leaf { start: 0, end: 0 });
+    let (left_part, right_part) = order.split_at_mut(mid);
+    let left = build(points, left_part, offset, nodes);
+    let right = build(points, right_part, offset + mid as u32, nodes);
+    nodes[id as usize] = Node::Split {
+        axis: axis as u8,
+        value,
+        left,
+        right,
+    };
+    id
+}
+
+/// One-sided Chamfer distance: the squared distance from each point of `from` to its nearest
+/// point of `to`, reduced by mean or min. `None` when either set is empty.
+pub fn one_sided_distance<const D: usize>(
+    from: &[[f64; D]],
+    to: &KdTree<D>,
+    reduction: Reduction,
+) -> Option<f64> {
+    if from.is_empty() || to.is_empty() {
+        return None;
+    }
+    let d = from
+        .iter()
+        .map(|q| to.nearest(q).map_or(f64::INFINITY, |(_, d)| d));
+    Some(match reduction {
+        Reduction::Mean => d.sum::<f64>() / from.len() as f64,
+        Reduction::Min => d.fold(f64::INFINITY, f64::min),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn brute<const D: usize>(pts: &[[f64; D]], q: &[f64; D]) -> f64 {
+        pts.iter()
+            .map(|p| (0..D).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    proptest! {
+        #[test]
+        fn nearest_3d_matches_brute_force(pts in prop::collection::vec(prop::array::uniform3(-5.0f64..5.0), 1..300),
+                                          qs in prop::collection::vec(prop::array::uniform3(-6.0f64..6.0), 1..30)) {
+            let tree = KdTree::new(&pts);
+            for q in &qs {
+                let (i, d) = tree.nearest(q).unwrap();
+                prop_assert_eq!(d, brute(&pts, q));
+                prop_assert_eq!(brute(&pts[i..i + 1], q), d);
+            }
+        }
+
+        #[test]
+        fn nearest_2d_matches_brute_force_with_duplicates(pts in prop::collection::vec(prop::array::uniform2(0i32..20), 1..200),
+                                                          qs in prop::collection::vec(prop::array::uniform2(-2.0f64..22.0), 1..30)) {
+            // Integer pixel grids have many ties and duplicates.
+            let pts: Vec<[f64; 2]> = pts.iter().map(|p| [p[0] as f64, p[1] as f64]).collect();
+            let tree = KdTree::new(&pts);
+            for q in &qs {
+                prop_assert_eq!(tree.nearest(q).unwrap().1, brute(&pts, q));
+            }
+        }
+    }
+
+    #[test]
+    fn empty_and_coincident_sets() {
+        let empty: KdTree<3> = KdTree::new(&[]);
+        assert!(empty.nearest(&[0.0; 3]).is_none());
+        let same = KdTree::new(&vec![[1.0, 2.0]; 50]);
+        assert_eq!(same.nearest(&[1.0, 3.0]).unwrap().1, 1.0);
+        let from = [[0.0, 0.0], [3.0, 0.0]];
+        let to = KdTree::new(&[[1.0, 0.0]]);
+        assert_eq!(one_sided_distance(&from, &to, Reduction::Mean), Some(2.5));
+        assert_eq!(one_sided_distance(&from, &to, Reduction::Min), Some(1.0));
+        assert_eq!(one_sided_distance(&[], &to, Reduction::Min), None);
+    }
+}

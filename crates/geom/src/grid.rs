@@ -228,6 +228,12 @@ impl DistanceGrid {
     /// gradient of the trilinear interpolant; outside the box, as [`Outside`] says).
     #[inline(always)]
     pub fn sample_with_gradient(&self, p: DVec3) -> (f64, DVec3) {
+        self.sample_with_gradient_in(p, self.outside)
+    }
+
+    /// Like [`DistanceGrid::sample_with_gradient`], with the outside behaviour given.
+    #[inline(always)]
+    pub fn sample_with_gradient_in(&self, p: DVec3, outside: Outside) -> (f64, DVec3) {
         let raw = (p - self.min) * self.inv_spacing;
         let u = raw.clamp(DVec3::ZERO, self.last);
         let (i, fx) = cell(u.x, self.dims[0]);
@@ -258,21 +264,21 @@ impl DistanceGrid {
         if u == raw {
             return (value, grad);
         }
-        self.outside_sample(p, p.clamp(self.min, self.max), value, grad)
+        outside_sample(outside, p, p.clamp(self.min, self.max), value, grad)
     }
+}
 
-    /// The part of [`DistanceGrid::sample_with_gradient`] for points outside the box.
-    #[cold]
-    fn outside_sample(&self, p: DVec3, c: DVec3, value: f64, grad: DVec3) -> (f64, DVec3) {
-        // The clamped axes do not move the sampled point.
-        let outside = p - c;
-        let grad = DVec3::select(outside.cmpne(DVec3::ZERO), DVec3::ZERO, grad);
-        match self.outside {
-            Outside::Clamp => (value, grad),
-            Outside::Extend => {
-                let d = outside.length();
-                (value + d, grad + outside / d)
-            }
+/// The part of [`DistanceGrid::sample_with_gradient`] for points outside the box.
+#[cold]
+fn outside_sample(mode: Outside, p: DVec3, c: DVec3, value: f64, grad: DVec3) -> (f64, DVec3) {
+    // The clamped axes do not move the sampled point.
+    let outside = p - c;
+    let grad = DVec3::select(outside.cmpne(DVec3::ZERO), DVec3::ZERO, grad);
+    match mode {
+        Outside::Clamp => (value, grad),
+        Outside::Extend => {
+            let d = outside.length();
+            (value + d, grad + outside / d)
         }
     }
 }

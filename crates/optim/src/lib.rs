@@ -1,11 +1,25 @@
-//! Optimisation of object poses for HOI-PAGE: rotations and their tangent spaces ([`so3`]) and a
-//! hand-written Adam ([`adam`]) that steps per-frame SE(3) poses through local so(3) updates.
+//! Optimisation of object poses for HOI-PAGE: the problem ([`problem`]), the objective's terms
+//! with analytic gradients ([`terms`]), their weights and ramps ([`objective`]), rotations and
+//! their tangent spaces ([`so3`]), and a hand-written Adam ([`adam`]) that steps per-frame SE(3)
+//! poses through local so(3) updates ([`solver`]).
 //!
-//! Everything is f64: gradients are checked against finite differences at 1e-4 relative error,
-//! and the objective sums many small squared distances.
+//! Everything is f64: gradients are checked against finite differences at 1e-4 relative error.
 
 pub mod adam;
+pub mod objective;
+pub mod problem;
+pub mod rotation6d;
+pub mod settings;
 pub mod so3;
+pub mod state;
+pub mod terms;
 
 pub use adam::{Adam, AdamSettings};
+pub use objective::{Objective, TermWeight};
+pub use problem::{
+    ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectFrame, ObjectModel, Problem,
+    ProblemError, Similarity,
+};
+pub use settings::ObjectiveSettings;
 pub use so3::{Pose, exp, hat, log};
+pub use state::{PoseGradient, Poses};

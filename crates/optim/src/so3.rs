@@ -67,6 +67,37 @@ pub fn log(r: DMat3) -> DVec3 {
     axis * theta
 }
 
+/// The right Jacobian of SO(3): `exp(φ + ε) ≈ exp(φ)·exp(J_r(φ)·ε)`.
+pub fn right_jacobian(phi: DVec3) -> DMat3 {
+    let t2 = phi.length_squared();
+    let k = hat(phi);
+    let (a, b) = if t2 < 1e-8 {
+        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    } else {
+        let t = t2.sqrt();
+        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+    };
+    DMat3::IDENTITY - k * a + (k * k) * b
+}
+
+/// The inverse right Jacobian: `log(exp(φ)·exp(ε)) ≈ φ + J_r⁻¹(φ)·ε`.
+pub fn right_jacobian_inverse(phi: DVec3) -> DMat3 {
+    let t2 = phi.length_squared();
+    let k = hat(phi);
+    let c = if t2 < 1e-8 {
+        1.0 / 12.0 + t2 / 720.0
+    } else {
+        let t = t2.sqrt();
+        1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
+    };
+    DMat3::IDENTITY + k * 0.5 + (k * k) * c
+}
+
+/// The inverse left Jacobian: `log(exp(ε)·exp(φ)) ≈ φ + J_l⁻¹(φ)·ε`; equal to `J_r⁻¹(φ)ᵀ`.
+pub fn left_jacobian_inverse(phi: DVec3) -> DMat3 {
+    right_jacobian_inverse(phi).transpose()
+}
+
 /// The geodesic angle between two rotations, in radians, in [0, π].
 pub fn angle_between(a: DMat3, b: DMat3) -> f64 {
     let r = a.transpose() * b;
@@ -173,6 +204,36 @@ mod tests {
                 let fd = (loss(e) - loss(-e)) / (2.0 * h);
                 prop_assert!((fd - g[k]).abs() < 1e-7 * (1.0 + g.length()), "axis {k}: fd {fd} vs {}", g[k]);
             }
+        }
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences() {
+        for phi in [
+            DVec3::new(0.3, -0.7, 1.1),
+            DVec3::new(1e-6, 2e-6, -1e-6),
+            DVec3::new(2.5, 0.3, -0.4),
+        ] {
+            let e = DVec3::new(1e-6, -2e-6, 1.5e-6);
+            // log(exp(φ)·exp(ε)) − φ ≈ J_r⁻¹ ε
+            let lhs = log(exp(phi) * exp(e)) - phi;
+            assert!(
+                (lhs - right_jacobian_inverse(phi) * e).length() < 1e-10,
+                "{phi}"
+            );
+            let lhs = log(exp(e) * exp(phi)) - phi;
+            assert!(
+                (lhs - left_jacobian_inverse(phi) * e).length() < 1e-10,
+                "{phi}"
+            );
+            // exp(φ + ε) ≈ exp(φ)·exp(J_r ε)
+            let a = exp(phi + e);
+            let b = exp(phi) * exp(right_jacobian(phi) * e);
+            assert!(a.abs_diff_eq(b, 1e-11), "{phi}");
+            assert!(
+                (right_jacobian(phi) * right_jacobian_inverse(phi))
+                    .abs_diff_eq(DMat3::IDENTITY, 1e-9)
+            );
         }
     }
 

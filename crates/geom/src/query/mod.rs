@@ -1,11 +1,13 @@
 //! Distance questions: closest points on meshes, signed distance, nearest neighbours.
 
+pub mod buckets;
 pub mod bvh;
 pub mod nearest;
 pub mod ray;
 pub mod sdf;
 pub mod triangle;
 
+pub use buckets::PointBuckets2;
 pub use bvh::{ClosestPoint, MeshBvh};
 pub use nearest::{KdTree, Reduction, one_sided_distance};
 pub use ray::{MeshRayCaster, RayHitInfo};

@@ -1,0 +1,151 @@
+//! The total objective: a weighted sum over a list of terms, each weight ramping from a start to
+//! an end value over the steps. An ablation removes terms from the list.
+
+use crate::problem::Problem;
+use crate::settings::{ObjectiveSettings, WeightRamp};
+use crate::state::{PoseGradient, Poses};
+use crate::terms::{
+    ContactDrift, Context, Fit2d, Fit3d, Level, NoContact, Penetration, SmoothRotation,
+    SmoothTranslation, Term,
+};
+
+/// A term's weight at the first and the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TermWeight {
+    /// Weight at step 0.
+    pub start: f64,
+    /// Weight at the last step.
+    pub end: f64,
+}
+
+/// Terms with their weights, and the switches they share.
+pub struct Objective {
+    /// The terms.
+    pub terms: Vec<(Box<dyn Term>, TermWeight)>,
+    /// Shared switches.
+    pub settings: ObjectiveSettings,
+}
+
+/// One evaluation: the weighted total and every term's unweighted value and weight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// Σ weight × value.
+    pub total: f64,
+    /// (name, unweighted value, weight at this step).
+    pub terms: Vec<(&'static str, f64, f64)>,
+}
+
+/// The paper's ablations (seed Table 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ablation {
+    /// "w/o PF": no part-level fitting (`object_part_cd3d`, `object_part_cd2d`).
+    NoPartFitting,
+    /// "w/o PC": no part-level contact continuity (`nocontact`).
+    NoPartContact,
+    /// "w/o OMS": motion flags ignored by the smoothness terms.
+    NoMotionStates,
+}
+
+impl Objective {
+    /// Every term of the reference with its weights (reference-implementation.md §10).
+    pub fn standard(settings: ObjectiveSettings) -> Objective {
+        let w = |start: f64, end: f64| TermWeight { start, end };
+        let terms: Vec<(Box<dyn Term>, TermWeight)> = vec![
+            (
+                Box::new(Fit3d {
+                    level: Level::Object,
+                }),
+                w(1e3, 1e3),
+            ),
+            (
+                Box::new(Fit2d {
+                    level: Level::Object,
+                }),
+                w(1e-4, 1e-4),
+            ),
+            (Box::new(Fit3d { level: Level::Part }), w(1e2, 1e2)),
+            (Box::new(Fit2d { level: Level::Part }), w(1e-4, 1e-4)),
+            (Box::new(SmoothTranslation), w(1e3, 1e3)),
+            (Box::new(SmoothRotation), w(1e3, 1e3)),
+            (Box::new(Penetration), w(0.0, 10.0)),
+            (Box::new(NoContact), w(1e3, 1e3)),
+            (Box::new(ContactDrift), w(10.0, 1e3)),
+        ];
+        Objective { terms, settings }
+    }
+
+    /// Applies an ablation.
+    pub fn ablate(mut self, ablation: Ablation) -> Objective {
+        match ablation {
+            Ablation::NoPartFitting => self
+                .terms
+                .retain(|(t, _)| !matches!(t.name(), "object_part_cd3d" | "object_part_cd2d")),
+            Ablation::NoPartContact => self.terms.retain(|(t, _)| t.name() != "nocontact"),
+            Ablation::NoMotionStates => self.settings.ignore_motion_flags = true,
+        }
+        self
+    }
+
+    /// Removes a term by name; returns whether it was there.
+    pub fn remove(&mut self, name: &str) -> bool {
+        let before = self.terms.len();
+        self.terms.retain(|(t, _)| t.name() != name);
+        self.terms.len() != before
+    }
+
+    /// A term's weight at `step` of `steps`.
+    pub fn weight(&self, w: TermWeight, step: usize, steps: usize) -> f64 {
+        let f = match self.settings.ramp {
+            WeightRamp::EndInclusive if steps > 1 => step as f64 / (steps - 1) as f64,
+            WeightRamp::EndInclusive => 1.0,
+            WeightRamp::Reference => step as f64 / steps.max(1) as f64,
+        };
+        w.start + (w.end - w.start) * f
+    }
+
+    /// Evaluates the objective at `poses` for `step` of `steps`, writing the gradient of the
+    /// weighted total into `grad` (cleared first).
+    pub fn evaluate(
+        &self,
+        problem: &Problem,
+        poses: &Poses,
+        step: usize,
+        steps: usize,
+        grad: &mut PoseGradient,
+    ) -> Evaluation {
+        grad.clear();
+        let ctx = Context {
+            problem,
+            poses,
+            settings: &self.settings,
+        };
+        let mut total = 0.0;
+        let mut terms = Vec::with_capacity(self.terms.len());
+        for (term, w) in &self.terms {
+            let weight = self.weight(*w, step, steps);
+            // A zero weight still reports the value (the gradient contribution is zero).
+            let value = term.evaluate(&ctx, weight, grad);
+            total += weight * value;
+            terms.push((term.name(), value, weight));
+        }
+        Evaluation { total, terms }
+    }
+
+    /// Evaluates one term alone: its unweighted value and gradient.
+    pub fn evaluate_term(
+        &self,
+        name: &str,
+        problem: &Problem,
+        poses: &Poses,
+    ) -> Option<(f64, PoseGradient)> {
+        let (term, _) = self.terms.iter().find(|(t, _)| t.name() == name)?;
+        let ctx = Context {
+            problem,
+            poses,
+            settings: &self.settings,
+        };
+        let mut grad = PoseGradient::zeros_like(poses);
+        let value = term.evaluate(&ctx, 1.0, &mut grad);
+        Some((value, grad))
+    }
+}

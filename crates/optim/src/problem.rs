@@ -1,0 +1,587 @@
+//! The optimisation problem: everything the objective reads, already in memory and in the world
+//! frame (OpenCV axes, metres). Built by the `bundle` crate from files, or directly by tests.
+//!
+//! Static acceleration structures (k-d trees and distance grids over each object's canonical
+//! points, chunk spheres over each person's vertices) are built once here; the objective then
+//! moves queries into each object's canonical frame and never moves geometry.
+
+use geom::query::KdTree;
+use geom::{DistanceGrid, PinholeCamera};
+use glam::{DMat3, DVec2, DVec3};
+use pag::BodyPart;
+
+/// Per-frame observations of one object, in the world frame (point-map alignment applied).
+///
+/// Object-level and part-level sets are kept apart: the reference samples them separately, and
+/// a bundle's lifted points give both (every row is in the object set; rows labelled with a
+/// part are in that part's set too).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ObjectFrame {
+    /// Observed 3D points of the object.
+    pub points: Vec<DVec3>,
+    /// Observed 3D points of each part (indexed like [`ObjectModel::parts`]).
+    pub part_points: Vec<Vec<DVec3>>,
+    /// Object mask pixels `[column, row]`.
+    pub pixels: Vec<DVec2>,
+    /// Mask pixels of each part.
+    pub part_pixels: Vec<Vec<DVec2>>,
+}
+
+impl ObjectFrame {
+    /// Splits labelled rows (`-1` = object only) into the object set and per-part sets.
+    pub fn from_labelled(
+        parts: usize,
+        points: &[DVec3],
+        points_part: &[i32],
+        pixels: &[DVec2],
+        pixels_part: &[i32],
+    ) -> ObjectFrame {
+        let mut f = ObjectFrame {
+            points: points.to_vec(),
+            part_points: vec![Vec::new(); parts],
+            pixels: pixels.to_vec(),
+            part_pixels: vec![Vec::new(); parts],
+        };
+        for (y, &l) in points.iter().zip(points_part) {
+            if l >= 0 && (l as usize) < parts {
+                f.part_points[l as usize].push(*y);
+            }
+        }
+        for (q, &l) in pixels.iter().zip(pixels_part) {
+            if l >= 0 && (l as usize) < parts {
+                f.part_pixels[l as usize].push(*q);
+            }
+        }
+        f
+    }
+}
+
+/// A rigid object: canonical points with part labels, its SDF, motion flags and observations.
+#[derive(Debug, Clone)]
+pub struct ObjectModel {
+    /// The PAG name.
+    pub name: String,
+    /// Part names (indices of `point_part` and of the observations' part labels).
+    pub parts: Vec<String>,
+    /// Canonical surface points (the reference's `<obj>_pcd.ply`), metres.
+    pub points: Vec<DVec3>,
+    /// Part index of each point, `-1` unlabeled.
+    pub point_part: Vec<i32>,
+    /// Signed distance in the canonical frame, negative inside.
+    pub sdf: DistanceGrid,
+    /// Whether the object moves as a whole (PAG motion flag).
+    pub is_translational: bool,
+    /// Whether the object turns as a whole (PAG motion flag).
+    pub is_rotational: bool,
+    /// Observations, one entry per frame.
+    pub frames: Vec<ObjectFrame>,
+    pub(crate) index: ObjectIndex,
+}
+
+/// Static queries over an object's canonical points.
+#[derive(Debug, Clone)]
+pub(crate) struct ObjectIndex {
+    pub(crate) all: KdTree<3>,
+    pub(crate) part_points: Vec<Vec<DVec3>>,
+    pub(crate) part_trees: Vec<KdTree<3>>,
+    /// Squared-distance grids (whole object, then each part) for the fast backend.
+    pub(crate) all_grid: Option<DistanceGrid>,
+    pub(crate) part_grids: Vec<Option<DistanceGrid>>,
+    /// Bounding-box diagonal of each part's canonical points.
+    pub(crate) part_diagonal: Vec<f64>,
+    /// Bounding-box centre of all canonical points (the reference's S).
+    pub(crate) centre: DVec3,
+}
+
+/// One person: fixed per-frame vertices and a body-part label per vertex.
+#[derive(Debug, Clone)]
+pub struct HumanTrack {
+    /// The PAG name ("person 1").
+    pub name: String,
+    /// Vertices per frame: frame `t` is `vertices[t * vertex_count .. (t + 1) * vertex_count]`.
+    pub vertices: Vec<DVec3>,
+    /// Number of vertices per frame.
+    pub vertex_count: usize,
+    /// Body-part code of every vertex (`pag::BodyPart::code`, 12 torso, 255 unlabeled).
+    pub part_labels: Vec<u8>,
+    pub(crate) chunks: HumanChunks,
+}
+
+/// Vertices grouped into small spatial chunks with per-frame bounding spheres, so that
+/// penetration tests can skip chunks far from an object with one SDF sample.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct HumanChunks {
+    pub(crate) members: Vec<Vec<u32>>,
+    /// Per frame, per chunk: centre and radius.
+    pub(crate) spheres: Vec<Vec<(DVec3, f64)>>,
+}
+
+impl HumanTrack {
+    /// Vertices of frame `t`.
+    pub fn frame(&self, t: usize) -> &[DVec3] {
+        &self.vertices[t * self.vertex_count..(t + 1) * self.vertex_count]
+    }
+
+    /// Indices of the vertices labelled with `part`.
+    pub fn part_vertices(&self, part: BodyPart) -> Vec<u32> {
+        let code = part.code();
+        (0..self.vertex_count as u32)
+            .filter(|&v| self.part_labels[v as usize] == code)
+            .collect()
+    }
+}
+
+/// What an edge's object part touches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactOther {
+    /// A body part of a person (index into [`Problem::humans`]).
+    Body {
+        /// The person.
+        human: usize,
+        /// The body part the PAG names.
+        part: BodyPart,
+    },
+    /// A part of another object.
+    ObjectPart {
+        /// The object.
+        object: usize,
+        /// Its part.
+        part: usize,
+    },
+}
+
+/// A PAG contact edge resolved to indices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ContactEdge {
+    /// The object whose part is the first end.
+    pub object: usize,
+    /// That part.
+    pub part: usize,
+    /// The other end.
+    pub other: ContactOther,
+    /// Contact throughout the interaction.
+    pub is_continuous: bool,
+    /// The two ends keep still relative to each other.
+    pub is_rel_static: bool,
+}
+
+/// A similarity transform `y = s·R·x + τ` (the point-map alignment of one frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Similarity {
+    /// Scale.
+    pub scale: f64,
+    /// Rotation.
+    pub rotation: DMat3,
+    /// Translation.
+    pub translation: DVec3,
+}
+
+impl Similarity {
+    /// The identity.
+    pub const IDENTITY: Similarity = Similarity {
+        scale: 1.0,
+        rotation: DMat3::IDENTITY,
+        translation: DVec3::ZERO,
+    };
+
+    /// Applies the transform.
+    pub fn apply(&self, x: DVec3) -> DVec3 {
+        self.rotation * x * self.scale + self.translation
+    }
+}
+
+/// Everything the objective needs.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// Number of frames T.
+    pub frame_count: usize,
+    /// Camera intrinsics per frame.
+    pub cameras: Vec<PinholeCamera>,
+    /// Point-map alignment per frame (already applied to the observations; kept for the
+    /// reference's projection quirk).
+    pub alignment: Vec<Similarity>,
+    /// The objects, in bundle order.
+    pub objects: Vec<ObjectModel>,
+    /// The people, in bundle order.
+    pub humans: Vec<HumanTrack>,
+    /// Contact edges.
+    pub edges: Vec<ContactEdge>,
+}
+
+/// Why a problem cannot be built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProblemError(pub String);
+
+impl std::fmt::Display for ProblemError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ProblemError {}
+
+/// Settings for the static structures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IndexSettings {
+    /// Resolution (nodes along the longest axis) of the squared-distance grids of the fast
+    /// backend; 0 builds none (exact k-d tree queries only).
+    pub distance_grid_nodes: usize,
+    /// Margin around the canonical points covered by those grids, metres.
+    pub distance_grid_margin: f64,
+}
+
+impl Default for IndexSettings {
+    fn default() -> Self {
+        IndexSettings {
+            distance_grid_nodes: 96,
+            distance_grid_margin: 0.15,
+        }
+    }
+}
+
+impl ObjectModel {
+    /// Builds an object; checks lengths and labels, and builds its static queries.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        parts: Vec<String>,
+        points: Vec<DVec3>,
+        point_part: Vec<i32>,
+        sdf: DistanceGrid,
+        is_translational: bool,
+        is_rotational: bool,
+        frames: Vec<ObjectFrame>,
+        settings: IndexSettings,
+    ) -> Result<ObjectModel, ProblemError> {
+        let err = |m: String| ProblemError(format!("object \"{name}\": {m}"));
+        if points.is_empty() {
+            return Err(err("has no canonical points".into()));
+        }
+        if point_part.len() != points.len() {
+            return Err(err(format!(
+                "{} part labels for {} points",
+                point_part.len(),
+                points.len()
+            )));
+        }
+        if let Some(bad) = point_part
+            .iter()
+            .find(|&&l| l < -1 || l >= parts.len() as i32)
+        {
+            return Err(err(format!(
+                "point part label {bad} is not -1 or a part index below {}",
+                parts.len()
+            )));
+        }
+        for (t, f) in frames.iter().enumerate() {
+            if f.part_points.len() != parts.len() || f.part_pixels.len() != parts.len() {
+                return Err(err(format!(
+                    "frame {t}: observations for {} parts, expected {}",
+                    f.part_points.len(),
+                    parts.len()
+                )));
+            }
+            let finite3 = f
+                .points
+                .iter()
+                .chain(f.part_points.iter().flatten())
+                .all(|p| p.is_finite());
+            let finite2 = f
+                .pixels
+                .iter()
+                .chain(f.part_pixels.iter().flatten())
+                .all(|p| p.is_finite());
+            if !finite3 || !finite2 {
+                return Err(err(format!(
+                    "frame {t}: observations hold NaN or infinite values"
+                )));
+            }
+        }
+        let index = ObjectIndex::build(&points, &point_part, parts.len(), settings);
+        Ok(ObjectModel {
+            name,
+            parts,
+            points,
+            point_part,
+            sdf,
+            is_translational,
+            is_rotational,
+            frames,
+            index,
+        })
+    }
+
+    /// Canonical points of part `p`.
+    pub fn part_points(&self, p: usize) -> &[DVec3] {
+        &self.index.part_points[p]
+    }
+
+    /// Bounding-box centre of the canonical points.
+    pub fn centre(&self) -> DVec3 {
+        self.index.centre
+    }
+}
+
+impl ObjectIndex {
+    fn build(
+        points: &[DVec3],
+        labels: &[i32],
+        parts: usize,
+        settings: IndexSettings,
+    ) -> ObjectIndex {
+        let arr: Vec<[f64; 3]> = points.iter().map(|p| p.to_array()).collect();
+        let part_points: Vec<Vec<DVec3>> = (0..parts as i32)
+            .map(|p| {
+                points
+                    .iter()
+                    .zip(labels)
+                    .filter(|(_, l)| **l == p)
+                    .map(|(x, _)| *x)
+                    .collect()
+            })
+            .collect();
+        let part_trees = part_points
+            .iter()
+            .map(|pp| KdTree::new(&pp.iter().map(|p| p.to_array()).collect::<Vec<_>>()))
+            .collect();
+        let bounds = |pp: &[DVec3]| {
+            pp.iter().fold(
+                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), &p| (lo.min(p), hi.max(p)),
+            )
+        };
+        let part_diagonal = part_points
+            .iter()
+            .map(|pp| {
+                if pp.is_empty() {
+                    0.0
+                } else {
+                    let (lo, hi) = bounds(pp);
+                    (hi - lo).length()
+                }
+            })
+            .collect();
+        let (lo, hi) = bounds(points);
+        let grid_of = |pp: &[DVec3]| -> Option<DistanceGrid> {
+            if settings.distance_grid_nodes < 2 || pp.is_empty() {
+                return None;
+            }
+            squared_distance_grid(
+                pp,
+                lo - DVec3::splat(settings.distance_grid_margin),
+                hi + DVec3::splat(settings.distance_grid_margin),
+                settings.distance_grid_nodes,
+            )
+        };
+        ObjectIndex {
+            all: KdTree::new(&arr),
+            all_grid: grid_of(points),
+            part_grids: part_points.iter().map(|pp| grid_of(pp)).collect(),
+            part_points,
+            part_trees,
+            part_diagonal,
+            centre: (lo + hi) * 0.5,
+        }
+    }
+}
+
+/// A grid of squared distances to a point set (smooth near the points, unlike the distance).
+fn squared_distance_grid(
+    points: &[DVec3],
+    min: DVec3,
+    max: DVec3,
+    nodes: usize,
+) -> Option<DistanceGrid> {
+    let extent = max - min;
+    let h = extent.max_element() / (nodes - 1) as f64;
+    let dims = [0, 1, 2].map(|a| ((extent[a] / h).ceil() as usize + 1).max(2));
+    let tree = KdTree::new(&points.iter().map(|p| p.to_array()).collect::<Vec<_>>());
+    let max = min
+        + DVec3::new(
+            (dims[0] - 1) as f64,
+            (dims[1] - 1) as f64,
+            (dims[2] - 1) as f64,
+        ) * h;
+    let (mut grid, _) = DistanceGrid::from_fn(min, max, dims, |p| {
+        tree.nearest(&p.to_array()).map_or(0.0, |(_, d)| d as f32)
+    })
+    .ok()?;
+    // Outside the box the squared distance keeps growing (to first order, by 2·d·δ; we use the
+    // extension of the value plus distance, which is monotone and continuous).
+    grid.outside = geom::Outside::Extend;
+    Some(grid)
+}
+
+impl HumanTrack {
+    /// Builds a person from per-frame vertices (T × V, frame-major) and labels.
+    pub fn new(
+        name: String,
+        vertices: Vec<DVec3>,
+        vertex_count: usize,
+        part_labels: Vec<u8>,
+    ) -> Result<HumanTrack, ProblemError> {
+        let err = |m: String| ProblemError(format!("person \"{name}\": {m}"));
+        if vertex_count == 0 || vertices.is_empty() {
+            return Err(err("has no vertices".into()));
+        }
+        if !vertices.len().is_multiple_of(vertex_count) {
+            return Err(err(format!(
+                "{} vertices is not a whole number of frames of {vertex_count}",
+                vertices.len()
+            )));
+        }
+        if part_labels.len() != vertex_count {
+            return Err(err(format!(
+                "{} part labels for {vertex_count} vertices",
+                part_labels.len()
+            )));
+        }
+        if let Some(i) = vertices.iter().position(|v| !v.is_finite()) {
+            return Err(err(format!(
+                "vertex {} of frame {} is not finite",
+                i % vertex_count,
+                i / vertex_count
+            )));
+        }
+        let mut h = HumanTrack {
+            name,
+            vertices,
+            vertex_count,
+            part_labels,
+            chunks: HumanChunks::default(),
+        };
+        h.chunks = build_chunks(&h, 64);
+        Ok(h)
+    }
+
+    /// Number of frames.
+    pub fn frame_count(&self) -> usize {
+        self.vertices.len() / self.vertex_count
+    }
+}
+
+fn build_chunks(h: &HumanTrack, size: usize) -> HumanChunks {
+    // Split frame 0's vertices recursively along their longest axis (robust to any vertex order).
+    fn split(ids: &mut [u32], pos: &[DVec3], size: usize, out: &mut Vec<Vec<u32>>) {
+        if ids.len() <= size {
+            out.push(ids.to_vec());
+            return;
+        }
+        let (lo, hi) = ids.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), &i| (lo.min(pos[i as usize]), hi.max(pos[i as usize])),
+        );
+        let e = hi - lo;
+        let axis = if e.x >= e.y && e.x >= e.z {
+            0
+        } else if e.y >= e.z {
+            1
+        } else {
+            2
+        };
+        let mid = ids.len() / 2;
+        ids.select_nth_unstable_by(mid, |&a, &b| {
+            pos[a as usize][axis].total_cmp(&pos[b as usize][axis])
+        });
+        let (l, r) = ids.split_at_mut(mid);
+        split(l, pos, size, out);
+        split(r, pos, size, out);
+    }
+    let mut ids: Vec<u32> = (0..h.vertex_count as u32).collect();
+    let mut members = Vec::new();
+    split(&mut ids, h.frame(0), size, &mut members);
+    let spheres = (0..h.frame_count())
+        .map(|t| {
+            let v = h.frame(t);
+            members
+                .iter()
+                .map(|m| {
+                    let c = m.iter().fold(DVec3::ZERO, |s, &i| s + v[i as usize]) / m.len() as f64;
+                    let r = m
+                        .iter()
+                        .map(|&i| (v[i as usize] - c).length())
+                        .fold(0.0, f64::max);
+                    (c, r)
+                })
+                .collect()
+        })
+        .collect();
+    HumanChunks { members, spheres }
+}
+
+impl Problem {
+    /// Checks that every per-frame array has `frame_count` entries and edges are in range.
+    pub fn validate(&self) -> Result<(), ProblemError> {
+        let t = self.frame_count;
+        if t == 0 {
+            return Err(ProblemError("the problem has zero frames".into()));
+        }
+        if self.cameras.len() != t || self.alignment.len() != t {
+            return Err(ProblemError(format!(
+                "{} cameras and {} alignments for {t} frames",
+                self.cameras.len(),
+                self.alignment.len()
+            )));
+        }
+        for o in &self.objects {
+            if o.frames.len() != t {
+                return Err(ProblemError(format!(
+                    "object \"{}\" has observations for {} frames, expected {t}",
+                    o.name,
+                    o.frames.len()
+                )));
+            }
+        }
+        for h in &self.humans {
+            if h.frame_count() != t {
+                return Err(ProblemError(format!(
+                    "person \"{}\" has vertices for {} frames, expected {t}",
+                    h.name,
+                    h.frame_count()
+                )));
+            }
+        }
+        for (i, e) in self.edges.iter().enumerate() {
+            let obj = self
+                .objects
+                .get(e.object)
+                .ok_or_else(|| ProblemError(format!("edge {i}: no object {}", e.object)))?;
+            if e.part >= obj.parts.len() || obj.part_points(e.part).is_empty() {
+                return Err(ProblemError(format!(
+                    "edge {i}: object \"{}\" has no points labelled with part \"{}\"",
+                    obj.name,
+                    obj.parts.get(e.part).map_or("?", |s| s.as_str())
+                )));
+            }
+            match e.other {
+                ContactOther::Body { human, part } => {
+                    let h = self
+                        .humans
+                        .get(human)
+                        .ok_or_else(|| ProblemError(format!("edge {i}: no person {human}")))?;
+                    if h.part_vertices(part).is_empty()
+                        && h.part_vertices(part.mirrored()).is_empty()
+                    {
+                        return Err(ProblemError(format!(
+                            "edge {i}: person \"{}\" has no vertices labelled \"{part}\"",
+                            h.name
+                        )));
+                    }
+                }
+                ContactOther::ObjectPart { object, part } => {
+                    let o = self
+                        .objects
+                        .get(object)
+                        .ok_or_else(|| ProblemError(format!("edge {i}: no object {object}")))?;
+                    if part >= o.parts.len() || o.part_points(part).is_empty() {
+                        return Err(ProblemError(format!(
+                            "edge {i}: object \"{}\" has no points of part {part}",
+                            o.name
+                        )));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,105 @@
+//! Switches between hoipage's defaults and the reference code's behaviour. Each default that
+//! differs from the reference is argued in `docs/objective.md`; [`ObjectiveSettings::reference`]
+//! reproduces the reference term by term (checked by the conformance test).
+
+use geom::Outside;
+
+/// How nearest-neighbour distances to an object's points are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DistanceBackend {
+    /// Exact nearest neighbour (k-d tree in the canonical frame), as the reference.
+    Exact,
+    /// Trilinear squared-distance grids in the canonical frame: approximate, several times
+    /// faster; falls back to exact where no grid was built.
+    Grid,
+}
+
+/// Which hand (or foot, arm, …) a contact edge uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactSide {
+    /// The side the PAG names.
+    Named,
+    /// The reference: the closer side, whatever the PAG says (and both sides as one set when
+    /// the PAG names both on the same object part).
+    Closer,
+}
+
+/// How a posed object point is projected for the 2D terms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Projection {
+    /// World points are camera-frame points: project them as they are.
+    Direct,
+    /// The reference: apply the frame's point-map alignment to the posed points first.
+    ReferenceAlignment,
+}
+
+/// How term weights move from their start to their end value over the steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WeightRamp {
+    /// `w0 + (w1 − w0)·i/(n − 1)`: the last step gets `w1`.
+    EndInclusive,
+    /// The reference: `w0 + (w1 − w0)·i/n`, never reaching `w1`.
+    Reference,
+}
+
+/// The rotation smoothness of objects the PAG says do not rotate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RotationVelocity {
+    /// Squared geodesic angle between consecutive rotations (the paper's formula).
+    Geodesic,
+    /// The reference: squared difference of rotation vectors, which depends on the world frame.
+    RotationVector,
+}
+
+/// All switches of the objective.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectiveSettings {
+    /// Distance computation.
+    pub distance: DistanceBackend,
+    /// Geman–McClure scale of the 3D fitting terms (m²; the reference's 0.2).
+    pub robust_rho: f64,
+    /// Contact side choice.
+    pub contact_side: ContactSide,
+    /// 2D projection.
+    pub projection: Projection,
+    /// Weight ramp.
+    pub ramp: WeightRamp,
+    /// Rotation smoothness of non-rotating objects.
+    pub rotation_velocity: RotationVelocity,
+    /// Signed distance outside each object's grid box.
+    pub sdf_outside: Outside,
+    /// Ignore the PAG's motion flags (treat every object as translating and rotating): the
+    /// paper's "w/o OMS" ablation.
+    pub ignore_motion_flags: bool,
+}
+
+impl Default for ObjectiveSettings {
+    fn default() -> Self {
+        ObjectiveSettings {
+            distance: DistanceBackend::Grid,
+            robust_rho: 0.2,
+            contact_side: ContactSide::Named,
+            projection: Projection::Direct,
+            ramp: WeightRamp::EndInclusive,
+            rotation_velocity: RotationVelocity::Geodesic,
+            sdf_outside: Outside::Extend,
+            ignore_motion_flags: false,
+        }
+    }
+}
+
+impl ObjectiveSettings {
+    /// The reference code's behaviour in every switch.
+    pub fn reference() -> ObjectiveSettings {
+        ObjectiveSettings {
+            distance: DistanceBackend::Exact,
+            robust_rho: 0.2,
+            contact_side: ContactSide::Closer,
+            projection: Projection::ReferenceAlignment,
+            ramp: WeightRamp::Reference,
+            rotation_velocity: RotationVelocity::RotationVector,
+            sdf_outside: Outside::Clamp,
+            ignore_motion_flags: false,
+        }
+    }
+}

@@ -1,0 +1,141 @@
+//! Optimisation variables and their gradients: one pose per object per frame, and the two ways a
+//! pose enters a loss (a canonical point carried to the world, or a world point carried into the
+//! canonical frame), with their gradients for the left tangent update `R ← exp(δ)·R`.
+
+use crate::so3::Pose;
+use glam::DVec3;
+
+/// Poses of every object in every frame: `poses[object][frame]`.
+pub type Poses = Vec<Vec<Pose>>;
+
+/// Gradient of a loss with respect to every pose: the rotation tangent δ and the translation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseGradient {
+    /// ∂L/∂δ per object per frame.
+    pub rotation: Vec<Vec<DVec3>>,
+    /// ∂L/∂t per object per frame.
+    pub translation: Vec<Vec<DVec3>>,
+}
+
+impl PoseGradient {
+    /// Zeros shaped like `poses`.
+    pub fn zeros_like(poses: &Poses) -> PoseGradient {
+        PoseGradient {
+            rotation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
+            translation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
+        }
+    }
+
+    /// Sets every entry to zero.
+    pub fn clear(&mut self) {
+        for v in self.rotation.iter_mut().chain(self.translation.iter_mut()) {
+            v.fill(DVec3::ZERO);
+        }
+    }
+
+    /// Adds `scale × other`.
+    pub fn add_scaled(&mut self, other: &PoseGradient, scale: f64) {
+        for (a, b) in self
+            .rotation
+            .iter_mut()
+            .zip(&other.rotation)
+            .chain(self.translation.iter_mut().zip(&other.translation))
+        {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += *y * scale;
+            }
+        }
+    }
+
+    /// Euclidean norm over all entries.
+    pub fn norm(&self) -> f64 {
+        self.rotation
+            .iter()
+            .chain(&self.translation)
+            .flatten()
+            .map(|v| v.length_squared())
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// Adds the gradient of a loss term `f(y)` at the world point `y = R·x + t` of a canonical
+    /// point `x`, given `g = ∂f/∂y` (scaled by `s`).
+    #[inline]
+    pub fn add_world_point(
+        &mut self,
+        object: usize,
+        frame: usize,
+        pose: &Pose,
+        x: DVec3,
+        g: DVec3,
+        s: f64,
+    ) {
+        let rx = pose.rotation * x;
+        self.rotation[object][frame] += rx.cross(g) * s;
+        self.translation[object][frame] += g * s;
+    }
+
+    /// Adds the gradient of `f(q)` at the canonical point `q = Rᵀ·(y − t)` of a fixed world
+    /// point `y`, given `g = ∂f/∂q` (scaled by `s`).
+    #[inline]
+    pub fn add_canonical_point(
+        &mut self,
+        object: usize,
+        frame: usize,
+        pose: &Pose,
+        y: DVec3,
+        g: DVec3,
+        s: f64,
+    ) {
+        let rg = pose.rotation * g;
+        self.rotation[object][frame] += rg.cross(y - pose.translation) * s;
+        self.translation[object][frame] -= rg * s;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::so3::exp;
+
+    #[test]
+    fn point_helpers_match_finite_differences() {
+        let pose = Pose {
+            rotation: exp(DVec3::new(0.3, -0.8, 0.5)),
+            translation: DVec3::new(0.2, -0.1, 1.3),
+        };
+        let x = DVec3::new(0.4, 0.1, -0.2);
+        let y = DVec3::new(-0.3, 0.6, 0.9);
+        let f = |v: DVec3| v.x * v.x + 2.0 * v.y * v.z + v.z.sin();
+        let df = |v: DVec3| DVec3::new(2.0 * v.x, 2.0 * v.z, 2.0 * v.y + v.z.cos());
+        let mut g = PoseGradient::zeros_like(&vec![vec![pose]]);
+        g.add_world_point(0, 0, &pose, x, df(pose.apply(x)), 1.0);
+        let mut h = PoseGradient::zeros_like(&vec![vec![pose]]);
+        h.add_canonical_point(0, 0, &pose, y, df(pose.apply_inverse(y)), 1.0);
+        let e = 1e-6;
+        for k in 0..3 {
+            let mut d = DVec3::ZERO;
+            d[k] = e;
+            let fd_r = (f(pose.retract(d, DVec3::ZERO).apply(x))
+                - f(pose.retract(-d, DVec3::ZERO).apply(x)))
+                / (2.0 * e);
+            let fd_t = (f(pose.retract(DVec3::ZERO, d).apply(x))
+                - f(pose.retract(DVec3::ZERO, -d).apply(x)))
+                / (2.0 * e);
+            assert!(
+                (fd_r - g.rotation[0][0][k]).abs() < 1e-7
+                    && (fd_t - g.translation[0][0][k]).abs() < 1e-7
+            );
+            let fd_r = (f(pose.retract(d, DVec3::ZERO).apply_inverse(y))
+                - f(pose.retract(-d, DVec3::ZERO).apply_inverse(y)))
+                / (2.0 * e);
+            let fd_t = (f(pose.retract(DVec3::ZERO, d).apply_inverse(y))
+                - f(pose.retract(DVec3::ZERO, -d).apply_inverse(y)))
+                / (2.0 * e);
+            assert!(
+                (fd_r - h.rotation[0][0][k]).abs() < 1e-7
+                    && (fd_t - h.translation[0][0][k]).abs() < 1e-7
+            );
+        }
+    }
+}

@@ -1,0 +1,402 @@
+//! `nocontact` (part-level contact continuity) and `contact_drift` (contact dynamics), driven by
+//! the PAG's edges (seed §3.4 "Part-Level Contact", reference-implementation.md §5c).
+//!
+//! Each edge becomes a [`ContactGroup`]: an object part and either a set of body vertices or
+//! another object's part. Per frame, d_t = reduction over the query points of NN² to the object
+//! part (mean for hands and feet, which wrap around what they hold; min — the paper's MD — for
+//! other body parts and for object–object contact). `nocontact` is the mean over frames of d_t
+//! for continuous edges and the minimum over frames otherwise, averaged over edges.
+//! `contact_drift` moves the query points into the object's canonical frame and penalises their
+//! velocity (relatively static edges) or acceleration (the others), averaged over edges.
+
+use super::{Context, Term, squared_distance};
+use crate::problem::ContactOther;
+use crate::settings::ContactSide;
+use crate::state::PoseGradient;
+use glam::DVec3;
+use pag::{BodyPart, Side};
+
+/// What touches an edge's object part.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ContactQuery {
+    /// A person's vertices.
+    Body {
+        /// The person.
+        human: usize,
+        /// Vertex indices.
+        vertices: Vec<u32>,
+        /// Mean (hands, feet) or min reduction over them.
+        mean: bool,
+    },
+    /// Another object's part: its points are the query set when its part is the smaller one.
+    Object {
+        /// The other object.
+        object: usize,
+        /// Its part.
+        part: usize,
+        /// Whether the other part queries the edge's part (true) or the reverse.
+        other_queries: bool,
+    },
+}
+
+/// One edge, resolved to point sets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactGroup {
+    /// The object of the edge's object-part end (node 1).
+    pub object: usize,
+    /// Its part.
+    pub part: usize,
+    /// The other end.
+    pub query: ContactQuery,
+    /// Continuous contact.
+    pub is_continuous: bool,
+    /// Relatively static contact.
+    pub is_rel_static: bool,
+}
+
+/// Per-frame distance and the gradient records that produce it.
+struct FrameDistance {
+    value: f64,
+    /// (object, world point, canonical gradient, weight) for the canonical helper and, for
+    /// object–object edges, the other pose's (object, canonical point, world gradient, weight).
+    canonical: Vec<(usize, DVec3, DVec3, f64)>,
+    world: Vec<(usize, DVec3, DVec3, f64)>,
+}
+
+/// Resolves the PAG edges into contact groups, choosing body sides as the settings say.
+pub fn contact_groups(ctx: &Context) -> Vec<ContactGroup> {
+    let problem = ctx.problem;
+    let mut groups = Vec::new();
+    let mut visited = vec![false; problem.edges.len()];
+    for (i, e) in problem.edges.iter().enumerate() {
+        if visited[i] {
+            continue;
+        }
+        visited[i] = true;
+        match e.other {
+            ContactOther::ObjectPart { object, part } => {
+                let d_edge = problem.objects[e.object].index.part_diagonal[e.part];
+                let d_other = problem.objects[object].index.part_diagonal[part];
+                groups.push(ContactGroup {
+                    object: e.object,
+                    part: e.part,
+                    query: ContactQuery::Object {
+                        object,
+                        part,
+                        other_queries: d_other <= d_edge,
+                    },
+                    is_continuous: e.is_continuous,
+                    is_rel_static: e.is_rel_static,
+                });
+            }
+            ContactOther::Body { human, part } => {
+                let h = &problem.humans[human];
+                let kind = part.kind();
+                let mean = kind.contact_uses_mean();
+                let group = |vertices: Vec<u32>| ContactGroup {
+                    object: e.object,
+                    part: e.part,
+                    query: ContactQuery::Body {
+                        human,
+                        vertices,
+                        mean,
+                    },
+                    is_continuous: e.is_continuous,
+                    is_rel_static: e.is_rel_static,
+                };
+                let vertices = match ctx.settings.contact_side {
+                    ContactSide::Named => h.part_vertices(part),
+                    ContactSide::Closer if !kind.is_sided() => h.part_vertices(part),
+                    ContactSide::Closer => {
+                        let left = BodyPart::from_kind(kind, Some(Side::Left));
+                        let right = BodyPart::from_kind(kind, Some(Side::Right));
+                        // Both sides named on this object part: one group of both, as the reference.
+                        let both = problem.edges.iter().enumerate().filter(|(j, f)| {
+                            *j != i && f.object == e.object && f.part == e.part && matches!(f.other, ContactOther::Body { human: hh, part: p } if hh == human && p.kind() == kind && p != part)
+                        });
+                        let mut union = None;
+                        for (j, _) in both {
+                            visited[j] = true;
+                            let mut v = h.part_vertices(left);
+                            v.extend(h.part_vertices(right));
+                            union = Some(v);
+                        }
+                        match union {
+                            Some(v) => v,
+                            None => {
+                                let stat = |vs: Vec<u32>| {
+                                    let g = group(vs.clone());
+                                    let d: Vec<f64> = (0..problem.frame_count)
+                                        .map(|t| frame_distance(ctx, &g, t, false).value)
+                                        .collect();
+                                    let s = if e.is_continuous {
+                                        d.iter().sum::<f64>() / d.len() as f64
+                                    } else {
+                                        d.iter().copied().fold(f64::INFINITY, f64::min)
+                                    };
+                                    (s, vs)
+                                };
+                                let (sl, vl) = stat(h.part_vertices(left));
+                                let (sr, vr) = stat(h.part_vertices(right));
+                                if vr.is_empty() || (!vl.is_empty() && sl < sr) {
+                                    vl
+                                } else {
+                                    vr
+                                }
+                            }
+                        }
+                    }
+                };
+                groups.push(group(vertices));
+            }
+        }
+    }
+    groups
+}
+
+fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) -> FrameDistance {
+    let problem = ctx.problem;
+    let mut out = FrameDistance {
+        value: 0.0,
+        canonical: Vec::new(),
+        world: Vec::new(),
+    };
+    match &g.query {
+        ContactQuery::Body {
+            human,
+            vertices,
+            mean,
+        } => {
+            let verts = problem.humans[*human].frame(t);
+            let pose = &ctx.poses[g.object][t];
+            if vertices.is_empty() {
+                return out;
+            }
+            let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO);
+            let n = vertices.len() as f64;
+            for &v in vertices {
+                let y = verts[v as usize];
+                let (d, grad) = squared_distance(
+                    problem,
+                    ctx.settings,
+                    g.object,
+                    Some(g.part),
+                    pose.apply_inverse(y),
+                )
+                .expect("edge parts have points");
+                if *mean {
+                    out.value += d / n;
+                    if want_grad {
+                        out.canonical.push((g.object, y, grad, 1.0 / n));
+                    }
+                } else if d < best.0 {
+                    best = (d, y, grad);
+                }
+            }
+            if !*mean {
+                out.value = best.0;
+                if want_grad {
+                    out.canonical.push((g.object, best.1, best.2, 1.0));
+                }
+            }
+        }
+        ContactQuery::Object {
+            object,
+            part,
+            other_queries,
+        } => {
+            // Query part points move with their object; the target is searched in its canonical frame.
+            let (qo, qp, to, tp) = if *other_queries {
+                (*object, *part, g.object, g.part)
+            } else {
+                (g.object, g.part, *object, *part)
+            };
+            let (qpose, tpose) = (&ctx.poses[qo][t], &ctx.poses[to][t]);
+            let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+            for x in problem.objects[qo].part_points(qp) {
+                let y = qpose.apply(*x);
+                let (d, grad) =
+                    squared_distance(problem, ctx.settings, to, Some(tp), tpose.apply_inverse(y))
+                        .expect("edge parts have points");
+                if d < best.0 {
+                    best = (d, *x, y, grad);
+                }
+            }
+            out.value = best.0;
+            if want_grad && best.0.is_finite() {
+                out.canonical.push((to, best.2, best.3, 1.0));
+                out.world.push((qo, best.1, tpose.rotation * best.3, 1.0));
+            }
+        }
+    }
+    out
+}
+
+fn apply(ctx: &Context, t: usize, fd: &FrameDistance, s: f64, grad: &mut PoseGradient) {
+    for &(o, y, g, w) in &fd.canonical {
+        grad.add_canonical_point(o, t, &ctx.poses[o][t], y, g, s * w);
+    }
+    for &(o, x, g, w) in &fd.world {
+        grad.add_world_point(o, t, &ctx.poses[o][t], x, g, s * w);
+    }
+}
+
+/// Part-level contact continuity.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoContact;
+
+impl Term for NoContact {
+    fn name(&self) -> &'static str {
+        "nocontact"
+    }
+
+    fn evaluate(&self, ctx: &Context, scale: f64, grad: &mut PoseGradient) -> f64 {
+        let groups = contact_groups(ctx);
+        if groups.is_empty() {
+            return 0.0;
+        }
+        let frames = ctx.problem.frame_count;
+        let per_group = scale / groups.len() as f64;
+        let mut total = 0.0;
+        for g in &groups {
+            let d: Vec<FrameDistance> = (0..frames)
+                .map(|t| frame_distance(ctx, g, t, true))
+                .collect();
+            if g.is_continuous {
+                total += d.iter().map(|f| f.value).sum::<f64>() / frames as f64;
+                for (t, f) in d.iter().enumerate() {
+                    apply(ctx, t, f, per_group / frames as f64, grad);
+                }
+            } else {
+                let (t, f) = d
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.value.total_cmp(&b.1.value))
+                    .expect("at least one frame");
+                total += f.value;
+                apply(ctx, t, f, per_group, grad);
+            }
+        }
+        total / groups.len() as f64
+    }
+}
+
+/// A drifting point of one frame: its world position and, when it belongs to an object, that
+/// object and its canonical position.
+type DriftSource = (DVec3, Option<(usize, DVec3)>);
+
+/// Part-level contact dynamics.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactDrift;
+
+impl Term for ContactDrift {
+    fn name(&self) -> &'static str {
+        "contact_drift"
+    }
+
+    fn evaluate(&self, ctx: &Context, scale: f64, grad: &mut PoseGradient) -> f64 {
+        let groups = contact_groups(ctx);
+        if groups.is_empty() {
+            return 0.0;
+        }
+        let problem = ctx.problem;
+        let frames = problem.frame_count;
+        let mut total = 0.0;
+        for g in &groups {
+            // The drifting points, per frame: world positions and, for object ends, canonical ones.
+            let (o1, sources): (usize, Vec<Vec<DriftSource>>) = match &g.query {
+                ContactQuery::Body {
+                    human, vertices, ..
+                } => {
+                    let h = &problem.humans[*human];
+                    (
+                        g.object,
+                        (0..frames)
+                            .map(|t| {
+                                vertices
+                                    .iter()
+                                    .map(|&v| (h.frame(t)[v as usize], None))
+                                    .collect()
+                            })
+                            .collect(),
+                    )
+                }
+                ContactQuery::Object { object, part, .. } => {
+                    let pts = problem.objects[*object].part_points(*part);
+                    (
+                        g.object,
+                        (0..frames)
+                            .map(|t| {
+                                pts.iter()
+                                    .map(|x| (ctx.poses[*object][t].apply(*x), Some((*object, *x))))
+                                    .collect()
+                            })
+                            .collect(),
+                    )
+                }
+            };
+            let n = sources.first().map_or(0, |s| s.len());
+            if n == 0 {
+                continue;
+            }
+            let p: Vec<Vec<DVec3>> = (0..frames)
+                .map(|t| {
+                    sources[t]
+                        .iter()
+                        .map(|(y, _)| ctx.poses[o1][t].apply_inverse(*y))
+                        .collect()
+                })
+                .collect();
+            let mut gp = vec![vec![DVec3::ZERO; n]; frames];
+            let mut value = 0.0;
+            if g.is_rel_static {
+                if frames < 2 {
+                    continue;
+                }
+                let w = 1.0 / ((frames - 1) * n) as f64;
+                for t in 0..frames - 1 {
+                    for i in 0..n {
+                        let d = p[t + 1][i] - p[t][i];
+                        value += w * d.length_squared();
+                        gp[t + 1][i] += d * (2.0 * w);
+                        gp[t][i] -= d * (2.0 * w);
+                    }
+                }
+            } else {
+                if frames < 3 {
+                    continue;
+                }
+                let w = 1.0 / ((frames - 2) * n) as f64;
+                for t in 1..frames - 1 {
+                    for i in 0..n {
+                        let a = p[t][i] - (p[t - 1][i] + p[t + 1][i]) * 0.5;
+                        value += w * a.length_squared();
+                        gp[t][i] += a * (2.0 * w);
+                        gp[t - 1][i] -= a * w;
+                        gp[t + 1][i] -= a * w;
+                    }
+                }
+            }
+            total += value;
+            let s = scale / groups.len() as f64;
+            for t in 0..frames {
+                let pose1 = &ctx.poses[o1][t];
+                for (i, (y, src)) in sources[t].iter().enumerate() {
+                    grad.add_canonical_point(o1, t, pose1, *y, gp[t][i], s);
+                    if let Some((o2, x)) = src {
+                        // p = R₁ᵀ(y − t₁) with y = R₂x + t₂: ∂p/∂y = R₁ᵀ, so ∂L/∂y = R₁·∂L/∂p.
+                        grad.add_world_point(
+                            *o2,
+                            t,
+                            &ctx.poses[*o2][t],
+                            *x,
+                            pose1.rotation * gp[t][i],
+                            s,
+                        );
+                    }
+                }
+            }
+        }
+        total / groups.len() as f64
+    }
+}

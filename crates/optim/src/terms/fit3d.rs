@@ -1,0 +1,101 @@
+//! `object_cd3d` and `object_part_cd3d`: one-sided Chamfer distance from the observed 3D points
+//! to the posed object (or part) points, per frame, through the Geman–McClure function.
+//!
+//! Per frame: r = mean over observed points y of NN²(y, R·X + t), computed in the canonical
+//! frame as NN²(Rᵀ(y − t), X); the frame's value is GM(r). Object level: mean over frames with
+//! points, then over objects. Part level: mean over all (part, frame) pairs that have observed
+//! points and labelled canonical points, then over objects.
+
+use super::{Context, Level, Term, geman_mcclure, squared_distance};
+use crate::problem::Problem;
+use crate::state::PoseGradient;
+
+/// The 3D fitting term at object or part level.
+#[derive(Debug, Clone, Copy)]
+pub struct Fit3d {
+    /// Object or part level.
+    pub level: Level,
+}
+
+/// The (frame, part) groups an object's fitting term averages over; shared with the 2D term.
+pub(crate) fn fit_groups(
+    problem: &Problem,
+    o: usize,
+    level: Level,
+    pixels: bool,
+) -> Vec<(usize, Option<usize>)> {
+    let obj = &problem.objects[o];
+    let count = |t: usize, part: Option<usize>| {
+        let f = &obj.frames[t];
+        match (part, pixels) {
+            (None, false) => f.points.len(),
+            (None, true) => f.pixels.len(),
+            (Some(p), false) => f.part_points[p].len(),
+            (Some(p), true) => f.part_pixels[p].len(),
+        }
+    };
+    match level {
+        Level::Object => (0..problem.frame_count)
+            .filter(|&t| count(t, None) > 0)
+            .map(|t| (t, None))
+            .collect(),
+        Level::Part => (0..obj.parts.len())
+            .filter(|&p| !obj.part_points(p).is_empty())
+            .flat_map(|p| {
+                (0..problem.frame_count)
+                    .filter(move |&t| count(t, Some(p)) > 0)
+                    .map(move |t| (t, Some(p)))
+            })
+            .collect(),
+    }
+}
+
+impl Term for Fit3d {
+    fn name(&self) -> &'static str {
+        match self.level {
+            Level::Object => "object_cd3d",
+            Level::Part => "object_part_cd3d",
+        }
+    }
+
+    fn evaluate(&self, ctx: &Context, scale: f64, grad: &mut PoseGradient) -> f64 {
+        let problem = ctx.problem;
+        let groups: Vec<Vec<(usize, Option<usize>)>> = (0..problem.objects.len())
+            .map(|o| fit_groups(problem, o, self.level, false))
+            .collect();
+        let objects = groups.iter().filter(|g| !g.is_empty()).count();
+        if objects == 0 {
+            return 0.0;
+        }
+        let mut total = 0.0;
+        let mut records = Vec::new();
+        for (o, obj_groups) in groups.iter().enumerate() {
+            let weight = 1.0 / (objects * obj_groups.len().max(1)) as f64;
+            for &(t, part) in obj_groups {
+                let pose = &ctx.poses[o][t];
+                let frame = &problem.objects[o].frames[t];
+                records.clear();
+                let mut r = 0.0;
+                let observed = match part {
+                    None => &frame.points,
+                    Some(p) => &frame.part_points[p],
+                };
+                for y in observed {
+                    let (d, g) =
+                        squared_distance(problem, ctx.settings, o, part, pose.apply_inverse(*y))
+                            .expect("groups have points");
+                    r += d;
+                    records.push((*y, g));
+                }
+                let n = records.len() as f64;
+                let (value, slope) = geman_mcclure(r / n, ctx.settings.robust_rho);
+                total += weight * value;
+                let s = scale * weight * slope / n;
+                for (y, g) in &records {
+                    grad.add_canonical_point(o, t, pose, *y, *g, s);
+                }
+            }
+        }
+        total
+    }
+}

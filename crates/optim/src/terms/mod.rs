@@ -1,0 +1,166 @@
+//! The objective's terms, one file each, every one with its value and analytic gradient side by
+//! side. Names follow the reference code (`object_cd3d`, `nocontact`, …) so values can be
+//! compared with it; `docs/objective.md` gives the formulas.
+
+mod contact;
+mod fit2d;
+mod fit3d;
+mod penetration;
+mod smooth;
+
+pub use contact::{ContactDrift, ContactGroup, NoContact, contact_groups};
+pub use fit2d::Fit2d;
+pub use fit3d::Fit3d;
+pub use penetration::Penetration;
+pub use smooth::{SmoothRotation, SmoothTranslation};
+
+use crate::problem::Problem;
+use crate::settings::{DistanceBackend, ObjectiveSettings};
+use crate::state::{PoseGradient, Poses};
+use glam::DVec3;
+
+/// Whether a fitting term compares whole objects or their parts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    /// The whole object's points.
+    Object,
+    /// Each part's points against that part's observations.
+    Part,
+}
+
+/// What a term sees when evaluated.
+#[derive(Debug, Clone, Copy)]
+pub struct Context<'a> {
+    /// The problem.
+    pub problem: &'a Problem,
+    /// Current poses, `[object][frame]`.
+    pub poses: &'a Poses,
+    /// Switches that choose between hoipage's and the reference's behaviour.
+    pub settings: &'a ObjectiveSettings,
+}
+
+/// One term of the objective.
+pub trait Term: Send + Sync {
+    /// The reference's name of the term.
+    fn name(&self) -> &'static str;
+
+    /// The unweighted value; adds `scale × ∂value/∂pose` to `grad`.
+    fn evaluate(&self, ctx: &Context, scale: f64, grad: &mut PoseGradient) -> f64;
+}
+
+/// The Geman–McClure function ρ²r²/(r² + ρ²) and its derivative.
+pub(crate) fn geman_mcclure(r: f64, rho: f64) -> (f64, f64) {
+    let (r2, p2) = (r * r, rho * rho);
+    let d = r2 + p2;
+    (p2 * r2 / d, 2.0 * p2 * p2 * r / (d * d))
+}
+
+/// Squared distance from canonical point `q` to an object's points (or a part's), and its
+/// gradient with respect to `q`; `None` when the set is empty.
+#[inline]
+pub(crate) fn squared_distance(
+    problem: &Problem,
+    settings: &ObjectiveSettings,
+    object: usize,
+    part: Option<usize>,
+    q: DVec3,
+) -> Option<(f64, DVec3)> {
+    let o = &problem.objects[object];
+    let (tree, grid) = match part {
+        None => (&o.index.all, o.index.all_grid.as_ref()),
+        Some(p) => (&o.index.part_trees[p], o.index.part_grids[p].as_ref()),
+    };
+    match (settings.distance, grid) {
+        (DistanceBackend::Grid, Some(g)) => Some(g.sample_with_gradient(q)),
+        _ => {
+            let (x, _, d) = tree.nearest_point(&q.to_array())?;
+            Some((d, (q - DVec3::from_array(x)) * 2.0))
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod testing;
+
+#[cfg(test)]
+mod tests {
+    use super::testing::{finite_difference_error, random_problem};
+    use crate::objective::Objective;
+    use crate::problem::IndexSettings;
+    use crate::settings::ObjectiveSettings;
+
+    fn check(settings: ObjectiveSettings, index: IndexSettings) {
+        let objective = Objective::standard(settings);
+        let mut failures = Vec::new();
+        let mut nonzero = std::collections::BTreeMap::new();
+        for seed in 0..4 {
+            for objects in [1, 2] {
+                let (problem, poses) = random_problem(seed, objects, 5, index);
+                for (term, _) in &objective.terms {
+                    let (value, err) =
+                        finite_difference_error(term.as_ref(), &problem, &poses, &settings, 1e-6);
+                    if value != 0.0 {
+                        *nonzero.entry(term.name()).or_insert(0) += 1;
+                    }
+                    if err > 1e-4 {
+                        failures.push(format!("{} seed {seed} objects {objects}: relative error {err:.2e} (value {value:.3e})", term.name()));
+                    }
+                }
+            }
+        }
+        assert!(failures.is_empty(), "{}", failures.join("\n"));
+        // Every term was exercised with a non-zero value somewhere.
+        for (term, _) in &objective.terms {
+            assert!(
+                nonzero.get(term.name()).copied().unwrap_or(0) > 0,
+                "{} was always zero",
+                term.name()
+            );
+        }
+    }
+
+    #[test]
+    fn every_term_matches_finite_differences_with_reference_settings() {
+        check(
+            ObjectiveSettings::reference(),
+            IndexSettings {
+                distance_grid_nodes: 0,
+                ..Default::default()
+            },
+        );
+    }
+
+    #[test]
+    fn every_term_matches_finite_differences_with_default_settings() {
+        check(ObjectiveSettings::default(), IndexSettings::default());
+    }
+
+    #[test]
+    fn the_total_matches_finite_differences() {
+        let (problem, poses) = random_problem(9, 2, 5, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let mut grad = crate::state::PoseGradient::zeros_like(&poses);
+        objective.evaluate(&problem, &poses, 300, 600, &mut grad);
+        let scale = grad.norm();
+        let h = 1e-6;
+        let mut g2 = grad.clone();
+        let mut worst = 0.0f64;
+        for o in 0..poses.len() {
+            for t in 0..poses[o].len() {
+                for k in 0..3 {
+                    let mut e = glam::DVec3::ZERO;
+                    e[k] = h;
+                    let mut p = poses.clone();
+                    let mut m = poses.clone();
+                    p[o][t] = p[o][t].retract(glam::DVec3::ZERO, e);
+                    m[o][t] = m[o][t].retract(glam::DVec3::ZERO, -e);
+                    let fd = (objective.evaluate(&problem, &p, 300, 600, &mut g2).total
+                        - objective.evaluate(&problem, &m, 300, 600, &mut g2).total)
+                        / (2.0 * h);
+                    worst = worst.max((fd - grad.translation[o][t][k]).abs() / scale);
+                }
+            }
+        }
+        assert!(worst < 1e-4, "{worst}");
+    }
+}

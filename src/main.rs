@@ -30,6 +30,12 @@ enum Command {
         after_help = "Example:\n  hoipage pag check --repair reply.txt -o pag.json"
     )]
     Pag(commands::pag::PagCommand),
+    /// Fit every object's pose in every frame to a bundle (docs/bundle.md), with restarts.
+    ///
+    /// Writes a result folder: result.json (settings, loss history, chosen restart, timings)
+    /// and poses.npy (objects × frames × 4 × 4). Ctrl-C stops and keeps the best so far.
+    #[command(after_help = "Example:\n  hoipage optimize my_bundle -o my_bundle/result --json")]
+    Optimize(commands::optimize::OptimizeArgs),
 }
 
 /// Exit codes shared by all subcommands.
@@ -46,6 +52,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Pag(cmd) => commands::pag::run(cmd),
+        Command::Optimize(args) => commands::optimize::run(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -1,3 +1,4 @@
 //! One module per subcommand; each turns flags into library calls and results into text.
 
+pub mod optimize;
 pub mod pag;

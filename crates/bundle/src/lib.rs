@@ -1,4 +1,15 @@
 //! The hoipage bundle (what upstream models write) and result (what hoipage writes), as
 //! specified in `docs/bundle.md`: file formats here, geometry in `geom`, the objective in `optim`.
 
+pub mod axes;
+pub mod load;
+pub mod manifest;
 pub mod npy;
+pub mod refscene;
+pub mod result;
+pub mod write;
+
+pub use load::{BundleError, LoadOptions, LoadedBundle, LoadedHuman, LoadedObject};
+pub use manifest::Manifest;
+pub use result::{ResultInfo, ResultManifest, read_result, write_result};
+pub use write::AtomicDir;

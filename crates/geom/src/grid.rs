@@ -66,6 +66,8 @@ pub struct DistanceGrid {
     inv_spacing: DVec3,
     /// `dims − 1` per axis: the largest grid coordinate.
     last: DVec3,
+    /// Smallest value on the box's faces.
+    min_border: f64,
     values: Vec<f32>,
     /// Behaviour outside the box.
     pub outside: Outside,
@@ -115,15 +117,18 @@ impl DistanceGrid {
             dims[1] as f64 - 1.0,
             dims[2] as f64 - 1.0,
         );
-        Ok(DistanceGrid {
+        let mut grid = DistanceGrid {
             min,
             max,
             dims,
             inv_spacing: n / (max - min),
             last: n,
+            min_border: 0.0,
             values,
             outside: Outside::Extend,
-        })
+        };
+        grid.min_border = grid.compute_min_border();
+        Ok(grid)
     }
 
     /// Fills a grid by evaluating `f` at every node, in parallel.
@@ -200,6 +205,26 @@ impl DistanceGrid {
     /// The values in the reference layout.
     pub fn values(&self) -> &[f32] {
         &self.values
+    }
+
+    /// The smallest value on the box's faces (what clamping can return outside).
+    pub fn min_border_value(&self) -> f64 {
+        self.min_border
+    }
+
+    fn compute_min_border(&self) -> f64 {
+        let [nx, ny, nz] = self.dims;
+        let mut m = f64::INFINITY;
+        for i in 0..nx {
+            for j in 0..ny {
+                for k in 0..nz {
+                    if i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1 {
+                        m = m.min(self.at(i, j, k));
+                    }
+                }
+            }
+        }
+        m
     }
 
     /// Bytes held by the values.

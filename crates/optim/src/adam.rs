@@ -48,6 +48,11 @@ impl Adam {
         }
     }
 
+    /// Changes the step size (for a schedule); the moments are kept.
+    pub fn set_learning_rate(&mut self, learning_rate: f64) {
+        self.settings.learning_rate = learning_rate;
+    }
+
     /// Number of steps taken.
     pub fn steps(&self) -> u32 {
         self.steps

@@ -11,6 +11,7 @@ pub mod problem;
 pub mod rotation6d;
 pub mod settings;
 pub mod so3;
+pub mod solver;
 pub mod state;
 pub mod terms;
 
@@ -22,4 +23,8 @@ pub use problem::{
 };
 pub use settings::ObjectiveSettings;
 pub use so3::{Pose, exp, hat, log};
+pub use solver::{
+    InitialRotations, LossHistory, RestartResult, SolverSettings, best_restart, initial_poses,
+    optimize, optimize_restarts,
+};
 pub use state::{PoseGradient, Poses};

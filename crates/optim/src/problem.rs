@@ -91,6 +91,10 @@ pub(crate) struct ObjectIndex {
     pub(crate) part_diagonal: Vec<f64>,
     /// Bounding-box centre of all canonical points (the reference's S).
     pub(crate) centre: DVec3,
+    /// Evenly spread subsets of the points (and of each part's) projected by the 2D terms when
+    /// a budget is set; the full sets otherwise.
+    pub(crate) projected_points: Vec<DVec3>,
+    pub(crate) projected_part_points: Vec<Vec<DVec3>>,
 }
 
 /// One person: fixed per-frame vertices and a body-part label per vertex.
@@ -228,6 +232,9 @@ pub struct IndexSettings {
     pub distance_grid_nodes: usize,
     /// Margin around the canonical points covered by those grids, metres.
     pub distance_grid_margin: f64,
+    /// At most this many canonical points (spread evenly) are projected by the 2D terms; 0
+    /// projects all of them (the reference).
+    pub max_projected_points: usize,
 }
 
 impl Default for IndexSettings {
@@ -235,8 +242,64 @@ impl Default for IndexSettings {
         IndexSettings {
             distance_grid_nodes: 96,
             distance_grid_margin: 0.15,
+            max_projected_points: 1500,
         }
     }
+}
+
+impl IndexSettings {
+    /// No approximations: exact queries, every point projected (what the reference does).
+    pub fn exact() -> IndexSettings {
+        IndexSettings {
+            distance_grid_nodes: 0,
+            distance_grid_margin: 0.15,
+            max_projected_points: 0,
+        }
+    }
+}
+
+/// At most `budget` of `points`, spread evenly: the point nearest the centre of each occupied
+/// cell of a voxel grid whose cell size is shrunk until about `budget` cells are occupied.
+pub fn even_subset(points: &[DVec3], budget: usize) -> Vec<DVec3> {
+    if budget == 0 || points.len() <= budget {
+        return points.to_vec();
+    }
+    let (lo, hi) = points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let extent = (hi - lo).max(DVec3::splat(1e-9));
+    // Surface points cover roughly the box's surface area: start from that cell size.
+    let mut cell = ((extent.x * extent.y + extent.y * extent.z + extent.z * extent.x) * 2.0
+        / budget as f64)
+        .sqrt();
+    let mut last: Vec<usize> = Vec::new();
+    for _ in 0..60 {
+        let mut best: std::collections::HashMap<[i64; 3], (f64, usize)> =
+            std::collections::HashMap::new();
+        for (i, p) in points.iter().enumerate() {
+            let u = (*p - lo) / cell;
+            let key = [u.x.floor() as i64, u.y.floor() as i64, u.z.floor() as i64];
+            let centre =
+                (DVec3::new(key[0] as f64, key[1] as f64, key[2] as f64) + 0.5) * cell + lo;
+            let d = (*p - centre).length_squared();
+            let e = best.entry(key).or_insert((f64::INFINITY, i));
+            if d < e.0 {
+                *e = (d, i);
+            }
+        }
+        let mut idx: Vec<usize> = best.values().map(|&(_, i)| i).collect();
+        idx.sort_unstable();
+        if idx.len() > budget {
+            break;
+        }
+        last = idx;
+        cell *= 0.9;
+    }
+    if last.is_empty() {
+        return points.to_vec();
+    }
+    last.into_iter().map(|i| points[i]).collect()
 }
 
 impl ObjectModel {
@@ -374,6 +437,16 @@ impl ObjectIndex {
             )
         };
         ObjectIndex {
+            projected_points: even_subset(points, settings.max_projected_points),
+            projected_part_points: part_points
+                .iter()
+                .map(|pp| {
+                    even_subset(
+                        pp,
+                        settings.max_projected_points * pp.len() / points.len().max(1),
+                    )
+                })
+                .collect(),
             all: KdTree::new(&arr),
             all_grid: grid_of(points),
             part_grids: part_points.iter().map(|pp| grid_of(pp)).collect(),
@@ -450,8 +523,18 @@ impl HumanTrack {
             part_labels,
             chunks: HumanChunks::default(),
         };
-        h.chunks = build_chunks(&h, 64);
+        h.chunks = build_chunks(&h, 16);
         Ok(h)
+    }
+
+    /// The vertex chunks used to cull penetration tests.
+    pub fn chunk_members(&self) -> &[Vec<u32>] {
+        &self.chunks.members
+    }
+
+    /// Per frame, each chunk's bounding sphere (centre, radius).
+    pub fn chunk_spheres(&self) -> &[Vec<(DVec3, f64)>] {
+        &self.chunks.spheres
     }
 
     /// Number of frames.

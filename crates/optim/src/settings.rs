@@ -51,12 +51,28 @@ pub enum RotationVelocity {
     RotationVector,
 }
 
+/// The robust kernel of the 3D fitting terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FitKernel {
+    /// Geman–McClure on each point's squared distance, ρ²d²/(d² + ρ²) with ρ in metres, then
+    /// the mean: quadratic near the optimum like a plain Chamfer distance, bounded for outliers.
+    PointwiseGemanMcClure {
+        /// Scale in metres.
+        rho: f64,
+    },
+    /// The reference: Geman–McClure (ρ = `robust_rho` m²) on each frame's *mean* squared
+    /// distance, which is quartic in distance near the optimum and so pulls very weakly.
+    ReferenceMeanGemanMcClure,
+}
+
 /// All switches of the objective.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObjectiveSettings {
     /// Distance computation.
     pub distance: DistanceBackend,
-    /// Geman–McClure scale of the 3D fitting terms (m²; the reference's 0.2).
+    /// Robust kernel of the 3D fitting terms.
+    pub fit_kernel: FitKernel,
+    /// Geman–McClure scale of the reference kernel (m²; the reference's 0.2).
     pub robust_rho: f64,
     /// Contact side choice.
     pub contact_side: ContactSide,
@@ -71,12 +87,16 @@ pub struct ObjectiveSettings {
     /// Ignore the PAG's motion flags (treat every object as translating and rotating): the
     /// paper's "w/o OMS" ablation.
     pub ignore_motion_flags: bool,
+    /// At most this many mask pixels per frame (and part) enter the 2D terms, taken evenly;
+    /// 0 uses all (the reference).
+    pub max_2d_pixels: usize,
 }
 
 impl Default for ObjectiveSettings {
     fn default() -> Self {
         ObjectiveSettings {
             distance: DistanceBackend::Grid,
+            fit_kernel: FitKernel::PointwiseGemanMcClure { rho: 0.05 },
             robust_rho: 0.2,
             contact_side: ContactSide::Named,
             projection: Projection::Direct,
@@ -84,6 +104,7 @@ impl Default for ObjectiveSettings {
             rotation_velocity: RotationVelocity::Geodesic,
             sdf_outside: Outside::Extend,
             ignore_motion_flags: false,
+            max_2d_pixels: 500,
         }
     }
 }
@@ -93,6 +114,7 @@ impl ObjectiveSettings {
     pub fn reference() -> ObjectiveSettings {
         ObjectiveSettings {
             distance: DistanceBackend::Exact,
+            fit_kernel: FitKernel::ReferenceMeanGemanMcClure,
             robust_rho: 0.2,
             contact_side: ContactSide::Closer,
             projection: Projection::ReferenceAlignment,
@@ -100,6 +122,7 @@ impl ObjectiveSettings {
             rotation_velocity: RotationVelocity::RotationVector,
             sdf_outside: Outside::Clamp,
             ignore_motion_flags: false,
+            max_2d_pixels: 0,
         }
     }
 }

@@ -93,6 +93,25 @@ impl PoseGradient {
     }
 }
 
+impl PoseGradient {
+    /// Adds the gradient of Σᵢ f(qᵢ) over canonical points `qᵢ = Rᵀ(yᵢ − t)` from the sums
+    /// `Σ gᵢ` and `Σ gᵢ × qᵢ` (with `gᵢ = ∂f/∂qᵢ`), scaled by `s`: the same as calling
+    /// [`PoseGradient::add_canonical_point`] for every point, with two matrix products in all.
+    #[inline]
+    pub fn add_canonical_sums(
+        &mut self,
+        object: usize,
+        frame: usize,
+        pose: &Pose,
+        sum_g: DVec3,
+        sum_g_cross_q: DVec3,
+        s: f64,
+    ) {
+        self.rotation[object][frame] += pose.rotation * sum_g_cross_q * s;
+        self.translation[object][frame] -= pose.rotation * sum_g * s;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,6 +131,11 @@ mod tests {
         g.add_world_point(0, 0, &pose, x, df(pose.apply(x)), 1.0);
         let mut h = PoseGradient::zeros_like(&vec![vec![pose]]);
         h.add_canonical_point(0, 0, &pose, y, df(pose.apply_inverse(y)), 1.0);
+        let mut sums = PoseGradient::zeros_like(&vec![vec![pose]]);
+        let q = pose.apply_inverse(y);
+        sums.add_canonical_sums(0, 0, &pose, df(q), df(q).cross(q), 1.0);
+        assert!((sums.rotation[0][0] - h.rotation[0][0]).length() < 1e-12);
+        assert!((sums.translation[0][0] - h.translation[0][0]).length() < 1e-12);
         let e = 1e-6;
         for k in 0..3 {
             let mut d = DVec3::ZERO;

@@ -54,13 +54,13 @@ pub struct ContactGroup {
     pub is_rel_static: bool,
 }
 
-/// Per-frame distance and the gradient records that produce it.
+/// Per-frame distance and what its gradient needs.
 struct FrameDistance {
     value: f64,
-    /// (object, world point, canonical gradient, weight) for the canonical helper and, for
-    /// object–object edges, the other pose's (object, canonical point, world gradient, weight).
-    canonical: Vec<(usize, DVec3, DVec3, f64)>,
-    world: Vec<(usize, DVec3, DVec3, f64)>,
+    /// (object, Σ g, Σ g × q) over the canonical query points of the searched object.
+    canonical: Option<(usize, DVec3, DVec3)>,
+    /// For object–object edges: the querying object's (object, canonical point, world gradient).
+    world: Option<(usize, DVec3, DVec3)>,
 }
 
 /// Resolves the PAG edges into contact groups, choosing body sides as the settings say.
@@ -158,8 +158,8 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
     let problem = ctx.problem;
     let mut out = FrameDistance {
         value: 0.0,
-        canonical: Vec::new(),
-        world: Vec::new(),
+        canonical: None,
+        world: None,
     };
     match &g.query {
         ContactQuery::Body {
@@ -173,31 +173,27 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
                 return out;
             }
             let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO);
+            let (mut sum_g, mut sum_gq) = (DVec3::ZERO, DVec3::ZERO);
             let n = vertices.len() as f64;
             for &v in vertices {
-                let y = verts[v as usize];
-                let (d, grad) = squared_distance(
-                    problem,
-                    ctx.settings,
-                    g.object,
-                    Some(g.part),
-                    pose.apply_inverse(y),
-                )
-                .expect("edge parts have points");
+                let q = pose.apply_inverse(verts[v as usize]);
+                let (d, grad) = squared_distance(problem, ctx.settings, g.object, Some(g.part), q)
+                    .expect("edge parts have points");
                 if *mean {
                     out.value += d / n;
-                    if want_grad {
-                        out.canonical.push((g.object, y, grad, 1.0 / n));
-                    }
+                    sum_g += grad / n;
+                    sum_gq += grad.cross(q) / n;
                 } else if d < best.0 {
-                    best = (d, y, grad);
+                    best = (d, q, grad);
                 }
             }
             if !*mean {
                 out.value = best.0;
-                if want_grad {
-                    out.canonical.push((g.object, best.1, best.2, 1.0));
-                }
+                sum_g = best.2;
+                sum_gq = best.2.cross(best.1);
+            }
+            if want_grad {
+                out.canonical = Some((g.object, sum_g, sum_gq));
             }
         }
         ContactQuery::Object {
@@ -214,18 +210,17 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
             let (qpose, tpose) = (&ctx.poses[qo][t], &ctx.poses[to][t]);
             let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
             for x in problem.objects[qo].part_points(qp) {
-                let y = qpose.apply(*x);
-                let (d, grad) =
-                    squared_distance(problem, ctx.settings, to, Some(tp), tpose.apply_inverse(y))
-                        .expect("edge parts have points");
+                let q = tpose.apply_inverse(qpose.apply(*x));
+                let (d, grad) = squared_distance(problem, ctx.settings, to, Some(tp), q)
+                    .expect("edge parts have points");
                 if d < best.0 {
-                    best = (d, *x, y, grad);
+                    best = (d, *x, q, grad);
                 }
             }
             out.value = best.0;
             if want_grad && best.0.is_finite() {
-                out.canonical.push((to, best.2, best.3, 1.0));
-                out.world.push((qo, best.1, tpose.rotation * best.3, 1.0));
+                out.canonical = Some((to, best.3, best.3.cross(best.2)));
+                out.world = Some((qo, best.1, tpose.rotation * best.3));
             }
         }
     }
@@ -233,11 +228,11 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
 }
 
 fn apply(ctx: &Context, t: usize, fd: &FrameDistance, s: f64, grad: &mut PoseGradient) {
-    for &(o, y, g, w) in &fd.canonical {
-        grad.add_canonical_point(o, t, &ctx.poses[o][t], y, g, s * w);
+    if let Some((o, sum_g, sum_gq)) = fd.canonical {
+        grad.add_canonical_sums(o, t, &ctx.poses[o][t], sum_g, sum_gq, s);
     }
-    for &(o, x, g, w) in &fd.world {
-        grad.add_world_point(o, t, &ctx.poses[o][t], x, g, s * w);
+    if let Some((o, x, g)) = fd.world {
+        grad.add_world_point(o, t, &ctx.poses[o][t], x, g, s);
     }
 }
 

@@ -55,8 +55,8 @@ impl Term for Fit2d {
                     }
                 };
                 let model: &[DVec3] = match part {
-                    None => &obj.points,
-                    Some(p) => obj.part_points(p),
+                    None => &obj.index.projected_points,
+                    Some(p) => &obj.index.projected_part_points[p],
                 };
                 projected.clear();
                 jacobians.clear();
@@ -82,7 +82,12 @@ impl Term for Fit2d {
                     None => &frame.pixels,
                     Some(p) => &frame.part_pixels[p],
                 };
-                for q in observed {
+                // A pixel budget takes every k-th pixel (an even subset of raster-ordered masks).
+                let stride = match ctx.settings.max_2d_pixels {
+                    0 => 1,
+                    m => observed.len().div_ceil(m).max(1),
+                };
+                for q in observed.iter().step_by(stride) {
                     n += 1;
                     if let Some((j, d)) = buckets.nearest(*q) {
                         sum += d;

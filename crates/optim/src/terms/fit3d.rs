@@ -8,7 +8,9 @@
 
 use super::{Context, Level, Term, geman_mcclure, squared_distance};
 use crate::problem::Problem;
+use crate::settings::FitKernel;
 use crate::state::PoseGradient;
+use glam::DVec3;
 
 /// The 3D fitting term at object or part level.
 #[derive(Debug, Clone, Copy)]
@@ -68,32 +70,47 @@ impl Term for Fit3d {
             return 0.0;
         }
         let mut total = 0.0;
-        let mut records = Vec::new();
         for (o, obj_groups) in groups.iter().enumerate() {
             let weight = 1.0 / (objects * obj_groups.len().max(1)) as f64;
             for &(t, part) in obj_groups {
                 let pose = &ctx.poses[o][t];
                 let frame = &problem.objects[o].frames[t];
-                records.clear();
-                let mut r = 0.0;
+                let (mut r, mut sum_g, mut sum_gq) = (0.0, DVec3::ZERO, DVec3::ZERO);
                 let observed = match part {
                     None => &frame.points,
                     Some(p) => &frame.part_points[p],
                 };
+                let pointwise = match ctx.settings.fit_kernel {
+                    FitKernel::PointwiseGemanMcClure { rho } => Some(rho * rho),
+                    FitKernel::ReferenceMeanGemanMcClure => None,
+                };
                 for y in observed {
-                    let (d, g) =
-                        squared_distance(problem, ctx.settings, o, part, pose.apply_inverse(*y))
-                            .expect("groups have points");
-                    r += d;
-                    records.push((*y, g));
+                    let q = pose.apply_inverse(*y);
+                    let (d, g) = squared_distance(problem, ctx.settings, o, part, q)
+                        .expect("groups have points");
+                    match pointwise {
+                        // ρ²s/(s + ρ²) per point: quadratic for inliers, bounded for outliers.
+                        Some(p2) => {
+                            let s = d.max(0.0);
+                            r += p2 * s / (s + p2);
+                            let slope = p2 * p2 / ((s + p2) * (s + p2));
+                            sum_g += g * slope;
+                            sum_gq += g.cross(q) * slope;
+                        }
+                        None => {
+                            r += d;
+                            sum_g += g;
+                            sum_gq += g.cross(q);
+                        }
+                    }
                 }
-                let n = records.len() as f64;
-                let (value, slope) = geman_mcclure(r / n, ctx.settings.robust_rho);
+                let n = observed.len() as f64;
+                let (value, slope) = match pointwise {
+                    Some(_) => (r / n, 1.0),
+                    None => geman_mcclure(r / n, ctx.settings.robust_rho),
+                };
                 total += weight * value;
-                let s = scale * weight * slope / n;
-                for (y, g) in &records {
-                    grad.add_canonical_point(o, t, pose, *y, *g, s);
-                }
+                grad.add_canonical_sums(o, t, pose, sum_g, sum_gq, scale * weight * slope / n);
             }
         }
         total

@@ -121,13 +121,7 @@ mod tests {
 
     #[test]
     fn every_term_matches_finite_differences_with_reference_settings() {
-        check(
-            ObjectiveSettings::reference(),
-            IndexSettings {
-                distance_grid_nodes: 0,
-                ..Default::default()
-            },
-        );
+        check(ObjectiveSettings::reference(), IndexSettings::exact());
     }
 
     #[test]

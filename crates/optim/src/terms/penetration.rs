@@ -49,12 +49,17 @@ impl Term for Penetration {
                     for (chunk, &(centre, radius)) in
                         h.chunks.members.iter().zip(&h.chunks.spheres[t])
                     {
-                        if obj
-                            .sdf
-                            .sample_with_gradient_in(pose.apply_inverse(centre), mode)
-                            .0
-                            > LIPSCHITZ * radius
-                        {
+                        let c = pose.apply_inverse(centre);
+                        // Wholly outside the box: every vertex samples the border (clamped) or
+                        // more (extended), which is never negative when the border is not.
+                        let gap = (obj.sdf.min() - c)
+                            .max(c - obj.sdf.max())
+                            .max(DVec3::ZERO)
+                            .length();
+                        if gap > radius && obj.sdf.min_border_value() >= 0.0 {
+                            continue;
+                        }
+                        if obj.sdf.sample_with_gradient_in(c, mode).0 > LIPSCHITZ * radius {
                             continue;
                         }
                         for &v in chunk {

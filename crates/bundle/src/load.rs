@@ -1,0 +1,1013 @@
+//! Loading a bundle: every file the manifest names, checked, converted into hoipage's internal
+//! frame (docs/bundle.md §10), and turned into an optimisation [`Problem`].
+
+use crate::axes::{Axes, parse_up};
+use crate::manifest::*;
+use crate::npy::{NpyArray, NpyError, check_shape, read_npy};
+use geom::mesh::TriMesh;
+use geom::{DistanceGrid, MeshSdf, PinholeCamera};
+use glam::{DMat3, DVec2, DVec3};
+use optim::{
+    ContactEdge, ContactOther, HumanTrack, IndexSettings, InitialRotations, ObjectFrame,
+    ObjectModel, Pose, Poses, Problem, Similarity,
+};
+use std::path::{Path, PathBuf};
+
+/// A problem with a bundle, naming the file, the key or array, and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{}: {message}", file.display(), key.as_ref().map(|k| format!(" ({k})")).unwrap_or_default())]
+pub struct BundleError {
+    /// The file.
+    pub file: PathBuf,
+    /// The manifest key or array name, when there is one.
+    pub key: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl BundleError {
+    fn new(file: &Path, key: impl Into<Option<String>>, message: impl Into<String>) -> BundleError {
+        BundleError {
+            file: file.to_path_buf(),
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl From<NpyError> for BundleError {
+    fn from(e: NpyError) -> Self {
+        BundleError {
+            file: e.path,
+            key: e.array,
+            message: e.message,
+        }
+    }
+}
+
+/// Choices made while loading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadOptions {
+    /// Surface points sampled per object when the bundle gives none.
+    pub points_per_object: usize,
+    /// Seed of that sampling.
+    pub seed: u64,
+    /// SDF grid nodes per axis when the bundle gives no grid.
+    pub sdf_nodes: usize,
+    /// Margin of that grid around the object's points, metres (the reference's 0.1).
+    pub sdf_margin: f64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            points_per_object: 5000,
+            seed: 0,
+            sdf_nodes: 64,
+            sdf_margin: 0.1,
+        }
+    }
+}
+
+/// An object as loaded, in metres, canonical frame.
+#[derive(Debug, Clone)]
+pub struct LoadedObject {
+    /// PAG name.
+    pub name: String,
+    /// The mesh (scaled to metres).
+    pub mesh: TriMesh,
+    /// Canonical up axis.
+    pub up: DVec3,
+    /// Part names, in PAG order.
+    pub parts: Vec<String>,
+    /// Canonical points.
+    pub points: Vec<DVec3>,
+    /// PAG part index of each point, `-1` unlabeled.
+    pub point_part: Vec<i32>,
+    /// Signed distance grid.
+    pub sdf: DistanceGrid,
+    /// How the SDF was obtained (file, or the mesh check's report).
+    pub sdf_source: String,
+    /// Observations per frame, internal world frame.
+    pub frames: Vec<ObjectFrame>,
+}
+
+/// A person as loaded, internal world frame.
+#[derive(Debug, Clone)]
+pub struct LoadedHuman {
+    /// PAG name.
+    pub name: String,
+    /// Vertices, frame-major (T × V).
+    pub vertices: Vec<DVec3>,
+    /// V.
+    pub vertex_count: usize,
+    /// Triangles, when given.
+    pub faces: Option<Vec<[u32; 3]>>,
+    /// Body-part code per vertex.
+    pub part_labels: Vec<u8>,
+}
+
+/// A loaded and checked bundle.
+#[derive(Debug, Clone)]
+pub struct LoadedBundle {
+    /// The bundle folder.
+    pub dir: PathBuf,
+    /// The manifest.
+    pub manifest: Manifest,
+    /// Declared axes.
+    pub axes: Axes,
+    /// The checked PAG.
+    pub pag: pag::Pag,
+    /// Objects, manifest order.
+    pub objects: Vec<LoadedObject>,
+    /// People, manifest order.
+    pub humans: Vec<LoadedHuman>,
+    /// Intrinsics per frame.
+    pub cameras: Vec<PinholeCamera>,
+    /// Alignment per frame.
+    pub alignment: Vec<Similarity>,
+    /// Ground-truth poses (internal frame), when given.
+    pub ground_truth: Option<Poses>,
+}
+
+fn read_array(dir: &Path, rel: &str) -> Result<(PathBuf, NpyArray), BundleError> {
+    let path = dir.join(rel);
+    let a = read_npy(&path)?;
+    Ok((path, a))
+}
+
+fn shaped(path: &Path, a: &NpyArray, want: &[Option<usize>]) -> Result<(), BundleError> {
+    check_shape(a, want).map_err(|m| BundleError::new(path, None, m))
+}
+
+fn finite(path: &Path, v: &[f64]) -> Result<(), BundleError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(BundleError::new(
+            path,
+            None,
+            format!("element {i} is {}; expected finite values", v[i]),
+        )),
+        None => Ok(()),
+    }
+}
+
+fn ints(path: &Path, a: &NpyArray) -> Result<Vec<i64>, BundleError> {
+    a.to_i64().ok_or_else(|| {
+        BundleError::new(
+            path,
+            None,
+            format!("has dtype {}, expected integers", a.dtype.name()),
+        )
+    })
+}
+
+fn rows3(v: &[f64]) -> Vec<DVec3> {
+    v.chunks_exact(3)
+        .map(|c| DVec3::new(c[0], c[1], c[2]))
+        .collect()
+}
+
+fn mat4(m: &[f64]) -> (DMat3, DVec3) {
+    // Row-major 4×4.
+    let r = DMat3::from_cols(
+        DVec3::new(m[0], m[4], m[8]),
+        DVec3::new(m[1], m[5], m[9]),
+        DVec3::new(m[2], m[6], m[10]),
+    );
+    (r, DVec3::new(m[3], m[7], m[11]))
+}
+
+impl LoadedBundle {
+    /// Loads `dir/scene.json` (or the manifest `dir` itself names) and everything it names.
+    pub fn load(path: &Path, options: &LoadOptions) -> Result<LoadedBundle, BundleError> {
+        let (dir, manifest_path) = if path.is_dir() {
+            (path.to_path_buf(), path.join("scene.json"))
+        } else {
+            (
+                path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+                path.to_path_buf(),
+            )
+        };
+        let text = std::fs::read_to_string(&manifest_path)
+            .map_err(|e| BundleError::new(&manifest_path, None, format!("cannot read: {e}")))?;
+        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
+            BundleError::new(&manifest_path, None, format!("invalid manifest: {e}"))
+        })?;
+        let m = &manifest;
+        let mp = manifest_path.as_path();
+        if m.hoipage_bundle != BUNDLE_VERSION {
+            return Err(BundleError::new(
+                mp,
+                Some("hoipage_bundle".into()),
+                format!(
+                    "version {} is not one this build reads (expected {BUNDLE_VERSION})",
+                    m.hoipage_bundle
+                ),
+            ));
+        }
+        if m.frame_count == 0 {
+            return Err(BundleError::new(
+                mp,
+                Some("frame_count".into()),
+                "is 0; expected at least 1 frame",
+            ));
+        }
+        if !(m.fps.is_finite() && m.fps > 0.0) {
+            return Err(BundleError::new(
+                mp,
+                Some("fps".into()),
+                format!("is {}; expected a positive number", m.fps),
+            ));
+        }
+        if m.image_size.contains(&0) {
+            return Err(BundleError::new(
+                mp,
+                Some("image_size".into()),
+                "expected [width, height] above 0",
+            ));
+        }
+        let axes =
+            Axes::from_spec(&m.axes).map_err(|e| BundleError::new(mp, Some("axes".into()), e))?;
+        let t = m.frame_count;
+
+        // PAG, and the one-to-one match of its objects and people with the entries.
+        let pag_path = dir.join(&m.pag);
+        let pag_text = std::fs::read_to_string(&pag_path)
+            .map_err(|e| BundleError::new(&pag_path, None, format!("cannot read: {e}")))?;
+        let pag = pag::from_json_str(&pag_text).map_err(|d| {
+            BundleError::new(
+                &pag_path,
+                None,
+                format!(
+                    "invalid PAG: {}",
+                    d.iter()
+                        .filter(|d| d.severity == pag::Severity::Error)
+                        .map(|d| d.to_string())
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                ),
+            )
+        })?;
+        let names = |v: Vec<&str>| v.join(", ");
+        let pag_objects: Vec<&str> = pag.objects.iter().map(|o| o.name.as_str()).collect();
+        let entry_objects: Vec<&str> = m.objects.iter().map(|o| o.name.as_str()).collect();
+        for (i, n) in entry_objects.iter().enumerate() {
+            if !pag_objects.contains(n) || entry_objects[..i].contains(n) {
+                return Err(BundleError::new(
+                    mp,
+                    Some(format!("objects[{i}].name")),
+                    format!(
+                        "{n:?} is not a PAG object or is listed twice; the PAG has: {}",
+                        names(pag_objects.clone())
+                    ),
+                ));
+            }
+        }
+        if let Some(missing) = pag_objects.iter().find(|n| !entry_objects.contains(n)) {
+            return Err(BundleError::new(
+                mp,
+                Some("objects".into()),
+                format!("the PAG object {missing:?} has no entry"),
+            ));
+        }
+        let pag_people: Vec<&str> = pag.people.iter().map(|p| p.name.as_str()).collect();
+        let entry_people: Vec<&str> = m.humans.iter().map(|h| h.name.as_str()).collect();
+        for (i, n) in entry_people.iter().enumerate() {
+            if !pag_people.contains(n) || entry_people[..i].contains(n) {
+                return Err(BundleError::new(
+                    mp,
+                    Some(format!("humans[{i}].name")),
+                    format!(
+                        "{n:?} is not a PAG person or is listed twice; the PAG has: {}",
+                        names(pag_people.clone())
+                    ),
+                ));
+            }
+        }
+        if let Some(missing) = pag_people.iter().find(|n| !entry_people.contains(n)) {
+            return Err(BundleError::new(
+                mp,
+                Some("humans".into()),
+                format!("the PAG person {missing:?} has no entry"),
+            ));
+        }
+
+        // Camera.
+        let cameras = load_cameras(&dir, mp, m, t)?;
+        // Alignment.
+        let alignment = match &m.alignment {
+            None => vec![Similarity::IDENTITY; t],
+            Some(rel) => {
+                let (p, a) = read_array(&dir, rel)?;
+                shaped(&p, &a, &[Some(t), Some(4), Some(4)])?;
+                let v = a.to_f64();
+                finite(&p, &v)?;
+                (0..t)
+                    .map(|f| {
+                        let (sr, tr) = mat4(&v[f * 16..f * 16 + 16]);
+                        let s = sr.determinant().cbrt();
+                        if s.is_nan() || s <= 0.0 {
+                            return Err(BundleError::new(&p, None, format!("frame {f}: the transform is not a similarity with positive scale")));
+                        }
+                        Ok(Similarity { scale: s, rotation: sr * (1.0 / s), translation: tr })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?
+            }
+        };
+
+        let objects = m
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, spec)| {
+                let pag_obj = pag
+                    .objects
+                    .iter()
+                    .find(|o| o.name == spec.name)
+                    .expect("matched above");
+                load_object(
+                    &dir,
+                    mp,
+                    i,
+                    spec,
+                    &pag_obj.parts,
+                    m,
+                    &axes,
+                    &alignment,
+                    options,
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let humans = m
+            .humans
+            .iter()
+            .enumerate()
+            .map(|(i, spec)| load_human(&dir, mp, i, spec, t, &axes))
+            .collect::<Result<Vec<_>, _>>()?;
+        let ground_truth = match &m.ground_truth {
+            None => None,
+            Some(g) => Some(read_poses(&dir, &g.poses, m.objects.len(), t, &axes)?),
+        };
+        Ok(LoadedBundle {
+            dir,
+            manifest,
+            axes,
+            pag,
+            objects,
+            humans,
+            cameras,
+            alignment,
+            ground_truth,
+        })
+    }
+
+    /// The optimisation problem.
+    pub fn problem(&self, index: IndexSettings) -> Result<Problem, BundleError> {
+        let mp = self.dir.join("scene.json");
+        let objects = self
+            .objects
+            .iter()
+            .map(|o| {
+                let flags = self
+                    .pag
+                    .objects
+                    .iter()
+                    .find(|p| p.name == o.name)
+                    .expect("matched at load");
+                ObjectModel::new(
+                    o.name.clone(),
+                    o.parts.clone(),
+                    o.points.clone(),
+                    o.point_part.clone(),
+                    o.sdf.clone(),
+                    flags.is_translational,
+                    flags.is_rotational,
+                    o.frames.clone(),
+                    index,
+                )
+                .map_err(|e| {
+                    BundleError::new(&mp, Some(format!("objects \"{}\"", o.name)), e.to_string())
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let humans = self
+            .humans
+            .iter()
+            .map(|h| {
+                HumanTrack::new(
+                    h.name.clone(),
+                    h.vertices.clone(),
+                    h.vertex_count,
+                    h.part_labels.clone(),
+                )
+                .map_err(|e| {
+                    BundleError::new(&mp, Some(format!("humans \"{}\"", h.name)), e.to_string())
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let object_index = |name: &str| {
+            self.objects
+                .iter()
+                .position(|o| o.name == name)
+                .expect("matched at load")
+        };
+        let human_index = |name: &str| {
+            self.humans
+                .iter()
+                .position(|h| h.name == name)
+                .expect("matched at load")
+        };
+        let edges = self
+            .pag
+            .edges
+            .iter()
+            .map(|e| ContactEdge {
+                object: object_index(&self.pag.objects[e.object_part.object].name),
+                part: e.object_part.part,
+                other: match e.other {
+                    pag::ContactTarget::Body(b) => ContactOther::Body {
+                        human: human_index(&self.pag.people[b.person].name),
+                        part: b.part,
+                    },
+                    pag::ContactTarget::ObjectPart(p) => ContactOther::ObjectPart {
+                        object: object_index(&self.pag.objects[p.object].name),
+                        part: p.part,
+                    },
+                },
+                is_continuous: e.is_continuous,
+                is_rel_static: e.is_rel_static,
+            })
+            .collect();
+        let problem = Problem {
+            frame_count: self.manifest.frame_count,
+            cameras: self.cameras.clone(),
+            alignment: self.alignment.clone(),
+            objects,
+            humans,
+            edges,
+        };
+        problem
+            .validate()
+            .map_err(|e| BundleError::new(&mp, None, e.to_string()))?;
+        Ok(problem)
+    }
+
+    /// The restarts' initial rotations: the bundle's `init`, or `default_yaws` for every object.
+    pub fn initial_rotations(&self, default_yaws: &[f64]) -> Result<InitialRotations, BundleError> {
+        let mp = self.dir.join("scene.json");
+        let ups: Vec<DVec3> = self.objects.iter().map(|o| o.up).collect();
+        let world_up = -DVec3::Y;
+        let per_object = |yaws: &[f64]| -> Vec<Vec<f64>> {
+            (0..yaws.len())
+                .map(|k| vec![yaws[k]; self.objects.len()])
+                .collect()
+        };
+        let yaws = match self.manifest.init.as_ref() {
+            None => per_object(default_yaws),
+            Some(InitSpec {
+                rotations: Some(rel),
+                ..
+            }) => {
+                let (p, a) = read_array(&self.dir, rel)?;
+                shaped(&p, &a, &[None, Some(self.objects.len()), Some(3), Some(3)])?;
+                let v = a.to_f64();
+                finite(&p, &v)?;
+                let k = a.shape[0];
+                let rotations = (0..k)
+                    .map(|c| {
+                        (0..self.objects.len())
+                            .map(|o| {
+                                let m = &v[(c * self.objects.len() + o) * 9..][..9];
+                                let r = DMat3::from_cols(
+                                    DVec3::new(m[0], m[3], m[6]),
+                                    DVec3::new(m[1], m[4], m[7]),
+                                    DVec3::new(m[2], m[5], m[8]),
+                                );
+                                self.axes.rotation_in(r)
+                            })
+                            .collect()
+                    })
+                    .collect();
+                return Ok(InitialRotations { rotations });
+            }
+            Some(InitSpec {
+                yaw_deg: Some(YawSpec::All(list)),
+                ..
+            }) => per_object(list),
+            Some(InitSpec {
+                yaw_deg: Some(YawSpec::PerObject(map)),
+                ..
+            }) => {
+                let lists: Vec<&Vec<f64>> = self
+                    .objects
+                    .iter()
+                    .map(|o| {
+                        map.get(&o.name).ok_or_else(|| {
+                            BundleError::new(
+                                &mp,
+                                Some("init.yaw_deg".into()),
+                                format!("no yaw list for object {:?}", o.name),
+                            )
+                        })
+                    })
+                    .collect::<Result<_, _>>()?;
+                let k = lists.first().map_or(0, |l| l.len());
+                if lists.iter().any(|l| l.len() != k) {
+                    return Err(BundleError::new(
+                        &mp,
+                        Some("init.yaw_deg".into()),
+                        "the per-object yaw lists have different lengths; restart k uses entry k of each",
+                    ));
+                }
+                (0..k)
+                    .map(|c| lists.iter().map(|l| l[c]).collect())
+                    .collect()
+            }
+            Some(_) => per_object(default_yaws),
+        };
+        if yaws.is_empty() {
+            return Err(BundleError::new(
+                &mp,
+                Some("init".into()),
+                "no initial rotation candidates",
+            ));
+        }
+        Ok(InitialRotations::from_yaws(&yaws, &ups, world_up))
+    }
+}
+
+fn load_cameras(
+    dir: &Path,
+    mp: &Path,
+    m: &Manifest,
+    t: usize,
+) -> Result<Vec<PinholeCamera>, BundleError> {
+    let [w, h] = m.image_size;
+    let normalized = match m.camera.units.as_str() {
+        "pixels" => false,
+        "normalized" => true,
+        other => {
+            return Err(BundleError::new(
+                mp,
+                Some("camera.units".into()),
+                format!("{other:?}; expected \"pixels\" or \"normalized\""),
+            ));
+        }
+    };
+    let make = |k: [[f64; 3]; 3], file: &Path, f: usize| {
+        let c = if normalized {
+            PinholeCamera::from_normalized(k, w, h)
+        } else {
+            PinholeCamera::from_matrix(k)
+        };
+        c.map_err(|e| BundleError::new(file, Some(format!("frame {f}")), e.to_string()))
+    };
+    match &m.camera.intrinsics {
+        Intrinsics::Inline(k) => (0..t).map(|f| make(*k, mp, f)).collect(),
+        Intrinsics::File(rel) => {
+            let (p, a) = read_array(dir, rel)?;
+            shaped(&p, &a, &[Some(t), Some(3), Some(3)])?;
+            let v = a.to_f64();
+            (0..t)
+                .map(|f| {
+                    make(
+                        [
+                            [v[f * 9], v[f * 9 + 1], v[f * 9 + 2]],
+                            [v[f * 9 + 3], v[f * 9 + 4], v[f * 9 + 5]],
+                            [v[f * 9 + 6], v[f * 9 + 7], v[f * 9 + 8]],
+                        ],
+                        &p,
+                        f,
+                    )
+                })
+                .collect()
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn load_object(
+    dir: &Path,
+    mp: &Path,
+    i: usize,
+    spec: &ObjectSpec,
+    pag_parts: &[String],
+    m: &Manifest,
+    axes: &Axes,
+    alignment: &[Similarity],
+    options: &LoadOptions,
+) -> Result<LoadedObject, BundleError> {
+    let key = |k: &str| Some(format!("objects[{i}].{k}"));
+    if !(spec.scale.is_finite() && spec.scale > 0.0) {
+        return Err(BundleError::new(
+            mp,
+            key("scale"),
+            format!("is {}; expected a positive number", spec.scale),
+        ));
+    }
+    let up = parse_up(&spec.up).ok_or_else(|| {
+        BundleError::new(
+            mp,
+            key("up"),
+            format!("{:?}; expected one of +x -x +y -y +z -z", spec.up),
+        )
+    })?;
+    let mesh_path = dir.join(&spec.mesh);
+    let mut mesh =
+        TriMesh::load(&mesh_path).map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
+    mesh.scale(spec.scale as f32);
+    let part_index = |name: &str| {
+        pag_parts
+            .iter()
+            .position(|p| p == name)
+            .map_or(-1, |p| p as i32)
+    };
+
+    // Face labels (PAG part indices), when the parts come from the mesh.
+    let face_labels: Option<Vec<i32>> = match &spec.parts {
+        None | Some(PartsSpec::PointLabels) => None,
+        Some(PartsSpec::Names) => {
+            let mut labelled = mesh.clone();
+            labelled.label_faces_from_groups(pag_parts);
+            labelled.face_labels()
+        }
+        Some(PartsSpec::FaceLabels { labels, parts }) => {
+            let (p, a) = read_array(dir, labels)?;
+            shaped(&p, &a, &[Some(mesh.triangles().len())])?;
+            let v = ints(&p, &a)?;
+            let map: Vec<i32> = parts.iter().map(|n| part_index(n)).collect();
+            Some(
+                v.iter()
+                    .map(|&l| {
+                        if l < 0 || l as usize >= map.len() {
+                            -1
+                        } else {
+                            map[l as usize]
+                        }
+                    })
+                    .collect(),
+            )
+        }
+    };
+    let (points, point_part) = match &spec.points {
+        Some(ps) => {
+            let (p, a) = read_array(dir, &ps.positions)?;
+            shaped(&p, &a, &[None, Some(3)])?;
+            let v = a.to_f64();
+            finite(&p, &v)?;
+            let pts: Vec<DVec3> = rows3(&v).into_iter().map(|x| x * spec.scale).collect();
+            if pts.is_empty() {
+                return Err(BundleError::new(&p, None, "holds no points"));
+            }
+            let labels = match &ps.labels {
+                None => vec![-1; pts.len()],
+                Some(rel) => {
+                    let (lp, la) = read_array(dir, rel)?;
+                    shaped(&lp, &la, &[Some(pts.len())])?;
+                    let map: Vec<i32> = ps.parts.iter().map(|n| part_index(n)).collect();
+                    ints(&lp, &la)?
+                        .iter()
+                        .map(|&l| {
+                            if l < 0 || l as usize >= map.len() {
+                                -1
+                            } else {
+                                map[l as usize]
+                            }
+                        })
+                        .collect()
+                }
+            };
+            (pts, labels)
+        }
+        None => {
+            if matches!(spec.parts, Some(PartsSpec::PointLabels)) {
+                return Err(BundleError::new(
+                    mp,
+                    key("parts"),
+                    "\"from\": \"point_labels\" needs a \"points\" entry with labels",
+                ));
+            }
+            let samples = geom::sample_surface_even(&mesh, options.points_per_object, options.seed);
+            let labels = samples
+                .iter()
+                .map(|s| face_labels.as_ref().map_or(-1, |f| f[s.triangle as usize]))
+                .collect();
+            (
+                samples.iter().map(|s| s.position.as_dvec3()).collect(),
+                labels,
+            )
+        }
+    };
+    let (sdf, sdf_source) = match &spec.sdf {
+        Some(s) => {
+            let (p, a) = read_array(dir, &s.path)?;
+            if a.shape.len() != 3 {
+                return Err(BundleError::new(
+                    &p,
+                    None,
+                    format!("has shape {:?}, expected (D, D, D)", a.shape),
+                ));
+            }
+            let grid = DistanceGrid::from_values(
+                DVec3::from_array(s.min),
+                DVec3::from_array(s.max),
+                [a.shape[0], a.shape[1], a.shape[2]],
+                a.to_f32(),
+            )
+            .map_err(|e| BundleError::new(&p, None, e.to_string()))?;
+            (grid, format!("from {}", s.path))
+        }
+        None => {
+            let sdf = MeshSdf::new(&mesh);
+            let (lo, hi) = points.iter().fold(
+                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), &p| (lo.min(p), hi.max(p)),
+            );
+            let (lo, hi) = (
+                lo - DVec3::splat(options.sdf_margin),
+                hi + DVec3::splat(options.sdf_margin),
+            );
+            let n = options.sdf_nodes.max(2);
+            let (grid, report) = DistanceGrid::signed_from_mesh(&sdf, lo, hi, [n, n, n])
+                .map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
+            (
+                grid,
+                format!("built {n}³ in {:.2} s; {}", report.seconds, sdf.report()),
+            )
+        }
+    };
+    // Observations (lifted form).
+    let t = m.frame_count;
+    let frames = match m.observations.objects.get(&spec.name) {
+        None => {
+            if m.observations.point_maps.is_some() || m.observations.depth.is_some() {
+                return Err(BundleError::new(
+                    mp,
+                    Some("observations".into()),
+                    format!(
+                        "object {:?} has only raw observations; run `hoipage lift` first",
+                        spec.name
+                    ),
+                ));
+            }
+            vec![
+                ObjectFrame {
+                    part_points: vec![Vec::new(); pag_parts.len()],
+                    part_pixels: vec![Vec::new(); pag_parts.len()],
+                    ..Default::default()
+                };
+                t
+            ]
+        }
+        Some(lifted) => load_lifted(dir, lifted, pag_parts, t, axes, alignment)?,
+    };
+    Ok(LoadedObject {
+        name: spec.name.clone(),
+        mesh,
+        up,
+        parts: pag_parts.to_vec(),
+        points,
+        point_part,
+        sdf,
+        sdf_source,
+        frames,
+    })
+}
+
+fn load_lifted(
+    dir: &Path,
+    spec: &LiftedObjectSpec,
+    pag_parts: &[String],
+    t: usize,
+    axes: &Axes,
+    alignment: &[Similarity],
+) -> Result<Vec<ObjectFrame>, BundleError> {
+    let path = dir.join(&spec.path);
+    let z = crate::npy::Npz::read(&path)?;
+    let err = |array: &str, m: String| BundleError::new(&path, Some(array.to_string()), m);
+    let (_, pts) = z.f64("points", &[None, Some(3)])?;
+    let n = pts.len() / 3;
+    let (_, po) = z.i64("points_offsets", &[Some(t + 1)])?;
+    let (_, pix) = z.f64("pixels", &[None, Some(2)])?;
+    let mpx = pix.len() / 2;
+    let (_, xo) = z.i64("pixels_offsets", &[Some(t + 1)])?;
+    for (name, off, total) in [("points_offsets", &po, n), ("pixels_offsets", &xo, mpx)] {
+        if off[0] != 0 || off[t] as usize != total || off.windows(2).any(|w| w[1] < w[0]) {
+            return Err(err(
+                name,
+                format!("must start at 0, never decrease and end at the row count {total}"),
+            ));
+        }
+    }
+    let map: Vec<i32> = spec
+        .parts
+        .iter()
+        .map(|p| {
+            pag_parts
+                .iter()
+                .position(|q| q == p)
+                .map_or(-2, |i| i as i32)
+        })
+        .collect();
+    if let Some(bad) = spec.parts.iter().zip(&map).find(|(_, m)| **m == -2) {
+        return Err(BundleError::new(
+            &path,
+            Some("parts".into()),
+            format!(
+                "part {:?} is not a part of this object in the PAG ({})",
+                bad.0,
+                pag_parts.join(", ")
+            ),
+        ));
+    }
+    let labels = |name: &str, rows: usize| -> Result<Vec<i32>, BundleError> {
+        if !z.arrays.contains_key(name) {
+            return Ok(vec![-1; rows]);
+        }
+        let (_, l) = z.i64(name, &[Some(rows)])?;
+        l.iter()
+            .map(|&v| {
+                if v == -1 {
+                    Ok(-1)
+                } else if v >= 0 && (v as usize) < map.len() {
+                    Ok(map[v as usize])
+                } else {
+                    Err(err(
+                        name,
+                        format!(
+                            "label {v} is neither -1 nor an index into parts ({} names)",
+                            map.len()
+                        ),
+                    ))
+                }
+            })
+            .collect()
+    };
+    let flags = |name: &str, rows: usize| -> Result<Vec<bool>, BundleError> {
+        if !z.arrays.contains_key(name) {
+            return Ok(vec![true; rows]);
+        }
+        Ok(z.i64(name, &[Some(rows)])?
+            .1
+            .iter()
+            .map(|&v| v != 0)
+            .collect())
+    };
+    let (pp, xp) = (labels("points_part", n)?, labels("pixels_part", mpx)?);
+    let (pin, xin) = (
+        flags("points_in_object", n)?,
+        flags("pixels_in_object", mpx)?,
+    );
+    if let Some(i) = pts.iter().position(|v| !v.is_finite()) {
+        return Err(err(
+            "points",
+            format!("row {} holds a non-finite value", i / 3),
+        ));
+    }
+    if let Some(i) = pix.iter().position(|v| !v.is_finite()) {
+        return Err(err(
+            "pixels",
+            format!("row {} holds a non-finite value", i / 2),
+        ));
+    }
+    Ok((0..t)
+        .map(|f| {
+            let mut frame = ObjectFrame {
+                part_points: vec![Vec::new(); pag_parts.len()],
+                part_pixels: vec![Vec::new(); pag_parts.len()],
+                ..Default::default()
+            };
+            for r in po[f] as usize..po[f + 1] as usize {
+                let y = axes.point_in(alignment[f].apply(DVec3::new(
+                    pts[r * 3],
+                    pts[r * 3 + 1],
+                    pts[r * 3 + 2],
+                )));
+                if pin[r] {
+                    frame.points.push(y);
+                }
+                if pp[r] >= 0 {
+                    frame.part_points[pp[r] as usize].push(y);
+                }
+            }
+            for r in xo[f] as usize..xo[f + 1] as usize {
+                let q = DVec2::new(pix[r * 2], pix[r * 2 + 1]);
+                if xin[r] {
+                    frame.pixels.push(q);
+                }
+                if xp[r] >= 0 {
+                    frame.part_pixels[xp[r] as usize].push(q);
+                }
+            }
+            frame
+        })
+        .collect())
+}
+
+fn load_human(
+    dir: &Path,
+    mp: &Path,
+    i: usize,
+    spec: &HumanSpec,
+    t: usize,
+    axes: &Axes,
+) -> Result<LoadedHuman, BundleError> {
+    let key = |k: &str| Some(format!("humans[{i}].{k}"));
+    if spec.body_model.is_some() || spec.motion.is_some() {
+        return Err(BundleError::new(
+            mp,
+            key("body_model"),
+            "body models and motion parameters are not read by this build; give per-frame \"vertices\" and \"part_labels\"",
+        ));
+    }
+    let rel = spec.vertices.as_ref().ok_or_else(|| {
+        BundleError::new(
+            mp,
+            key("vertices"),
+            "missing; expected a (T, V, 3) array of per-frame vertices",
+        )
+    })?;
+    let (p, a) = read_array(dir, rel)?;
+    shaped(&p, &a, &[Some(t), None, Some(3)])?;
+    let v = a.to_f64();
+    finite(&p, &v)?;
+    let vertex_count = a.shape[1];
+    if vertex_count == 0 {
+        return Err(BundleError::new(&p, None, "holds no vertices"));
+    }
+    let vertices = rows3(&v).into_iter().map(|x| axes.point_in(x)).collect();
+    let lrel = spec.part_labels.as_ref().ok_or_else(|| {
+        BundleError::new(
+            mp,
+            key("part_labels"),
+            "missing; expected a (V,) array of body-part codes",
+        )
+    })?;
+    let (lp, la) = read_array(dir, lrel)?;
+    shaped(&lp, &la, &[Some(vertex_count)])?;
+    let part_labels = ints(&lp, &la)?
+        .iter()
+        .map(|&c| match c {
+            0..=12 | 255 => Ok(c as u8),
+            _ => Err(BundleError::new(
+                &lp,
+                None,
+                format!("body-part code {c} is not 0–12 or 255"),
+            )),
+        })
+        .collect::<Result<Vec<u8>, _>>()?;
+    let faces = match &spec.faces {
+        None => None,
+        Some(rel) => {
+            let (fp, fa) = read_array(dir, rel)?;
+            shaped(&fp, &fa, &[None, Some(3)])?;
+            let f = ints(&fp, &fa)?;
+            if let Some(bad) = f.iter().find(|&&x| x < 0 || x as usize >= vertex_count) {
+                return Err(BundleError::new(
+                    &fp,
+                    None,
+                    format!("index {bad} is not a vertex (there are {vertex_count})"),
+                ));
+            }
+            Some(
+                f.chunks_exact(3)
+                    .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
+                    .collect(),
+            )
+        }
+    };
+    Ok(LoadedHuman {
+        name: spec.name.clone(),
+        vertices,
+        vertex_count,
+        faces,
+        part_labels,
+    })
+}
+
+/// Reads (O,T,4,4) world-from-object poses in declared axes into the internal frame.
+pub fn read_poses(
+    dir: &Path,
+    rel: &str,
+    objects: usize,
+    t: usize,
+    axes: &Axes,
+) -> Result<Poses, BundleError> {
+    let (p, a) = read_array(dir, rel)?;
+    shaped(&p, &a, &[Some(objects), Some(t), Some(4), Some(4)])?;
+    let v = a.to_f64();
+    finite(&p, &v)?;
+    Ok((0..objects)
+        .map(|o| {
+            (0..t)
+                .map(|f| {
+                    let (r, tr) = mat4(&v[(o * t + f) * 16..][..16]);
+                    Pose {
+                        rotation: axes.rotation_in(r),
+                        translation: axes.point_in(tr),
+                    }
+                })
+                .collect()
+        })
+        .collect())
+}

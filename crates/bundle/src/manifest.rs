@@ -1,0 +1,268 @@
+//! `scene.json`, the bundle's manifest, as serde types (docs/bundle.md §2–§8).
+
+use crate::axes::AxesSpec;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The version of the bundle format this build reads and writes.
+pub const BUNDLE_VERSION: u32 = 1;
+/// The version of the result format this build writes.
+pub const RESULT_VERSION: u32 = 1;
+
+/// The manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Format version.
+    pub hoipage_bundle: u32,
+    /// A label for people.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Number of frames.
+    pub frame_count: usize,
+    /// Frames per second.
+    pub fps: f64,
+    /// Video width and height in pixels.
+    pub image_size: [u32; 2],
+    /// World axes.
+    #[serde(default)]
+    pub axes: AxesSpec,
+    /// The PAG file.
+    pub pag: String,
+    /// Camera intrinsics.
+    pub camera: CameraSpec,
+    /// Objects.
+    pub objects: Vec<ObjectSpec>,
+    /// People.
+    pub humans: Vec<HumanSpec>,
+    /// Observations.
+    pub observations: ObservationsSpec,
+    /// Per-frame point-map alignment (T,4,4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alignment: Option<String>,
+    /// Initial rotations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<InitSpec>,
+    /// Ground-truth poses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_truth: Option<GroundTruthSpec>,
+}
+
+/// Camera intrinsics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSpec {
+    /// A (T,3,3) array file, or one inline matrix.
+    pub intrinsics: Intrinsics,
+    /// `"pixels"` (default) or `"normalized"`.
+    #[serde(default = "pixels", skip_serializing_if = "is_pixels")]
+    pub units: String,
+}
+
+fn pixels() -> String {
+    "pixels".into()
+}
+
+fn is_pixels(s: &String) -> bool {
+    s == "pixels"
+}
+
+/// Intrinsics as a file or inline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Intrinsics {
+    /// One matrix for every frame.
+    Inline([[f64; 3]; 3]),
+    /// A (T,3,3) array file.
+    File(String),
+}
+
+/// One object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// PAG object name.
+    pub name: String,
+    /// Mesh file.
+    pub mesh: String,
+    /// File units to metres.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub scale: f64,
+    /// Canonical up axis.
+    #[serde(default = "plus_y", skip_serializing_if = "is_plus_y")]
+    pub up: String,
+    /// Where part labels come from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parts: Option<PartsSpec>,
+    /// Pre-sampled points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<PointsSpec>,
+    /// Precomputed SDF grid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sdf: Option<SdfSpec>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+
+fn plus_y() -> String {
+    "+y".into()
+}
+
+fn is_plus_y(s: &String) -> bool {
+    s == "+y"
+}
+
+/// Part labels of an object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "from", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PartsSpec {
+    /// From OBJ group or glTF node names.
+    Names,
+    /// From a per-face label array.
+    FaceLabels {
+        /// (F,) int array file.
+        labels: String,
+        /// Names of the labels.
+        parts: Vec<String>,
+    },
+    /// From the labels of `points`.
+    PointLabels,
+}
+
+/// Pre-sampled surface points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointsSpec {
+    /// (N,3) float file in mesh coordinates (before `scale`).
+    pub positions: String,
+    /// (N,) int file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labels: Option<String>,
+    /// Names of the labels.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parts: Vec<String>,
+}
+
+/// A precomputed SDF grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SdfSpec {
+    /// (D,D,D) float file, metres, negative inside.
+    pub path: String,
+    /// Lower corner, metres.
+    pub min: [f64; 3],
+    /// Upper corner, metres.
+    pub max: [f64; 3],
+}
+
+/// One person.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumanSpec {
+    /// PAG person name.
+    pub name: String,
+    /// (T,V,3) float file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertices: Option<String>,
+    /// (F,3) int file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faces: Option<String>,
+    /// (V,) int file of body-part codes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub part_labels: Option<String>,
+    /// A body model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_model: Option<BodyModelSpec>,
+    /// Motion parameters for the body model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<String>,
+}
+
+/// A body model file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyModelSpec {
+    /// The `.npz`.
+    pub path: String,
+    /// `"smplx"` or `"hoipage-body"`.
+    pub kind: String,
+}
+
+/// Observations: raw, lifted, or both.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationsSpec {
+    /// Lifted per-object sets.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub objects: BTreeMap<String, LiftedObjectSpec>,
+    /// Lifted per-person sets.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub humans: BTreeMap<String, LiftedHumanSpec>,
+    /// Raw point maps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point_maps: Option<serde_json::Value>,
+    /// Raw depth maps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth: Option<serde_json::Value>,
+    /// Raw masks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub masks: Option<serde_json::Value>,
+    /// Raw label masks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label_masks: Option<serde_json::Value>,
+}
+
+/// Lifted observations of an object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiftedObjectSpec {
+    /// The `.npz`.
+    pub path: String,
+    /// Names of the part labels.
+    #[serde(default)]
+    pub parts: Vec<String>,
+}
+
+/// Lifted observations of a person.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiftedHumanSpec {
+    /// The `.npz`.
+    pub path: String,
+}
+
+/// Initial rotations.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitSpec {
+    /// Yaw candidates, for all objects or per object.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw_deg: Option<YawSpec>,
+    /// (K,O,3,3) float file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotations: Option<String>,
+}
+
+/// Yaw candidates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum YawSpec {
+    /// One list for every object.
+    All(Vec<f64>),
+    /// A list per object name.
+    PerObject(BTreeMap<String, Vec<f64>>),
+}
+
+/// Ground truth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundTruthSpec {
+    /// (O,T,4,4) float file.
+    pub poses: String,
+}

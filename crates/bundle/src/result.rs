@@ -1,0 +1,246 @@
+//! The result folder hoipage writes (docs/bundle.md §8): `result.json`, `poses.npy` and one
+//! pose file per restart, all in the bundle's declared axes.
+
+use crate::load::{BundleError, LoadedBundle};
+use crate::manifest::RESULT_VERSION;
+use crate::write::AtomicDir;
+use optim::{Poses, RestartResult};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// `result.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResultManifest {
+    /// Format version.
+    pub hoipage_result: u32,
+    /// The hoipage version that wrote it.
+    pub hoipage_version: String,
+    /// The bundle manifest, relative to this file.
+    pub bundle: String,
+    /// Frames.
+    pub frame_count: usize,
+    /// Frame rate.
+    pub fps: f64,
+    /// The bundle's axes, as declared.
+    pub axes: serde_json::Value,
+    /// Object names, the order of `poses.npy`'s first axis.
+    pub objects: Vec<String>,
+    /// The chosen poses.
+    pub poses: String,
+    /// Index of the chosen restart.
+    pub chosen_restart: usize,
+    /// Every restart.
+    pub restarts: Vec<RestartEntry>,
+    /// Loss per step of every restart.
+    pub loss_history: LossHistoryEntry,
+    /// Every setting used.
+    pub settings: serde_json::Value,
+    /// Wall-clock seconds.
+    pub timings: BTreeMap<String, f64>,
+    /// True when stopped early.
+    pub interrupted: bool,
+}
+
+/// One restart in `result.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RestartEntry {
+    /// Index.
+    pub index: usize,
+    /// Initial yaw per object, degrees (when the restart started from yaws).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub yaw_deg: BTreeMap<String, f64>,
+    /// Pose file of this restart.
+    pub poses: String,
+    /// Weighted total after the last step, with the last step's weights.
+    pub final_loss: f64,
+    /// Unweighted terms after the last step.
+    pub final_terms: BTreeMap<String, f64>,
+    /// Steps taken.
+    pub steps: usize,
+}
+
+/// `loss_history`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LossHistoryEntry {
+    /// Recorded every this many steps.
+    pub every: usize,
+    /// Per restart.
+    pub restarts: Vec<RestartHistory>,
+}
+
+/// One restart's history.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RestartHistory {
+    /// Weighted totals.
+    pub total: Vec<f64>,
+    /// Unweighted terms.
+    pub terms: BTreeMap<String, Vec<f64>>,
+}
+
+/// Everything `write_result` needs besides the bundle and restarts.
+#[derive(Debug, Clone)]
+pub struct ResultInfo {
+    /// The chosen restart.
+    pub chosen: usize,
+    /// Initial yaws per restart and object, when known.
+    pub yaws: Option<Vec<Vec<f64>>>,
+    /// Settings to record.
+    pub settings: serde_json::Value,
+    /// Timings to record.
+    pub timings: BTreeMap<String, f64>,
+    /// Whether the run was interrupted.
+    pub interrupted: bool,
+}
+
+fn pose_array(bundle: &LoadedBundle, poses: &Poses) -> (Vec<usize>, Vec<f64>) {
+    let t = bundle.manifest.frame_count;
+    let mut out = Vec::with_capacity(poses.len() * t * 16);
+    for object in poses {
+        for p in object {
+            let r = bundle.axes.rotation_out(p.rotation);
+            let tr = bundle.axes.point_out(p.translation);
+            out.extend_from_slice(&[
+                r.x_axis.x, r.y_axis.x, r.z_axis.x, tr.x, r.x_axis.y, r.y_axis.y, r.z_axis.y, tr.y,
+                r.x_axis.z, r.y_axis.z, r.z_axis.z, tr.z, 0.0, 0.0, 0.0, 1.0,
+            ]);
+        }
+    }
+    (vec![poses.len(), t, 4, 4], out)
+}
+
+/// Writes a result folder atomically.
+pub fn write_result(
+    out: &Path,
+    bundle: &LoadedBundle,
+    restarts: &[RestartResult],
+    info: &ResultInfo,
+) -> Result<PathBuf, BundleError> {
+    let dir = AtomicDir::new(out)?;
+    let chosen = &restarts[restarts
+        .iter()
+        .position(|r| r.index == info.chosen)
+        .unwrap_or(0)];
+    let (shape, data) = pose_array(bundle, &chosen.poses);
+    dir.write_npy("poses.npy", &shape, &data)?;
+    let names: Vec<String> = bundle.objects.iter().map(|o| o.name.clone()).collect();
+    let mut entries = Vec::new();
+    let mut histories = Vec::new();
+    for r in restarts {
+        let rel = format!("restarts/poses_{}.npy", r.index);
+        let (shape, data) = pose_array(bundle, &r.poses);
+        dir.write_npy(&rel, &shape, &data)?;
+        let yaw_deg = info
+            .yaws
+            .as_ref()
+            .and_then(|y| y.get(r.index))
+            .map(|y| names.iter().cloned().zip(y.iter().copied()).collect())
+            .unwrap_or_default();
+        entries.push(RestartEntry {
+            index: r.index,
+            yaw_deg,
+            poses: rel,
+            final_loss: r.final_evaluation.total,
+            final_terms: r
+                .final_evaluation
+                .terms
+                .iter()
+                .map(|(n, v, _)| (n.to_string(), *v))
+                .collect(),
+            steps: r.steps_done,
+        });
+        histories.push(RestartHistory {
+            total: r.history.total.clone(),
+            terms: r
+                .history
+                .terms
+                .iter()
+                .map(|(n, v)| (n.to_string(), v.clone()))
+                .collect(),
+        });
+    }
+    let abs_out = std::path::absolute(out).unwrap_or_else(|_| out.to_path_buf());
+    let abs_bundle = std::path::absolute(bundle.dir.join("scene.json"))
+        .unwrap_or_else(|_| bundle.dir.join("scene.json"));
+    let manifest = ResultManifest {
+        hoipage_result: RESULT_VERSION,
+        hoipage_version: env!("CARGO_PKG_VERSION").to_string(),
+        bundle: relative(&abs_bundle, &abs_out),
+        frame_count: bundle.manifest.frame_count,
+        fps: bundle.manifest.fps,
+        axes: serde_json::to_value(&bundle.manifest.axes).expect("serialisable"),
+        objects: names,
+        poses: "poses.npy".into(),
+        chosen_restart: info.chosen,
+        restarts: entries,
+        loss_history: LossHistoryEntry {
+            every: 1,
+            restarts: histories,
+        },
+        settings: info.settings.clone(),
+        timings: info.timings.clone(),
+        interrupted: info.interrupted,
+    };
+    dir.write_json("result.json", &manifest)?;
+    dir.commit()
+}
+
+/// A path to `target` written relative to the folder `from`, with `/`.
+fn relative(target: &Path, from: &Path) -> String {
+    let t: Vec<_> = target.components().collect();
+    let f: Vec<_> = from.components().collect();
+    let common = t.iter().zip(&f).take_while(|(a, b)| a == b).count();
+    let mut parts: Vec<String> = std::iter::repeat_n("..".to_string(), f.len() - common).collect();
+    parts.extend(
+        t[common..]
+            .iter()
+            .map(|c| c.as_os_str().to_string_lossy().to_string()),
+    );
+    parts.join("/")
+}
+
+/// Reads `result.json` and its chosen poses (internal frame, through the bundle's axes).
+pub fn read_result(dir: &Path) -> Result<(ResultManifest, PathBuf), BundleError> {
+    let path = if dir.is_dir() {
+        dir.join("result.json")
+    } else {
+        dir.to_path_buf()
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| BundleError {
+        file: path.clone(),
+        key: None,
+        message: format!("cannot read: {e}"),
+    })?;
+    let m: ResultManifest = serde_json::from_str(&text).map_err(|e| BundleError {
+        file: path.clone(),
+        key: None,
+        message: format!("invalid result: {e}"),
+    })?;
+    if m.hoipage_result != RESULT_VERSION {
+        return Err(BundleError {
+            file: path,
+            key: Some("hoipage_result".into()),
+            message: format!("version {} is not one this build reads", m.hoipage_result),
+        });
+    }
+    let bundle = path.parent().unwrap_or(Path::new(".")).join(&m.bundle);
+    Ok((m, bundle))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::relative;
+    use std::path::Path;
+
+    #[test]
+    fn relative_paths() {
+        assert_eq!(
+            relative(Path::new("/a/b/scene.json"), Path::new("/a/b/result")),
+            "../scene.json"
+        );
+        assert_eq!(
+            relative(Path::new("/a/b/scene.json"), Path::new("/a/c/d")),
+            "../../b/scene.json"
+        );
+    }
+}

@@ -1,0 +1,505 @@
+//! Adam over per-frame SE(3) poses with restarts: each restart starts from its own initial
+//! rotations, all run in parallel, and the best final loss wins (the released reference code
+//! never picks one).
+//!
+//! A step evaluates the objective, flattens the gradient (δ then t for every object and frame),
+//! takes an Adam step in that tangent space and retracts: `R ← exp(δ)·R`, `t ← t + Δt`.
+
+use crate::adam::{Adam, AdamSettings};
+use crate::objective::{Evaluation, Objective};
+use crate::problem::Problem;
+use crate::so3::{Pose, exp};
+use crate::state::{PoseGradient, Poses};
+use glam::{DMat3, DVec3};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// How long and how fast to optimise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// Adam steps per restart (the reference: 600).
+    pub steps: usize,
+    /// Adam's constants (the reference: learning rate 1e-2, PyTorch defaults otherwise).
+    pub adam: AdamSettings,
+    /// How the learning rate changes over the steps.
+    pub schedule: LearningRateSchedule,
+    /// Give an object that the PAG says does not rotate (translate) a single rotation
+    /// (translation) for all frames, instead of per-frame values held together only by the
+    /// smoothness penalty (the reference); see docs/objective.md.
+    pub tie_static_motion: bool,
+}
+
+/// The learning rate over the steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LearningRateSchedule {
+    /// Constant (the reference).
+    Constant,
+    /// Constant until `start` (a fraction of the steps), then a cosine down to `final_factor`
+    /// times the rate at the last step. With a constant rate Adam's steps stay about the rate in
+    /// size, so the poses jitter by about a centimetre and half a degree around the optimum.
+    CosineTail {
+        /// Fraction of the steps after which the decay starts.
+        start: f64,
+        /// Rate at the last step, relative to the initial rate.
+        final_factor: f64,
+    },
+}
+
+impl LearningRateSchedule {
+    /// The factor on the learning rate at `step` of `steps`.
+    pub fn factor(self, step: usize, steps: usize) -> f64 {
+        match self {
+            LearningRateSchedule::Constant => 1.0,
+            LearningRateSchedule::CosineTail {
+                start,
+                final_factor,
+            } => {
+                let x = step as f64 / (steps.max(2) - 1) as f64;
+                if x <= start {
+                    1.0
+                } else {
+                    let u = ((x - start) / (1.0 - start)).min(1.0);
+                    final_factor
+                        + (1.0 - final_factor) * 0.5 * (1.0 + (std::f64::consts::PI * u).cos())
+                }
+            }
+        }
+    }
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            steps: 600,
+            adam: AdamSettings::default(),
+            schedule: LearningRateSchedule::CosineTail {
+                start: 0.5,
+                final_factor: 0.02,
+            },
+            tie_static_motion: true,
+        }
+    }
+}
+
+impl SolverSettings {
+    /// The reference's solver: 600 steps of Adam at a constant 1e-2.
+    pub fn reference() -> SolverSettings {
+        SolverSettings {
+            steps: 600,
+            adam: AdamSettings::default(),
+            schedule: LearningRateSchedule::Constant,
+            tie_static_motion: false,
+        }
+    }
+}
+
+/// The loss of every step of one restart.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LossHistory {
+    /// Weighted total per step (evaluated before the step's update).
+    pub total: Vec<f64>,
+    /// Each term's unweighted value per step, in objective order.
+    pub terms: Vec<(&'static str, Vec<f64>)>,
+}
+
+/// One finished (or interrupted) restart.
+#[derive(Debug, Clone)]
+pub struct RestartResult {
+    /// Restart index.
+    pub index: usize,
+    /// Final poses.
+    pub poses: Poses,
+    /// The objective at the final poses with the last step's weights.
+    pub final_evaluation: Evaluation,
+    /// Loss per step.
+    pub history: LossHistory,
+    /// Steps taken.
+    pub steps_done: usize,
+}
+
+/// Where restart `k` starts: rotations per object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialRotations {
+    /// `rotations[k][object]`.
+    pub rotations: Vec<Vec<DMat3>>,
+}
+
+/// The rotation that turns `up_object` onto `up_world` (the shortest arc; 180° about an axis
+/// perpendicular to both when they are opposite).
+pub fn align_up(up_object: DVec3, up_world: DVec3) -> DMat3 {
+    let (a, b) = (up_object.normalize(), up_world.normalize());
+    let axis = a.cross(b);
+    let c = a.dot(b).clamp(-1.0, 1.0);
+    if axis.length() < 1e-12 {
+        if c > 0.0 {
+            return DMat3::IDENTITY;
+        }
+        let perp = a.any_orthonormal_vector();
+        return exp(perp * std::f64::consts::PI);
+    }
+    exp(axis.normalize() * c.acos())
+}
+
+impl InitialRotations {
+    /// Yaw candidates: object up to world up, then a turn of `yaw_deg[k][object]` degrees about
+    /// world up (right-handed about the up direction).
+    pub fn from_yaws(
+        yaw_deg: &[Vec<f64>],
+        object_up: &[DVec3],
+        world_up: DVec3,
+    ) -> InitialRotations {
+        InitialRotations {
+            rotations: yaw_deg
+                .iter()
+                .map(|per_object| {
+                    per_object
+                        .iter()
+                        .zip(object_up)
+                        .map(|(&y, &up)| {
+                            exp(world_up.normalize() * y.to_radians()) * align_up(up, world_up)
+                        })
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Initial poses for one restart (reference-implementation.md §6): R_t = R for every frame and
+/// t_t = c_t − R·S, with S the bounding-box centre of the object's canonical points and c_t that
+/// of its observed points in frame t (frames without points copy the nearest frame with some;
+/// an object never observed starts at S mapped to the origin's 2 m ahead).
+pub fn initial_poses(problem: &Problem, rotations: &[DMat3]) -> Poses {
+    problem
+        .objects
+        .iter()
+        .zip(rotations)
+        .map(|(obj, &r)| {
+            let centres: Vec<Option<DVec3>> = obj
+                .frames
+                .iter()
+                .map(|f| {
+                    if f.points.is_empty() {
+                        return None;
+                    }
+                    let (lo, hi) = f.points.iter().fold(
+                        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+                    );
+                    Some((lo + hi) * 0.5)
+                })
+                .collect();
+            let s = obj.centre();
+            (0..problem.frame_count)
+                .map(|t| {
+                    let nearest = (0..problem.frame_count)
+                        .filter(|&u| centres[u].is_some())
+                        .min_by_key(|&u| (u as i64 - t as i64).abs());
+                    let c = nearest
+                        .and_then(|u| centres[u])
+                        .unwrap_or(DVec3::new(0.0, 0.0, 2.0));
+                    Pose {
+                        rotation: r,
+                        translation: c - r * s,
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Runs Adam from `initial` for `settings.steps` steps. `on_step(step, total)` is called after
+/// every evaluation; `cancel` stops the run early (the poses reached so far are kept).
+pub fn optimize(
+    problem: &Problem,
+    objective: &Objective,
+    initial: Poses,
+    settings: &SolverSettings,
+    cancel: &AtomicBool,
+    on_step: &(dyn Fn(usize, f64) + Sync),
+) -> (Poses, LossHistory, usize) {
+    let mut poses = initial;
+    let layout = ParameterLayout::new(problem, objective, settings, &poses);
+    let mut adam = Adam::new(layout.len, settings.adam);
+    let mut grad = PoseGradient::zeros_like(&poses);
+    let mut flat = vec![0.0; layout.len];
+    let mut step_vec = vec![0.0; layout.len];
+    let mut history = LossHistory {
+        total: Vec::with_capacity(settings.steps),
+        terms: objective
+            .terms
+            .iter()
+            .map(|(t, _)| (t.name(), Vec::with_capacity(settings.steps)))
+            .collect(),
+    };
+    let mut done = 0;
+    for step in 0..settings.steps {
+        if cancel.load(Ordering::Relaxed) {
+            break;
+        }
+        let eval = objective.evaluate(problem, &poses, step, settings.steps, &mut grad);
+        history.total.push(eval.total);
+        for ((_, values), (_, v, _)) in history.terms.iter_mut().zip(&eval.terms) {
+            values.push(*v);
+        }
+        on_step(step, eval.total);
+        flat.fill(0.0);
+        for (o, frames) in poses.iter().enumerate() {
+            for t in 0..frames.len() {
+                let (r, tr) = layout.slots(o, t);
+                for k in 0..3 {
+                    flat[r + k] += grad.rotation[o][t][k];
+                    flat[tr + k] += grad.translation[o][t][k];
+                }
+            }
+        }
+        adam.set_learning_rate(
+            settings.adam.learning_rate * settings.schedule.factor(step, settings.steps),
+        );
+        adam.step(&flat, &mut step_vec);
+        for (o, pose_list) in poses.iter_mut().enumerate() {
+            for (t, pose) in pose_list.iter_mut().enumerate() {
+                let (r, tr) = layout.slots(o, t);
+                *pose = pose.retract(
+                    DVec3::from_slice(&step_vec[r..r + 3]),
+                    DVec3::from_slice(&step_vec[tr..tr + 3]),
+                );
+            }
+        }
+        done = step + 1;
+    }
+    (poses, history, done)
+}
+
+/// Where each object's rotation and translation steps live in Adam's vector. An object the PAG
+/// says does not rotate (or translate) gets one shared rotation (or translation) step for all
+/// frames when tying is on, so it moves as one rigid sequence.
+struct ParameterLayout {
+    /// Per object: offset of its rotation block and whether it is shared; same for translation.
+    objects: Vec<(usize, bool, usize, bool)>,
+    len: usize,
+}
+
+impl ParameterLayout {
+    fn new(
+        problem: &Problem,
+        objective: &Objective,
+        settings: &SolverSettings,
+        poses: &Poses,
+    ) -> ParameterLayout {
+        let mut len = 0;
+        let objects = problem
+            .objects
+            .iter()
+            .zip(poses)
+            .map(|(o, p)| {
+                let tie = settings.tie_static_motion && !objective.settings.ignore_motion_flags;
+                let (tie_r, tie_t) = (tie && !o.is_rotational, tie && !o.is_translational);
+                let r = len;
+                len += if tie_r { 3 } else { 3 * p.len() };
+                let t = len;
+                len += if tie_t { 3 } else { 3 * p.len() };
+                (r, tie_r, t, tie_t)
+            })
+            .collect();
+        ParameterLayout { objects, len }
+    }
+
+    /// Offsets of frame `t`'s rotation and translation steps of object `o`.
+    #[inline]
+    fn slots(&self, o: usize, t: usize) -> (usize, usize) {
+        let (r, tie_r, tr, tie_t) = self.objects[o];
+        (
+            if tie_r { r } else { r + 3 * t },
+            if tie_t { tr } else { tr + 3 * t },
+        )
+    }
+}
+
+/// Runs every restart in parallel and returns them in order; the best is
+/// [`best_restart`]. `on_step(restart, step, total)` reports progress.
+pub fn optimize_restarts(
+    problem: &Problem,
+    objective: &Objective,
+    inits: &InitialRotations,
+    settings: &SolverSettings,
+    cancel: &AtomicBool,
+    on_step: &(dyn Fn(usize, usize, f64) + Sync),
+) -> Vec<RestartResult> {
+    inits
+        .rotations
+        .par_iter()
+        .enumerate()
+        .map(|(k, rotations)| {
+            let initial = initial_poses(problem, rotations);
+            let (poses, history, steps_done) =
+                optimize(problem, objective, initial, settings, cancel, &|s, v| {
+                    on_step(k, s, v)
+                });
+            let mut grad = PoseGradient::zeros_like(&poses);
+            let last = settings.steps.saturating_sub(1);
+            let final_evaluation =
+                objective.evaluate(problem, &poses, last, settings.steps, &mut grad);
+            RestartResult {
+                index: k,
+                poses,
+                final_evaluation,
+                history,
+                steps_done,
+            }
+        })
+        .collect()
+}
+
+/// Index of the restart with the lowest final loss (NaN never wins).
+pub fn best_restart(results: &[RestartResult]) -> Option<usize> {
+    results
+        .iter()
+        .filter(|r| r.final_evaluation.total.is_finite())
+        .min_by(|a, b| {
+            a.final_evaluation
+                .total
+                .total_cmp(&b.final_evaluation.total)
+        })
+        .map(|r| r.index)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::IndexSettings;
+    use crate::settings::ObjectiveSettings;
+    use crate::so3::angle_between;
+    use crate::terms::testing::random_problem;
+
+    #[test]
+    fn align_up_maps_up_to_up() {
+        for (a, b) in [
+            (DVec3::Y, -DVec3::Y),
+            (DVec3::Z, -DVec3::Y),
+            (DVec3::X, DVec3::X),
+            (DVec3::new(1.0, 2.0, 3.0), DVec3::new(-1.0, 0.5, 0.0)),
+        ] {
+            assert!((align_up(a, b) * a.normalize() - b.normalize()).length() < 1e-12);
+        }
+        // Yaw about OpenCV up (−y) by θ is Ry(−θ), the reference's candidate.
+        let r = InitialRotations::from_yaws(&[vec![30.0]], &[-DVec3::Y], -DVec3::Y).rotations[0][0];
+        assert!(r.abs_diff_eq(DMat3::from_rotation_y((-30f64).to_radians()), 1e-12));
+    }
+
+    #[test]
+    fn adam_reduces_the_loss_and_restarts_pick_the_lowest() {
+        let (problem, truth) = random_problem(3, 1, 6, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let inits = InitialRotations {
+            rotations: vec![
+                vec![truth[0][0].rotation],
+                vec![exp(DVec3::new(0.0, 3.0, 0.0)) * truth[0][0].rotation],
+            ],
+        };
+        let cancel = AtomicBool::new(false);
+        let results = optimize_restarts(
+            &problem,
+            &objective,
+            &inits,
+            // The random scene's object turns although its flag says it does not: no tying.
+            &SolverSettings {
+                steps: 150,
+                tie_static_motion: false,
+                ..Default::default()
+            },
+            &cancel,
+            &|_, _, _| {},
+        );
+        for r in &results {
+            assert!(
+                r.history.total.last().unwrap() < &r.history.total[0],
+                "restart {} did not descend",
+                r.index
+            );
+            assert_eq!(r.steps_done, 150);
+        }
+        let best = best_restart(&results).unwrap();
+        let min = results
+            .iter()
+            .map(|r| r.final_evaluation.total)
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(results[best].final_evaluation.total, min);
+        // Started near the truth, the first restart stays near it.
+        let err = angle_between(results[0].poses[0][2].rotation, truth[0][2].rotation);
+        assert!(err < 0.5, "{err}");
+    }
+
+    #[test]
+    fn tied_objects_keep_one_rotation_for_all_frames() {
+        let (problem, truth) = random_problem(6, 1, 5, IndexSettings::default());
+        assert!(!problem.objects[0].is_rotational && problem.objects[0].is_translational);
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let start: Poses = vec![
+            truth[0]
+                .iter()
+                .map(|p| Pose {
+                    rotation: truth[0][0].rotation,
+                    ..*p
+                })
+                .collect(),
+        ];
+        let cancel = AtomicBool::new(false);
+        let (poses, _, _) = optimize(
+            &problem,
+            &objective,
+            start,
+            &SolverSettings {
+                steps: 40,
+                ..Default::default()
+            },
+            &cancel,
+            &|_, _| {},
+        );
+        for p in &poses[0] {
+            assert!(p.rotation.abs_diff_eq(poses[0][0].rotation, 1e-12));
+        }
+        assert!(
+            poses[0][0].translation != poses[0][1].translation,
+            "translations stay per frame"
+        );
+    }
+
+    #[test]
+    fn cancelling_stops_early_and_keeps_the_poses() {
+        let (problem, truth) = random_problem(4, 1, 4, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let cancel = AtomicBool::new(false);
+        let stop_at = 7;
+        let (poses, history, done) = optimize(
+            &problem,
+            &objective,
+            truth.clone(),
+            &SolverSettings::default(),
+            &cancel,
+            &|s, _| {
+                if s + 1 == stop_at {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            },
+        );
+        assert_eq!(done, stop_at);
+        assert_eq!(history.total.len(), stop_at);
+        assert_eq!(poses.len(), 1);
+    }
+
+    #[test]
+    fn the_same_inputs_give_the_same_result() {
+        let (problem, truth) = random_problem(5, 2, 4, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let cancel = AtomicBool::new(false);
+        let s = SolverSettings {
+            steps: 30,
+            ..Default::default()
+        };
+        let a = optimize(&problem, &objective, truth.clone(), &s, &cancel, &|_, _| {});
+        let b = optimize(&problem, &objective, truth, &s, &cancel, &|_, _| {});
+        assert_eq!(a.0, b.0);
+        assert_eq!(a.1, b.1);
+    }
+}

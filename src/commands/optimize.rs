@@ -1,0 +1,280 @@
+//! `hoipage optimize`: fit every object's pose per frame to a bundle.
+
+use crate::exit;
+use anyhow::{Context, Result, bail};
+use bundle::{LoadOptions, LoadedBundle, ResultInfo, write_result};
+use clap::{Args, ValueEnum};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use optim::objective::Ablation;
+use optim::settings::DistanceBackend;
+use optim::{
+    AdamSettings, IndexSettings, Objective, ObjectiveSettings, SolverSettings, best_restart,
+    optimize_restarts,
+};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Flags of `hoipage optimize`.
+#[derive(Args, Debug)]
+pub struct OptimizeArgs {
+    /// The bundle folder (or its scene.json).
+    pub bundle: PathBuf,
+    /// Where to write the result folder [default: BUNDLE/result].
+    #[arg(short, long, value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Adam steps per restart.
+    #[arg(long, default_value_t = 600)]
+    pub steps: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-2)]
+    pub learning_rate: f64,
+    /// Initial yaws in degrees, one restart each, used when the bundle has no `init`
+    /// (comma-separated).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0,90,180,270",
+        allow_hyphen_values = true
+    )]
+    pub yaw: Vec<f64>,
+    /// Seed of anything sampled (surface points when the bundle gives none).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Reproduce the reference code in every switch (exact distances, its side choice, its
+    /// projection, its ramp, its SDF clamping, no budgets); see docs/objective.md.
+    #[arg(long)]
+    pub reference: bool,
+    /// Exact nearest-neighbour distances instead of distance grids (slower).
+    #[arg(long)]
+    pub exact: bool,
+    /// Leave out one of the paper's constraints (its ablations).
+    #[arg(long, value_enum)]
+    pub ablation: Option<AblationArg>,
+    /// Leave out a term by name (repeatable), e.g. --without intersect.
+    #[arg(long, value_name = "TERM")]
+    pub without: Vec<String>,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// The paper's ablations.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum AblationArg {
+    /// w/o PF: no part-level fitting.
+    Pf,
+    /// w/o PC: no part-level contact.
+    Pc,
+    /// w/o OMS: motion states ignored.
+    Oms,
+}
+
+/// Runs the command.
+pub fn run(args: OptimizeArgs) -> Result<u8> {
+    let start = Instant::now();
+    let bundle = LoadedBundle::load(
+        &args.bundle,
+        &LoadOptions {
+            seed: args.seed,
+            ..Default::default()
+        },
+    )?;
+    let mut settings = if args.reference {
+        ObjectiveSettings::reference()
+    } else {
+        ObjectiveSettings::default()
+    };
+    let mut index = if args.reference {
+        IndexSettings::exact()
+    } else {
+        IndexSettings::default()
+    };
+    if args.exact {
+        settings.distance = DistanceBackend::Exact;
+        index.distance_grid_nodes = 0;
+    }
+    let problem = bundle.problem(index)?;
+    let load_s = start.elapsed().as_secs_f64();
+    let mut objective = Objective::standard(settings);
+    if let Some(a) = args.ablation {
+        objective = objective.ablate(match a {
+            AblationArg::Pf => Ablation::NoPartFitting,
+            AblationArg::Pc => Ablation::NoPartContact,
+            AblationArg::Oms => Ablation::NoMotionStates,
+        });
+    }
+    for name in &args.without {
+        if !objective.remove(name) {
+            let known: Vec<&str> = Objective::standard(settings)
+                .terms
+                .iter()
+                .map(|(t, _)| t.name())
+                .collect();
+            bail!(
+                "--without {name}: no such term; terms are {}",
+                known.join(", ")
+            );
+        }
+    }
+    if args.steps == 0 {
+        bail!("--steps must be at least 1");
+    }
+    let inits = bundle.initial_rotations(&args.yaw)?;
+    let base = if args.reference {
+        SolverSettings::reference()
+    } else {
+        SolverSettings::default()
+    };
+    let solver = SolverSettings {
+        steps: args.steps,
+        adam: AdamSettings {
+            learning_rate: args.learning_rate,
+            ..Default::default()
+        },
+        ..base
+    };
+
+    // Ctrl-C stops every restart at its next step; the best so far is written.
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
+    }
+    let multi = MultiProgress::with_draw_target(if args.quiet || args.json {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    });
+    let style = ProgressStyle::with_template(
+        "restart {prefix} [{bar:30}] {pos}/{len} steps  loss {msg}  {elapsed}",
+    )
+    .expect("valid template")
+    .progress_chars("=> ");
+    let bars: Vec<ProgressBar> = (0..inits.rotations.len())
+        .map(|k| {
+            let b = multi.add(ProgressBar::new(args.steps as u64));
+            b.set_style(style.clone());
+            b.set_prefix(k.to_string());
+            b
+        })
+        .collect();
+    let opt_start = Instant::now();
+    let results = optimize_restarts(
+        &problem,
+        &objective,
+        &inits,
+        &solver,
+        &cancel,
+        &|k, step, total| {
+            if step % 5 == 0 || step + 1 == args.steps {
+                bars[k].set_position(step as u64 + 1);
+                bars[k].set_message(format!("{total:.6}"));
+            }
+        },
+    );
+    for b in &bars {
+        b.finish();
+    }
+    let optimize_s = opt_start.elapsed().as_secs_f64();
+    let interrupted = cancel.load(Ordering::Relaxed);
+    let chosen = best_restart(&results).context("every restart diverged (non-finite loss)")?;
+
+    let out = args
+        .output
+        .clone()
+        .unwrap_or_else(|| bundle.dir.join("result"));
+    let yaws = match bundle
+        .manifest
+        .init
+        .as_ref()
+        .and_then(|i| i.yaw_deg.as_ref())
+    {
+        Some(bundle::manifest::YawSpec::PerObject(m)) => Some(
+            (0..inits.rotations.len())
+                .map(|k| bundle.objects.iter().map(|o| m[&o.name][k]).collect())
+                .collect(),
+        ),
+        Some(bundle::manifest::YawSpec::All(l)) => {
+            Some(l.iter().map(|&y| vec![y; bundle.objects.len()]).collect())
+        }
+        None if bundle.manifest.init.is_none() => Some(
+            args.yaw
+                .iter()
+                .map(|&y| vec![y; bundle.objects.len()])
+                .collect(),
+        ),
+        None => None,
+    };
+    let mut timings = BTreeMap::new();
+    timings.insert("load_s".to_string(), load_s);
+    timings.insert("optimize_s".to_string(), optimize_s);
+    timings.insert("total_s".to_string(), start.elapsed().as_secs_f64());
+    let settings_json = serde_json::json!({
+        "steps": args.steps,
+        "learning_rate": args.learning_rate,
+        "learning_rate_schedule": format!("{:?}", solver.schedule),
+        "tie_static_motion": solver.tie_static_motion,
+        "fit_kernel": format!("{:?}", objective.settings.fit_kernel),
+        "adam": {"beta1": solver.adam.beta1, "beta2": solver.adam.beta2, "epsilon": solver.adam.epsilon},
+        "seed": args.seed,
+        "reference": args.reference,
+        "distance": format!("{:?}", objective.settings.distance),
+        "contact_side": format!("{:?}", objective.settings.contact_side),
+        "projection": format!("{:?}", objective.settings.projection),
+        "ramp": format!("{:?}", objective.settings.ramp),
+        "rotation_velocity": format!("{:?}", objective.settings.rotation_velocity),
+        "sdf_outside": format!("{:?}", objective.settings.sdf_outside),
+        "ignore_motion_flags": objective.settings.ignore_motion_flags,
+        "max_2d_pixels": objective.settings.max_2d_pixels,
+        "robust_rho": objective.settings.robust_rho,
+        "index": {"distance_grid_nodes": index.distance_grid_nodes, "distance_grid_margin": index.distance_grid_margin, "max_projected_points": index.max_projected_points},
+        "terms": objective.terms.iter().map(|(t, w)| (t.name().to_string(), serde_json::json!({"start": w.start, "end": w.end}))).collect::<serde_json::Map<_, _>>(),
+        "ablation": args.ablation.map(|a| format!("{a:?}").to_lowercase()),
+        "sdf": bundle.objects.iter().map(|o| (o.name.clone(), serde_json::Value::String(o.sdf_source.clone()))).collect::<serde_json::Map<_, _>>(),
+    });
+    let info = ResultInfo {
+        chosen,
+        yaws,
+        settings: settings_json,
+        timings: timings.clone(),
+        interrupted,
+    };
+    let written = write_result(&out, &bundle, &results, &info)?;
+    let best = &results[chosen];
+    if args.json {
+        let summary = serde_json::json!({
+            "result": written.display().to_string(),
+            "chosen_restart": chosen,
+            "final_loss": best.final_evaluation.total,
+            "restart_losses": results.iter().map(|r| r.final_evaluation.total).collect::<Vec<_>>(),
+            "final_terms": best.final_evaluation.terms.iter().map(|(n, v, _)| (n.to_string(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
+            "interrupted": interrupted,
+            "timings": timings,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).expect("serialisable")
+        );
+    } else {
+        println!(
+            "{} restart{} × {} steps in {optimize_s:.1} s; chose restart {chosen} (final loss {:.6}){}",
+            results.len(),
+            if results.len() == 1 { "" } else { "s" },
+            args.steps,
+            best.final_evaluation.total,
+            if interrupted {
+                "; interrupted, best so far kept"
+            } else {
+                ""
+            }
+        );
+        println!("wrote {}", written.display());
+    }
+    Ok(exit::OK)
+}

@@ -1,0 +1,183 @@
+//! A small synthetic bundle written by tests: a two-part box "suitcase" carried by a hand of
+//! points along a straight walk, its camera, and noisy observations of its true poses.
+
+#![allow(dead_code)]
+
+use bundle::AtomicDir;
+use bundle::npy::NpzWriter;
+use geom::shapes::{box_mesh, merge};
+use geom::{PinholeCamera, Rng, sample_surface};
+use glam::{DMat3, DVec3, Vec3};
+use std::path::{Path, PathBuf};
+
+/// What to write.
+pub struct SceneOptions {
+    pub frames: usize,
+    pub seed: u64,
+    /// True yaw of the box about world up, degrees.
+    pub yaw_deg: f64,
+}
+
+impl Default for SceneOptions {
+    fn default() -> Self {
+        SceneOptions {
+            frames: 12,
+            seed: 1,
+            yaw_deg: 20.0,
+        }
+    }
+}
+
+/// The true rotation and translation of frame `t`.
+pub fn truth(o: &SceneOptions, t: usize) -> (DMat3, DVec3) {
+    let r = DMat3::from_rotation_y(-o.yaw_deg.to_radians());
+    (r, DVec3::new(-0.4 + 0.05 * t as f64, 0.3, 3.0))
+}
+
+/// Writes the scene's bundle to `dir` and returns its path.
+pub fn write_scene(dir: &Path, o: &SceneOptions) -> PathBuf {
+    let t = o.frames;
+    let cam = PinholeCamera {
+        fx: 600.0,
+        fy: 600.0,
+        cx: 320.0,
+        cy: 240.0,
+    };
+    let mut rng = Rng::new(o.seed);
+    // Canonical object: a body box and a handle box on top (y-down: the handle at −y).
+    let body = box_mesh(Vec3::ZERO, Vec3::new(0.2, 0.25, 0.1), 2);
+    let handle = box_mesh(Vec3::new(0.0, -0.3, 0.0), Vec3::new(0.08, 0.04, 0.03), 1);
+    let mesh = merge(&[("body", body), ("handle", handle)]);
+    let mut obj = String::new();
+    let mut start = 0;
+    for (g, name) in mesh.group_names.iter().enumerate() {
+        obj.push_str(&format!("o {name}\n"));
+        let tris: Vec<&[u32; 3]> = mesh
+            .triangles()
+            .iter()
+            .zip(&mesh.face_groups)
+            .filter(|(_, fg)| **fg == g as u32)
+            .map(|(t, _)| t)
+            .collect();
+        let _ = start;
+        for tri in tris {
+            for &i in tri {
+                let p = mesh.positions()[i as usize];
+                obj.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
+            }
+            start += 3;
+            obj.push_str(&format!("f {} {} {}\n", start - 2, start - 1, start));
+        }
+    }
+    // Observations: camera-facing samples of the posed surface, with noise; mask pixels.
+    let samples = sample_surface(&mesh, 4000, o.seed);
+    let mut npz = NpzWriter::new();
+    let (mut pts, mut pts_part, mut pts_off) = (Vec::new(), Vec::new(), vec![0i64]);
+    let (mut pix, mut pix_part, mut pix_off) = (Vec::new(), Vec::new(), vec![0i64]);
+    let mut gt = Vec::new();
+    for f in 0..t {
+        let (r, tr) = truth(o, f);
+        let mut seen = std::collections::BTreeMap::new();
+        for s in &samples {
+            let tri = mesh.triangle(s.triangle as usize);
+            let n = (tri[1] - tri[0])
+                .cross(tri[2] - tri[0])
+                .normalize()
+                .as_dvec3();
+            let y = r * s.position.as_dvec3() + tr;
+            let part = mesh.face_groups[s.triangle as usize] as i32;
+            if (r * n).dot(y) < 0.0 {
+                let noisy = y + DVec3::new(rng.normal(), rng.normal(), rng.normal()) * 0.003;
+                pts.extend_from_slice(&noisy.to_array());
+                pts_part.push(part);
+            }
+            let uv = cam.project(y).unwrap().round();
+            seen.entry((uv.x as i64, uv.y as i64)).or_insert(part);
+        }
+        for ((u, v), part) in seen {
+            pix.extend_from_slice(&[u as f64, v as f64]);
+            pix_part.push(part);
+        }
+        pts_off.push((pts.len() / 3) as i64);
+        pix_off.push((pix.len() / 2) as i64);
+        gt.extend_from_slice(&[
+            r.x_axis.x, r.y_axis.x, r.z_axis.x, tr.x, r.x_axis.y, r.y_axis.y, r.z_axis.y, tr.y,
+            r.x_axis.z, r.y_axis.z, r.z_axis.z, tr.z, 0.0, 0.0, 0.0, 1.0,
+        ]);
+    }
+    npz.add("points", &[pts.len() / 3, 3], &pts)
+        .add("points_offsets", &[t + 1], &pts_off)
+        .add("points_part", &[pts_part.len()], &pts_part);
+    npz.add("pixels", &[pix.len() / 2, 2], &pix)
+        .add("pixels_offsets", &[t + 1], &pix_off)
+        .add("pixels_part", &[pix_part.len()], &pix_part);
+    // A "person": a hand of points around the handle in every frame, and a hip blob nearby.
+    let (mut verts, mut labels) = (Vec::new(), Vec::new());
+    // The hand wraps the top of the handle, 2–8 mm off its surface (touching, not inside).
+    let hand: Vec<DVec3> = (0..60)
+        .map(|_| {
+            let gap = rng.uniform(0.002, 0.008);
+            let (hy, hz) = (0.04 + gap, 0.03 + gap);
+            match rng.below(3) {
+                0 => DVec3::new(rng.uniform(-0.05, 0.05), -0.3 - hy, rng.uniform(-hz, hz)),
+                1 => DVec3::new(rng.uniform(-0.05, 0.05), -0.3 + rng.uniform(-hy, 0.0), hz),
+                _ => DVec3::new(rng.uniform(-0.05, 0.05), -0.3 + rng.uniform(-hy, 0.0), -hz),
+            }
+        })
+        .collect();
+    let hips: Vec<DVec3> = (0..80)
+        .map(|_| {
+            DVec3::new(
+                rng.uniform(-0.15, 0.15),
+                rng.uniform(-0.1, 0.1),
+                rng.uniform(-0.1, 0.1),
+            )
+        })
+        .collect();
+    for f in 0..t {
+        let (r, tr) = truth(o, f);
+        for h in &hand {
+            verts.extend_from_slice(&(r * *h + tr).to_array());
+        }
+        for h in &hips {
+            verts.extend_from_slice(&(tr + DVec3::new(-0.5, 0.0, 0.0) + *h).to_array());
+        }
+    }
+    labels.extend(std::iter::repeat_n(1u8, hand.len()));
+    labels.extend(std::iter::repeat_n(11u8, hips.len()));
+    let v = hand.len() + hips.len();
+    let pag = serde_json::json!({
+        "object part nodes": ["suitcase, body", "suitcase, handle"],
+        "body part nodes": ["person 1, right hand", "person 1, hips"],
+        "interaction edges": [{"nodes": ["suitcase, handle", "person 1, right hand"], "is_rel_static": true, "is_continuous": true}],
+        "interaction": "A person slowly carries a suitcase by its handle.",
+        "object states": [{"name": "suitcase", "is_translational": true, "is_rotational": false, "description": "a suitcase carried by its handle"}],
+        "human states": [{"name": "person 1", "description": "a person carrying a suitcase"}]
+    });
+    let manifest = serde_json::json!({
+        "hoipage_bundle": 1,
+        "name": "test suitcase",
+        "frame_count": t,
+        "fps": 8.0,
+        "image_size": [640, 480],
+        "axes": "opencv",
+        "pag": "pag.json",
+        "camera": {"intrinsics": [[cam.fx, 0.0, cam.cx], [0.0, cam.fy, cam.cy], [0.0, 0.0, 1.0]]},
+        "objects": [{"name": "suitcase", "mesh": "objects/suitcase.obj", "up": "-y", "parts": {"from": "names"}}],
+        "humans": [{"name": "person 1", "vertices": "humans/person_1_vertices.npy", "part_labels": "humans/person_1_parts.npy"}],
+        "observations": {"objects": {"suitcase": {"path": "observed/suitcase.npz", "parts": ["body", "handle"]}}},
+        "ground_truth": {"poses": "gt/poses.npy"}
+    });
+    let out = AtomicDir::new(dir).unwrap();
+    out.write("objects/suitcase.obj", obj.as_bytes()).unwrap();
+    out.write_npz("observed/suitcase.npz", &npz).unwrap();
+    out.write_npy("humans/person_1_vertices.npy", &[t, v, 3], &verts)
+        .unwrap();
+    out.write_npy("humans/person_1_parts.npy", &[v], &labels)
+        .unwrap();
+    out.write_npy("gt/poses.npy", &[1, t, 4, 4], &gt).unwrap();
+    out.write_json("pag.json", &pag).unwrap();
+    out.write_json("scene.json", &manifest).unwrap();
+    out.commit().unwrap();
+    dir.to_path_buf()
+}

@@ -1,0 +1,205 @@
+//! End-to-end tests of `hoipage optimize` on small bundles written by the tests: it recovers the
+//! true poses, writes the documented result, and refuses bad bundles with a clear message and
+//! no output.
+
+mod common;
+
+use bundle::npy::{parse_npy, read_npy};
+use common::{SceneOptions, truth, write_scene};
+use std::path::Path;
+use std::process::Command;
+
+fn hoipage(args: &[&str]) -> (String, String, i32) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
+        .args(args)
+        .output()
+        .expect("hoipage runs");
+    (
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+        out.status.code().unwrap_or(-1),
+    )
+}
+
+#[test]
+fn optimize_recovers_the_true_poses_and_writes_the_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = SceneOptions::default();
+    let b = write_scene(&tmp.path().join("scene"), &opts);
+    let out = tmp.path().join("result");
+    let (stdout, stderr, code) = hoipage(&[
+        "optimize",
+        b.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--steps",
+        "300",
+        "--yaw",
+        "0,180",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(summary["restart_losses"].as_array().unwrap().len(), 2);
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["hoipage_result"], 1);
+    assert_eq!(result["objects"][0], "suitcase");
+    assert_eq!(result["bundle"], "../scene/scene.json");
+    assert_eq!(
+        result["loss_history"]["restarts"][0]["total"]
+            .as_array()
+            .unwrap()
+            .len(),
+        300
+    );
+    assert!(result["settings"]["terms"]["nocontact"].is_object());
+    let chosen = result["chosen_restart"].as_u64().unwrap() as usize;
+    let losses: Vec<f64> = result["restarts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["final_loss"].as_f64().unwrap())
+        .collect();
+    assert!(
+        losses.iter().all(|&l| l >= losses[chosen]),
+        "the chosen restart has the lowest final loss: {losses:?}"
+    );
+    let poses = read_npy(&out.join("poses.npy")).unwrap();
+    assert_eq!(poses.shape, vec![1, opts.frames, 4, 4]);
+    let v = poses.to_f64();
+    for t in 0..opts.frames {
+        let m = &v[t * 16..t * 16 + 16];
+        let (r, tr) = truth(&opts, t);
+        let pred_t = glam::DVec3::new(m[3], m[7], m[11]);
+        assert!(
+            (pred_t - tr).length() < 0.02,
+            "frame {t}: translation off by {:.3} m",
+            (pred_t - tr).length()
+        );
+        let pred_r = glam::DMat3::from_cols(
+            glam::DVec3::new(m[0], m[4], m[8]),
+            glam::DVec3::new(m[1], m[5], m[9]),
+            glam::DVec3::new(m[2], m[6], m[10]),
+        );
+        let angle = optim::so3::angle_between(pred_r, r).to_degrees();
+        assert!(angle < 3.0, "frame {t}: rotation off by {angle:.2}°");
+    }
+    assert!(Path::new(&out.join("restarts/poses_1.npy")).exists());
+}
+
+#[test]
+fn bad_bundles_are_refused_with_the_file_and_field_and_no_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    type Breaker = Box<dyn Fn(&Path)>;
+    let cases: Vec<(&str, Breaker, &str)> = vec![
+        (
+            "missing vertices file",
+            Box::new(|d: &Path| {
+                std::fs::remove_file(d.join("humans/person_1_vertices.npy")).unwrap()
+            }),
+            "person_1_vertices.npy",
+        ),
+        (
+            "zero frames",
+            Box::new(|d: &Path| edit_manifest(d, |m| m["frame_count"] = 0.into())),
+            "frame_count",
+        ),
+        (
+            "wrong shape",
+            Box::new(|d: &Path| {
+                std::fs::write(
+                    d.join("humans/person_1_parts.npy"),
+                    bundle::npy::encode_npy(&[3], &[1u8, 1, 1]),
+                )
+                .unwrap()
+            }),
+            "person_1_parts.npy",
+        ),
+        (
+            "NaN vertices",
+            Box::new(|d: &Path| {
+                let a = parse_npy(&std::fs::read(d.join("humans/person_1_vertices.npy")).unwrap())
+                    .unwrap();
+                let mut v = a.to_f64();
+                v[7] = f64::NAN;
+                std::fs::write(
+                    d.join("humans/person_1_vertices.npy"),
+                    bundle::npy::encode_npy(&a.shape, &v),
+                )
+                .unwrap();
+            }),
+            "person_1_vertices.npy",
+        ),
+        (
+            "edge part without points",
+            Box::new(|d: &Path| {
+                let obj = std::fs::read_to_string(d.join("objects/suitcase.obj")).unwrap();
+                std::fs::write(
+                    d.join("objects/suitcase.obj"),
+                    obj.replace("o handle", "o lid"),
+                )
+                .unwrap();
+            }),
+            "no points labelled with part \"handle\"",
+        ),
+        (
+            "person without vertices",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| {
+                    m["humans"][0].as_object_mut().unwrap().remove("vertices");
+                })
+            }),
+            "humans[0].vertices",
+        ),
+        (
+            "unknown object",
+            Box::new(|d: &Path| edit_manifest(d, |m| m["objects"][0]["name"] = "bag".into())),
+            "objects[0].name",
+        ),
+        (
+            "left-handed axes",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| {
+                    m["axes"] = serde_json::json!({"x": "right", "y": "up", "z": "forward"})
+                })
+            }),
+            "left-handed",
+        ),
+    ];
+    for (what, break_it, expect) in cases {
+        let dir = tmp.path().join(what.replace(' ', "_"));
+        write_scene(
+            &dir,
+            &SceneOptions {
+                frames: 4,
+                ..Default::default()
+            },
+        );
+        break_it(&dir);
+        let out = dir.join("result");
+        let (stdout, stderr, code) = hoipage(&[
+            "optimize",
+            dir.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--steps",
+            "5",
+            "--quiet",
+        ]);
+        assert_eq!(code, 2, "{what}: exit {code}\n{stdout}\n{stderr}");
+        assert!(
+            stderr.contains(expect),
+            "{what}: message should name {expect:?}:\n{stderr}"
+        );
+        assert!(!out.exists(), "{what}: no output may be left behind");
+    }
+}
+
+fn edit_manifest(dir: &Path, f: impl Fn(&mut serde_json::Value)) {
+    let p = dir.join("scene.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+    f(&mut m);
+    std::fs::write(&p, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+}

@@ -36,6 +36,12 @@ enum Command {
     /// and poses.npy (objects × frames × 4 × 4). Ctrl-C stops and keeps the best so far.
     #[command(after_help = "Example:\n  hoipage optimize my_bundle -o my_bundle/result --json")]
     Optimize(commands::optimize::OptimizeArgs),
+    /// Time the objective and a full optimisation on the standard scene.
+    ///
+    /// The baseline, measured in the same run, is the exact objective with the reference's
+    /// settings.
+    #[command(after_help = "Example:\n  hoipage bench --scene tests/data/refscene")]
+    Bench(commands::bench::BenchArgs),
 }
 
 /// Exit codes shared by all subcommands.
@@ -53,6 +59,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Pag(cmd) => commands::pag::run(cmd),
         Command::Optimize(args) => commands::optimize::run(args),
+        Command::Bench(args) => commands::bench::run(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -203,3 +203,53 @@ fn edit_manifest(dir: &Path, f: impl Fn(&mut serde_json::Value)) {
     f(&mut m);
     std::fs::write(&p, serde_json::to_string_pretty(&m).unwrap()).unwrap();
 }
+
+/// The shipped example (README's main command) is this generator's output; regenerate it with
+/// `cargo test --test optimize -- --ignored regenerate_example_bundle`.
+#[test]
+#[ignore]
+fn regenerate_example_bundle() {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/examples/suitcase");
+    write_scene(&dir, &example_options());
+}
+
+fn example_options() -> SceneOptions {
+    SceneOptions {
+        frames: 49,
+        seed: 7,
+        yaw_deg: 25.0,
+        samples: 1500,
+    }
+}
+
+#[test]
+fn the_shipped_example_is_what_the_generator_writes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fresh = write_scene(&tmp.path().join("suitcase"), &example_options());
+    let shipped =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/examples/suitcase");
+    for rel in [
+        "scene.json",
+        "pag.json",
+        "objects/suitcase.obj",
+        "observed/suitcase.npz",
+        "humans/person_1_vertices.npy",
+        "humans/person_1_parts.npy",
+        "gt/poses.npy",
+    ] {
+        let (a, b) = (
+            std::fs::read(fresh.join(rel)).unwrap(),
+            std::fs::read(shipped.join(rel)).unwrap_or_default(),
+        );
+        if rel.ends_with(".npz") {
+            // Zip members carry timestamps: compare the arrays.
+            let (x, y) = (
+                bundle::npy::Npz::read(&fresh.join(rel)).unwrap(),
+                bundle::npy::Npz::read(&shipped.join(rel)).unwrap(),
+            );
+            assert_eq!(x.arrays, y.arrays, "{rel} differs; regenerate the example");
+        } else {
+            assert!(a == b, "{rel} differs; regenerate the example");
+        }
+    }
+}

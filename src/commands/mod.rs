@@ -1,4 +1,5 @@
 //! One module per subcommand; each turns flags into library calls and results into text.
 
+pub mod bench;
 pub mod optimize;
 pub mod pag;

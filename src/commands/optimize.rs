@@ -50,6 +50,10 @@ pub struct OptimizeArgs {
     /// Exact nearest-neighbour distances instead of distance grids (slower).
     #[arg(long)]
     pub exact: bool,
+    /// Which body side a contact edge uses: the one the PAG names, or the closer one (the
+    /// reference's rule, robust to left/right swaps in the video or the motion capture).
+    #[arg(long, value_enum)]
+    pub contact_side: Option<ContactSideArg>,
     /// Leave out one of the paper's constraints (its ablations).
     #[arg(long, value_enum)]
     pub ablation: Option<AblationArg>,
@@ -62,6 +66,15 @@ pub struct OptimizeArgs {
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// Body side choice of contact edges.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ContactSideArg {
+    /// The side the PAG names.
+    Named,
+    /// The closer side, as the reference.
+    Closer,
 }
 
 /// The paper's ablations.
@@ -98,6 +111,12 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     if args.exact {
         settings.distance = DistanceBackend::Exact;
         index.distance_grid_nodes = 0;
+    }
+    if let Some(side) = args.contact_side {
+        settings.contact_side = match side {
+            ContactSideArg::Named => optim::settings::ContactSide::Named,
+            ContactSideArg::Closer => optim::settings::ContactSide::Closer,
+        };
     }
     let problem = bundle.problem(index)?;
     let load_s = start.elapsed().as_secs_f64();

@@ -16,6 +16,8 @@ pub struct SceneOptions {
     pub seed: u64,
     /// True yaw of the box about world up, degrees.
     pub yaw_deg: f64,
+    /// Surface samples behind the observations (about half are visible).
+    pub samples: usize,
 }
 
 impl Default for SceneOptions {
@@ -24,6 +26,7 @@ impl Default for SceneOptions {
             frames: 12,
             seed: 1,
             yaw_deg: 20.0,
+            samples: 4000,
         }
     }
 }
@@ -70,7 +73,7 @@ pub fn write_scene(dir: &Path, o: &SceneOptions) -> PathBuf {
         }
     }
     // Observations: camera-facing samples of the posed surface, with noise; mask pixels.
-    let samples = sample_surface(&mesh, 4000, o.seed);
+    let samples = sample_surface(&mesh, o.samples, o.seed);
     let mut npz = NpzWriter::new();
     let (mut pts, mut pts_part, mut pts_off) = (Vec::new(), Vec::new(), vec![0i64]);
     let (mut pix, mut pix_part, mut pix_off) = (Vec::new(), Vec::new(), vec![0i64]);

@@ -114,10 +114,12 @@ impl Objective {
         grad: &mut PoseGradient,
     ) -> Evaluation {
         grad.clear();
+        let cache = std::sync::OnceLock::new();
         let ctx = Context {
             problem,
             poses,
             settings: &self.settings,
+            contact_cache: Some(&cache),
         };
         let mut total = 0.0;
         let mut terms = Vec::with_capacity(self.terms.len());
@@ -143,6 +145,7 @@ impl Objective {
             problem,
             poses,
             settings: &self.settings,
+            contact_cache: None,
         };
         let mut grad = PoseGradient::zeros_like(poses);
         let value = term.evaluate(&ctx, 1.0, &mut grad);

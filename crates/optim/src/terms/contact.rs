@@ -65,6 +65,13 @@ struct FrameDistance {
 
 /// Resolves the PAG edges into contact groups, choosing body sides as the settings say.
 pub fn contact_groups(ctx: &Context) -> Vec<ContactGroup> {
+    match ctx.contact_cache {
+        Some(cache) => cache.get_or_init(|| resolve_groups(ctx)).clone(),
+        None => resolve_groups(ctx),
+    }
+}
+
+fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
     let problem = ctx.problem;
     let mut groups = Vec::new();
     let mut visited = vec![false; problem.edges.len()];

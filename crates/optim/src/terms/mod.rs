@@ -37,6 +37,8 @@ pub struct Context<'a> {
     pub poses: &'a Poses,
     /// Switches that choose between hoipage's and the reference's behaviour.
     pub settings: &'a ObjectiveSettings,
+    /// Contact groups computed once per evaluation and shared by the contact terms.
+    pub contact_cache: Option<&'a std::sync::OnceLock<Vec<ContactGroup>>>,
 }
 
 /// One term of the objective.

@@ -217,6 +217,7 @@ pub fn finite_difference_error(
         problem,
         poses,
         settings,
+        contact_cache: None,
     };
     let mut grad = PoseGradient::zeros_like(poses);
     let value = term.evaluate(&ctx, 1.0, &mut grad);
@@ -235,6 +236,7 @@ pub fn finite_difference_error(
                 problem,
                 poses: p,
                 settings,
+                contact_cache: None,
             },
             1.0,
             &mut g,

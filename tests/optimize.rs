@@ -253,3 +253,52 @@ fn the_shipped_example_is_what_the_generator_writes() {
         }
     }
 }
+
+#[test]
+fn ctrl_c_stops_cleanly_and_keeps_the_best_so_far() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = write_scene(&tmp.path().join("scene"), &SceneOptions::default());
+    let out = tmp.path().join("result");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hoipage"))
+        .args([
+            "optimize",
+            b.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--steps",
+            "1000000",
+            "--json",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Interrupt once the optimisation has started (it says so on stderr), a little later.
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    while std::io::BufRead::read_line(&mut stderr, &mut line).unwrap() > 0
+        && !line.starts_with("optimizing")
+    {
+        line.clear();
+    }
+    assert!(line.starts_with("optimizing"), "no start line");
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stdout)
+    );
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["interrupted"], true);
+    let steps = result["restarts"][0]["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 1_000_000, "{steps}");
+    assert!(out.join("poses.npy").exists());
+}

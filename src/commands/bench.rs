@@ -31,6 +31,10 @@ pub struct BenchArgs {
     /// Skip the full optimisation.
     #[arg(long)]
     pub no_full: bool,
+    /// Run the full optimisation with the reference's settings (exact, constant rate, untied)
+    /// instead of hoipage's defaults.
+    #[arg(long)]
+    pub reference: bool,
 }
 
 /// Runs the command.
@@ -74,13 +78,27 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         per_eval[0] / per_eval[1]
     );
     if !args.no_full {
-        let (problem, _) = bundle::refscene::load(&args.scene, IndexSettings::default())
-            .map_err(anyhow::Error::msg)?;
+        let index = if args.reference {
+            IndexSettings::exact()
+        } else {
+            IndexSettings::default()
+        };
+        let (problem, _) =
+            bundle::refscene::load(&args.scene, index).map_err(anyhow::Error::msg)?;
         // The scene's PAG names the left hand for the wheels although the scene was made with
         // the reference's closer-side rule (its README: the right hand is used for both edges).
-        let settings = ObjectiveSettings {
-            contact_side: optim::settings::ContactSide::Closer,
-            ..Default::default()
+        let settings = if args.reference {
+            ObjectiveSettings::reference()
+        } else {
+            ObjectiveSettings {
+                contact_side: optim::settings::ContactSide::Closer,
+                ..Default::default()
+            }
+        };
+        let solver = if args.reference {
+            SolverSettings::reference()
+        } else {
+            SolverSettings::default()
         };
         let objective = Objective::standard(settings);
         let yaws: Vec<Vec<f64>> = (0..args.restarts)
@@ -95,7 +113,7 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             &inits,
             &SolverSettings {
                 steps: args.steps,
-                ..Default::default()
+                ..solver
             },
             &cancel,
             &|_, _, _| {},

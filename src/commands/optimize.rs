@@ -91,6 +91,13 @@ pub enum AblationArg {
 /// Runs the command.
 pub fn run(args: OptimizeArgs) -> Result<u8> {
     let start = Instant::now();
+    // Ctrl-C stops every restart at its next step; the best so far is written. During loading
+    // it aborts (nothing has been computed that is worth keeping).
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
+    }
     let bundle = LoadedBundle::load(
         &args.bundle,
         &LoadOptions {
@@ -159,11 +166,8 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         ..base
     };
 
-    // Ctrl-C stops every restart at its next step; the best so far is written.
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
+    if cancel.load(Ordering::Relaxed) {
+        bail!("interrupted while loading; nothing written");
     }
     let multi = MultiProgress::with_draw_target(if args.quiet || args.json {
         ProgressDrawTarget::hidden()
@@ -183,6 +187,16 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
             b
         })
         .collect();
+    if !args.quiet {
+        eprintln!(
+            "optimizing {} restart(s) × {} steps ({} objects, {} people, {} frames)",
+            inits.rotations.len(),
+            args.steps,
+            problem.objects.len(),
+            problem.humans.len(),
+            problem.frame_count
+        );
+    }
     let opt_start = Instant::now();
     let results = optimize_restarts(
         &problem,

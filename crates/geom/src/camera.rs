@@ -104,24 +104,30 @@ impl PinholeCamera {
         height: usize,
         mask: Option<&[bool]>,
     ) -> Vec<([u32; 2], DVec3)> {
-        let mut out = Vec::new();
-        for row in 0..height {
-            for col in 0..width {
-                let i = row * width + col;
+        masked_pixels(width, height, mask)
+            .filter_map(|(col, row, i)| {
                 let z = depth.get(i).copied().unwrap_or(f32::NAN);
-                if !(z.is_finite() && z > 0.0)
-                    || mask.is_some_and(|m| !m.get(i).copied().unwrap_or(false))
-                {
-                    continue;
-                }
-                out.push((
-                    [col as u32, row as u32],
-                    self.back_project(col as f64, row as f64, z as f64),
-                ));
-            }
-        }
-        out
+                (z.is_finite() && z > 0.0).then(|| {
+                    (
+                        [col as u32, row as u32],
+                        self.back_project(col as f64, row as f64, z as f64),
+                    )
+                })
+            })
+            .collect()
     }
+}
+
+/// Pixels `(column, row, row-major index)` of a `width × height` image inside `mask` (all of
+/// them without a mask; a mask shorter than the image excludes the missing pixels).
+fn masked_pixels(
+    width: usize,
+    height: usize,
+    mask: Option<&[bool]>,
+) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+    (0..height)
+        .flat_map(move |row| (0..width).map(move |col| (col, row, row * width + col)))
+        .filter(move |&(_, _, i)| mask.is_none_or(|m| m.get(i).copied().unwrap_or(false)))
 }
 
 /// The valid points of a point map (H×W×3, row-major, camera frame; non-finite = invalid) under
@@ -132,23 +138,17 @@ pub fn point_map_points(
     height: usize,
     mask: Option<&[bool]>,
 ) -> Vec<([u32; 2], DVec3)> {
-    let mut out = Vec::new();
-    for row in 0..height {
-        for col in 0..width {
-            let i = row * width + col;
-            let Some(p) = points.get(i) else { continue };
-            if !p.iter().all(|v| v.is_finite())
-                || mask.is_some_and(|m| !m.get(i).copied().unwrap_or(false))
-            {
-                continue;
-            }
-            out.push((
-                [col as u32, row as u32],
-                DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64),
-            ));
-        }
-    }
-    out
+    masked_pixels(width, height, mask)
+        .filter_map(|(col, row, i)| {
+            let p = points.get(i)?;
+            p.iter().all(|v| v.is_finite()).then(|| {
+                (
+                    [col as u32, row as u32],
+                    DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64),
+                )
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]

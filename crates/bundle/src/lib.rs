@@ -2,6 +2,7 @@
 //! specified in `docs/bundle.md`: file formats here, geometry in `geom`, the objective in `optim`.
 
 pub mod axes;
+pub mod body;
 pub mod load;
 pub mod manifest;
 pub mod npy;

@@ -1,0 +1,267 @@
+//! Forward-pass tests on synthetic models, against a plain dense implementation.
+
+use super::*;
+use crate::Rng;
+use proptest::prelude::*;
+
+/// A random chain-and-branch skeleton over random vertices, each weighted to up to 3 joints.
+fn model(seed: u64, v: usize, j: usize, shapes: usize, correctives: bool) -> BodyModel {
+    let mut r = Rng::new(seed);
+    let template: Vec<Vec3> = (0..v)
+        .map(|_| {
+            Vec3::new(
+                r.uniform(-1.0, 1.0) as f32,
+                r.uniform(-1.0, 1.0) as f32,
+                r.uniform(-1.0, 1.0) as f32,
+            )
+        })
+        .collect();
+    let parents: Vec<i64> = (0..j)
+        .map(|i| if i == 0 { -1 } else { r.below(i) as i64 })
+        .collect();
+    let mut weights = vec![0.0f32; v * j];
+    for i in 0..v {
+        let picks: Vec<usize> = (0..3).map(|_| r.below(j)).collect();
+        let w: Vec<f32> = picks.iter().map(|_| r.uniform(0.1, 1.0) as f32).collect();
+        let s: f32 = w.iter().sum();
+        for (p, x) in picks.iter().zip(&w) {
+            weights[i * j + p] += x / s;
+        }
+    }
+    let mut regressor = vec![0.0f32; j * v];
+    for row in 0..j {
+        for _ in 0..4 {
+            regressor[row * v + r.below(v)] += 0.25;
+        }
+    }
+    let sd: Vec<f32> = (0..v * 3 * shapes)
+        .map(|_| r.uniform(-0.1, 0.1) as f32)
+        .collect();
+    let pd: Vec<f32> = (0..v * 3 * 9 * (j - 1))
+        .map(|_| r.uniform(-0.01, 0.01) as f32)
+        .collect();
+    BodyModel::new(
+        template,
+        vec![],
+        (shapes > 0).then_some((&sd[..], shapes)),
+        correctives.then_some(&pd[..]),
+        &regressor,
+        &weights,
+        &parents,
+    )
+    .unwrap()
+}
+
+/// The forward pass written out per vertex with dense arrays, for comparison.
+fn brute(m: &BodyModel, betas: &[f64], pose: &[DVec3], tr: DVec3) -> Vec<DVec3> {
+    let v = m.template.len();
+    let j = m.joint_count();
+    let mut shaped: Vec<DVec3> = m.template.iter().map(|p| p.as_dvec3()).collect();
+    for (k, &b) in betas.iter().enumerate().take(m.shape_dirs.len()) {
+        for (i, s) in shaped.iter_mut().enumerate() {
+            *s += DVec3::new(
+                m.shape_dirs[k][i * 3] as f64,
+                m.shape_dirs[k][i * 3 + 1] as f64,
+                m.shape_dirs[k][i * 3 + 2] as f64,
+            ) * b;
+        }
+    }
+    let joints: Vec<DVec3> = (0..j)
+        .map(|r| {
+            m.regressor[r]
+                .iter()
+                .fold(DVec3::ZERO, |s, &(i, w)| s + shaped[i as usize] * w as f64)
+        })
+        .collect();
+    let rot: Vec<DMat3> = (0..j)
+        .map(|i| rodrigues(pose.get(i).copied().unwrap_or(DVec3::ZERO)))
+        .collect();
+    let mut posed = shaped.clone();
+    if !m.pose_dirs.is_empty() {
+        let feature: Vec<f64> = rot[1..]
+            .iter()
+            .flat_map(|r| {
+                let d = *r - DMat3::IDENTITY;
+                (0..3).flat_map(move |row| (0..3).map(move |col| d.col(col)[row]))
+            })
+            .collect();
+        for (i, p) in posed.iter_mut().enumerate() {
+            for c in 0..3 {
+                p[c] += feature
+                    .iter()
+                    .enumerate()
+                    .map(|(k, f)| f * m.pose_dirs[k][i * 3 + c] as f64)
+                    .sum::<f64>();
+            }
+        }
+    }
+    let mut g: Vec<DMat4> = Vec::new();
+    for i in 0..j {
+        let p = m.parents[i];
+        let off = if p < 0 {
+            joints[i]
+        } else {
+            joints[i] - joints[p as usize]
+        };
+        let l = DMat4::from_mat3_translation(rot[i], off);
+        g.push(if p < 0 { l } else { g[p as usize] * l });
+    }
+    (0..v)
+        .map(|i| {
+            m.weights[i].iter().fold(DVec3::ZERO, |s, &(jt, w)| {
+                s + (g[jt as usize] * DMat4::from_translation(-joints[jt as usize]))
+                    .transform_point3(posed[i])
+                    * w as f64
+            }) + tr
+        })
+        .collect()
+}
+
+fn pose_of(seed: u64, j: usize) -> Vec<DVec3> {
+    let mut r = Rng::new(seed);
+    (0..j)
+        .map(|_| {
+            DVec3::new(
+                r.uniform(-1.0, 1.0),
+                r.uniform(-1.0, 1.0),
+                r.uniform(-1.0, 1.0),
+            )
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn forward_pass_matches_the_dense_reference(seed in 0u64..1000, correctives in any::<bool>()) {
+        let m = model(seed, 60, 7, 3, correctives);
+        let betas = [0.5, -1.0, 2.0];
+        let pose = pose_of(seed + 1, 7);
+        let tr = DVec3::new(0.1, -0.2, 3.0);
+        let got = m.pose(&m.shape(&betas), &pose, tr);
+        let want = brute(&m, &betas, &pose, tr);
+        for (a, b) in got.iter().zip(&want) {
+            prop_assert!((a.as_dvec3() - *b).length() < 1e-4, "{a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn zero_pose_and_shape_give_the_template() {
+    let m = model(3, 80, 9, 4, true);
+    let out = m.pose(&m.shape(&[]), &[], DVec3::ZERO);
+    for (a, b) in out.iter().zip(&m.template) {
+        assert!((*a - *b).length() < 1e-6);
+    }
+}
+
+#[test]
+fn rotating_a_leaf_moves_only_its_vertices() {
+    let m = model(4, 200, 8, 0, false);
+    let leaf = (1..8).find(|&j| !m.parents.contains(&(j as i32))).unwrap();
+    let mut pose = vec![DVec3::ZERO; 8];
+    pose[leaf] = DVec3::new(0.0, 0.7, 0.0);
+    let shaped = m.shape(&[]);
+    let out = m.pose(&shaped, &pose, DVec3::ZERO);
+    let mut moved = 0;
+    for (i, (a, b)) in out.iter().zip(&m.template).enumerate() {
+        let weighted = m.vertex_weights(i).iter().any(|&(j, _)| j as usize == leaf);
+        if (*a - *b).length() > 1e-6 {
+            assert!(weighted, "vertex {i} moved without weight on joint {leaf}");
+            moved += 1;
+        }
+    }
+    assert!(moved > 0);
+}
+
+#[test]
+fn batched_frames_equal_single_frames_and_translation_is_added_last() {
+    let m = model(5, 50, 6, 2, true);
+    let poses: Vec<Vec<DVec3>> = (0..5).map(|t| pose_of(t, 6)).collect();
+    let trs: Vec<DVec3> = (0..5).map(|t| DVec3::new(t as f64, 0.0, 0.0)).collect();
+    let batched = m.pose_frames(&[vec![0.3, 0.1]], &poses, &trs);
+    for t in 0..5 {
+        let single = m.pose(&m.shape(&[0.3, 0.1]), &poses[t], trs[t]);
+        assert_eq!(batched[t], single);
+        let at_origin = m.pose(&m.shape(&[0.3, 0.1]), &poses[t], DVec3::ZERO);
+        assert!((single[0] - at_origin[0] - trs[t].as_vec3()).length() < 1e-5);
+    }
+    // Posed joints: the root joint moves only by the translation.
+    let shaped = m.shape(&[0.3, 0.1]);
+    let j = m.posed_joints(&shaped, &poses[2], trs[2]);
+    assert!((j[0] - shaped.joints[0] - trs[2]).length() < 1e-9);
+}
+
+#[test]
+fn bad_arrays_name_themselves() {
+    let t = vec![Vec3::ZERO; 3];
+    let e = BodyModel::new(t.clone(), vec![], None, None, &[0.0; 5], &[1.0; 3], &[-1]).unwrap_err();
+    assert_eq!(e.array, "J_regressor");
+    let e = BodyModel::new(
+        t.clone(),
+        vec![[0, 1, 7]],
+        None,
+        None,
+        &[0.0; 3],
+        &[1.0; 3],
+        &[-1],
+    )
+    .unwrap_err();
+    assert_eq!(e.array, "f");
+    let e = BodyModel::new(
+        t.clone(),
+        vec![],
+        None,
+        None,
+        &[0.0; 6],
+        &[1.0; 6],
+        &[-1, 1],
+    )
+    .unwrap_err();
+    assert_eq!(e.array, "kintree_table");
+    let e = BodyModel::new(
+        t,
+        vec![],
+        Some((&[0.0; 4], 2)),
+        None,
+        &[0.0; 3],
+        &[1.0; 3],
+        &[-1],
+    )
+    .unwrap_err();
+    assert_eq!(e.array, "shapedirs");
+}
+
+#[test]
+fn smplx_labels_follow_the_largest_summed_weight() {
+    // 55 joints; vertex i is weighted 0.6 to joint i % 55 and 0.4 to the root.
+    let v = 110;
+    let j = 55;
+    let mut weights = vec![0.0f32; v * j];
+    for i in 0..v {
+        weights[i * j + i % j] += 0.6;
+        weights[i * j] += 0.4;
+    }
+    let parents: Vec<i64> = (0..j as i64).map(|i| i - 1).collect();
+    let m = BodyModel::new(
+        vec![Vec3::ZERO; v],
+        vec![],
+        None,
+        None,
+        &vec![0.0; j * v],
+        &weights,
+        &parents,
+    )
+    .unwrap();
+    let labels = smplx_part_labels(&m).unwrap();
+    assert_eq!(labels[20], 0, "left wrist → left hand");
+    assert_eq!(labels[40 + 55], 1, "right index → right hand");
+    assert_eq!(labels[16], 2, "left_shoulder joint → left (upper) arm");
+    assert_eq!(labels[13], 4, "left collar → left shoulder");
+    assert_eq!(labels[15], 10, "head");
+    assert_eq!(labels[6], 12, "spine → torso");
+    assert_eq!(labels[0], 11, "pelvis → hips");
+    assert!(labels.iter().all(|&l| l <= 12));
+    assert!(smplx_part_labels(&model(1, 10, 5, 0, false)).is_err());
+}

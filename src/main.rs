@@ -55,6 +55,13 @@ pub mod exit {
 }
 
 fn main() -> ExitCode {
+    // Like other command-line tools, end quietly when a reader closes the pipe
+    // (`hoipage … | head`) instead of panicking on the failed write.
+    #[cfg(unix)]
+    // SAFETY: restoring the default action of one signal before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Pag(cmd) => commands::pag::run(cmd),

@@ -302,3 +302,83 @@ fn ctrl_c_stops_cleanly_and_keeps_the_best_so_far() {
     assert!(steps > 0 && steps < 1_000_000, "{steps}");
     assert!(out.join("poses.npy").exists());
 }
+
+/// The same scene declared in OpenGL axes (x right, y up, z backward): every world-space array
+/// is flipped on load and the result is written back in OpenGL axes, matching the flipped truth.
+#[test]
+fn a_bundle_in_opengl_axes_gives_the_same_poses_in_its_own_axes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = SceneOptions {
+        frames: 8,
+        ..Default::default()
+    };
+    let dir = write_scene(&tmp.path().join("gl"), &opts);
+    let flip = |v: &mut [f64], stride: usize| {
+        for row in v.chunks_exact_mut(stride) {
+            row[1] = -row[1];
+            row[2] = -row[2];
+        }
+    };
+    // Vertices and observed points: (x, y, z) → (x, −y, −z).
+    let p = dir.join("humans/person_1_vertices.npy");
+    let a = read_npy(&p).unwrap();
+    let mut v = a.to_f64();
+    flip(&mut v, 3);
+    std::fs::write(&p, bundle::npy::encode_npy(&a.shape, &v)).unwrap();
+    let npz_path = dir.join("observed/suitcase.npz");
+    let z = bundle::npy::Npz::read(&npz_path).unwrap();
+    let mut w = bundle::npy::NpzWriter::new();
+    for (name, arr) in &z.arrays {
+        if name == "points" {
+            let mut pts = arr.to_f64();
+            flip(&mut pts, 3);
+            w.add(name, &arr.shape, &pts);
+        } else if arr.dtype.is_float() {
+            w.add(name, &arr.shape, &arr.to_f64());
+        } else {
+            w.add(name, &arr.shape, &arr.to_i64().unwrap());
+        }
+    }
+    std::fs::write(&npz_path, w.finish()).unwrap();
+    // Truth: R_gl = C·R, t_gl = C·t with C = diag(1, −1, −1).
+    let gt_path = dir.join("gt/poses.npy");
+    let g = read_npy(&gt_path).unwrap();
+    let mut m = g.to_f64();
+    for pose in m.chunks_exact_mut(16) {
+        for col in 0..4 {
+            pose[4 + col] = -pose[4 + col];
+            pose[8 + col] = -pose[8 + col];
+        }
+    }
+    std::fs::write(&gt_path, bundle::npy::encode_npy(&g.shape, &m)).unwrap();
+    let mp = dir.join("scene.json");
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&mp).unwrap()).unwrap();
+    manifest["axes"] = "opengl".into();
+    std::fs::write(&mp, serde_json::to_string_pretty(&manifest).unwrap()).unwrap();
+
+    let out = tmp.path().join("result");
+    let (stdout, stderr, code) = hoipage(&[
+        "optimize",
+        dir.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--steps",
+        "300",
+        "--yaw",
+        "0",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let pred = read_npy(&out.join("poses.npy")).unwrap().to_f64();
+    for t in 0..opts.frames {
+        let (a, b) = (&pred[t * 16..t * 16 + 16], &m[t * 16..t * 16 + 16]);
+        let dt = ((a[3] - b[3]).powi(2) + (a[7] - b[7]).powi(2) + (a[11] - b[11]).powi(2)).sqrt();
+        assert!(dt < 0.02, "frame {t}: {dt:.3} m off in OpenGL axes");
+        let trace: f64 = (0..3)
+            .map(|i| (0..3).map(|j| a[i * 4 + j] * b[i * 4 + j]).sum::<f64>())
+            .sum();
+        let angle = ((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(angle < 3.0, "frame {t}: {angle:.2}° off in OpenGL axes");
+    }
+}

@@ -9,6 +9,25 @@ use common::{SceneOptions, truth, write_scene};
 use std::path::Path;
 use std::process::Command;
 
+/// A row-major 4×4 pose as (rotation, translation).
+fn rows_to_pose(m: &[f64]) -> (glam::DMat3, glam::DVec3) {
+    let r = glam::DMat3::from_cols(
+        glam::DVec3::new(m[0], m[4], m[8]),
+        glam::DVec3::new(m[1], m[5], m[9]),
+        glam::DVec3::new(m[2], m[6], m[10]),
+    );
+    (r, glam::DVec3::new(m[3], m[7], m[11]))
+}
+
+/// Translation error (m) and rotation error (degrees) of a row-major 4×4 pose.
+fn pose_error(pred: &[f64], r: glam::DMat3, t: glam::DVec3) -> (f64, f64) {
+    let (pr, pt) = rows_to_pose(pred);
+    (
+        (pt - t).length(),
+        optim::so3::angle_between(pr, r).to_degrees(),
+    )
+}
+
 fn hoipage(args: &[&str]) -> (String, String, i32) {
     let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
         .args(args)
@@ -69,20 +88,9 @@ fn optimize_recovers_the_true_poses_and_writes_the_result() {
     assert_eq!(poses.shape, vec![1, opts.frames, 4, 4]);
     let v = poses.to_f64();
     for t in 0..opts.frames {
-        let m = &v[t * 16..t * 16 + 16];
         let (r, tr) = truth(&opts, t);
-        let pred_t = glam::DVec3::new(m[3], m[7], m[11]);
-        assert!(
-            (pred_t - tr).length() < 0.02,
-            "frame {t}: translation off by {:.3} m",
-            (pred_t - tr).length()
-        );
-        let pred_r = glam::DMat3::from_cols(
-            glam::DVec3::new(m[0], m[4], m[8]),
-            glam::DVec3::new(m[1], m[5], m[9]),
-            glam::DVec3::new(m[2], m[6], m[10]),
-        );
-        let angle = optim::so3::angle_between(pred_r, r).to_degrees();
+        let (dt, angle) = pose_error(&v[t * 16..t * 16 + 16], r, tr);
+        assert!(dt < 0.02, "frame {t}: translation off by {dt:.3} m");
         assert!(angle < 3.0, "frame {t}: rotation off by {angle:.2}°");
     }
     assert!(Path::new(&out.join("restarts/poses_1.npy")).exists());
@@ -372,13 +380,9 @@ fn a_bundle_in_opengl_axes_gives_the_same_poses_in_its_own_axes() {
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let pred = read_npy(&out.join("poses.npy")).unwrap().to_f64();
     for t in 0..opts.frames {
-        let (a, b) = (&pred[t * 16..t * 16 + 16], &m[t * 16..t * 16 + 16]);
-        let dt = ((a[3] - b[3]).powi(2) + (a[7] - b[7]).powi(2) + (a[11] - b[11]).powi(2)).sqrt();
+        let (r, tr) = rows_to_pose(&m[t * 16..t * 16 + 16]);
+        let (dt, angle) = pose_error(&pred[t * 16..t * 16 + 16], r, tr);
         assert!(dt < 0.02, "frame {t}: {dt:.3} m off in OpenGL axes");
-        let trace: f64 = (0..3)
-            .map(|i| (0..3).map(|j| a[i * 4 + j] * b[i * 4 + j]).sum::<f64>())
-            .sum();
-        let angle = ((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
         assert!(angle < 3.0, "frame {t}: {angle:.2}° off in OpenGL axes");
     }
 }

@@ -180,10 +180,32 @@ impl DistanceGrid {
         dims: [usize; 3],
     ) -> Result<(DistanceGrid, GridBuildReport), GridError> {
         let pts: Vec<[f64; 3]> = points.iter().map(|p| p.as_dvec3().to_array()).collect();
-        let tree = KdTree::new(&pts);
+        DistanceGrid::from_nearest(&pts, min, max, dims, f64::sqrt)
+    }
+
+    /// The grid of *squared* distances to a point set: smooth at the points, where the
+    /// distance itself has a cone, so its interpolated gradient behaves near contact.
+    pub fn squared_from_points(
+        points: &[DVec3],
+        min: DVec3,
+        max: DVec3,
+        dims: [usize; 3],
+    ) -> Result<(DistanceGrid, GridBuildReport), GridError> {
+        let pts: Vec<[f64; 3]> = points.iter().map(|p| p.to_array()).collect();
+        DistanceGrid::from_nearest(&pts, min, max, dims, |d2| d2)
+    }
+
+    fn from_nearest(
+        points: &[[f64; 3]],
+        min: DVec3,
+        max: DVec3,
+        dims: [usize; 3],
+        map: impl Fn(f64) -> f64 + Sync,
+    ) -> Result<(DistanceGrid, GridBuildReport), GridError> {
+        let tree = KdTree::new(points);
         DistanceGrid::from_fn(min, max, dims, |p| {
             tree.nearest(&p.to_array())
-                .map_or(f32::MAX, |(_, d)| d.sqrt() as f32)
+                .map_or(f32::MAX, |(_, d2)| map(d2) as f32)
         })
     }
 
@@ -389,6 +411,25 @@ mod tests {
         let (v, grad) = g.sample_with_gradient(DVec3::new(0.37, 0.61, 0.12));
         assert!((v - f(DVec3::new(0.37, 0.61, 0.12)) as f64).abs() < 1e-6);
         assert!((grad - DVec3::new(0.3, -0.7, 0.2)).length() < 1e-5);
+    }
+
+    #[test]
+    fn point_set_grids_hold_distances_and_squared_distances_at_nodes() {
+        let pts = [DVec3::new(0.1, 0.2, 0.3), DVec3::new(0.8, 0.5, 0.4)];
+        let (sq, _) =
+            DistanceGrid::squared_from_points(&pts, DVec3::ZERO, DVec3::ONE, [5, 5, 5]).unwrap();
+        let f32s: Vec<Vec3> = pts.iter().map(|p| p.as_vec3()).collect();
+        let (un, _) =
+            DistanceGrid::unsigned_from_points(&f32s, DVec3::ZERO, DVec3::ONE, [5, 5, 5]).unwrap();
+        for (i, j, k) in [(0, 0, 0), (2, 3, 1), (4, 4, 4)] {
+            let n = sq.node(i, j, k);
+            let want = pts
+                .iter()
+                .map(|p| (*p - n).length_squared())
+                .fold(f64::INFINITY, f64::min);
+            assert!((sq.at(i, j, k) - want).abs() < 1e-6);
+            assert!((un.at(i, j, k) - want.sqrt()).abs() < 1e-6);
+        }
     }
 
     #[test]

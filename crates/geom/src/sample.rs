@@ -4,7 +4,7 @@
 
 use crate::mesh::{Labels, TriMesh};
 use crate::rng::Rng;
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use std::collections::{BinaryHeap, HashMap};
 
 /// One sampled surface point.
@@ -129,6 +129,50 @@ pub fn sample_surface_even(mesh: &TriMesh, count: usize, seed: u64) -> Vec<Surfa
         .collect()
 }
 
+/// At most `budget` of `points`, spread evenly: the point nearest the centre of each occupied
+/// cell of a voxel grid whose cell size is shrunk until about `budget` cells are occupied.
+pub fn even_point_subset(points: &[DVec3], budget: usize) -> Vec<DVec3> {
+    if budget == 0 || points.len() <= budget {
+        return points.to_vec();
+    }
+    let (lo, hi) = points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let extent = (hi - lo).max(DVec3::splat(1e-9));
+    // Surface points cover roughly the box's surface area: start from that cell size.
+    let mut cell = ((extent.x * extent.y + extent.y * extent.z + extent.z * extent.x) * 2.0
+        / budget as f64)
+        .sqrt();
+    let mut last: Vec<usize> = Vec::new();
+    for _ in 0..60 {
+        let mut best: std::collections::HashMap<[i64; 3], (f64, usize)> =
+            std::collections::HashMap::new();
+        for (i, p) in points.iter().enumerate() {
+            let u = (*p - lo) / cell;
+            let key = [u.x.floor() as i64, u.y.floor() as i64, u.z.floor() as i64];
+            let centre =
+                (DVec3::new(key[0] as f64, key[1] as f64, key[2] as f64) + 0.5) * cell + lo;
+            let d = (*p - centre).length_squared();
+            let e = best.entry(key).or_insert((f64::INFINITY, i));
+            if d < e.0 {
+                *e = (d, i);
+            }
+        }
+        let mut idx: Vec<usize> = best.values().map(|&(_, i)| i).collect();
+        idx.sort_unstable();
+        if idx.len() > budget {
+            break;
+        }
+        last = idx;
+        cell *= 0.9;
+    }
+    if last.is_empty() {
+        return points.to_vec();
+    }
+    last.into_iter().map(|i| points[i]).collect()
+}
+
 /// The label of every sample, from the mesh's per-face labels or by the nearest corner's
 /// per-vertex label; `None` when the mesh has no labels.
 pub fn sample_labels(mesh: &TriMesh, samples: &[SurfaceSample]) -> Option<Vec<i32>> {
@@ -188,6 +232,23 @@ mod tests {
             assert!((q - x.position).length() < 1e-5);
             assert_eq!(labels[0] == 1, s[0].position.x >= 5.0);
         }
+    }
+
+    #[test]
+    fn even_point_subsets_keep_the_budget_and_spread() {
+        let m = two_squares();
+        let pts: Vec<DVec3> = sample_surface(&m, 5000, 2)
+            .iter()
+            .map(|s| s.position.as_dvec3())
+            .collect();
+        let sub = even_point_subset(&pts, 500);
+        assert!(sub.len() <= 500 && sub.len() >= 300, "{}", sub.len());
+        assert!(sub.iter().all(|p| pts.contains(p)));
+        assert_eq!(even_point_subset(&pts[..100], 500).len(), 100);
+        assert_eq!(even_point_subset(&pts, 0).len(), pts.len());
+        // Both squares keep points in proportion to their area (1 : 4), within a margin.
+        let big = sub.iter().filter(|p| p.x >= 5.0).count() as f64 / sub.len() as f64;
+        assert!((big - 0.8).abs() < 0.08, "{big}");
     }
 
     #[test]

@@ -258,50 +258,6 @@ impl IndexSettings {
     }
 }
 
-/// At most `budget` of `points`, spread evenly: the point nearest the centre of each occupied
-/// cell of a voxel grid whose cell size is shrunk until about `budget` cells are occupied.
-pub fn even_subset(points: &[DVec3], budget: usize) -> Vec<DVec3> {
-    if budget == 0 || points.len() <= budget {
-        return points.to_vec();
-    }
-    let (lo, hi) = points.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
-    let extent = (hi - lo).max(DVec3::splat(1e-9));
-    // Surface points cover roughly the box's surface area: start from that cell size.
-    let mut cell = ((extent.x * extent.y + extent.y * extent.z + extent.z * extent.x) * 2.0
-        / budget as f64)
-        .sqrt();
-    let mut last: Vec<usize> = Vec::new();
-    for _ in 0..60 {
-        let mut best: std::collections::HashMap<[i64; 3], (f64, usize)> =
-            std::collections::HashMap::new();
-        for (i, p) in points.iter().enumerate() {
-            let u = (*p - lo) / cell;
-            let key = [u.x.floor() as i64, u.y.floor() as i64, u.z.floor() as i64];
-            let centre =
-                (DVec3::new(key[0] as f64, key[1] as f64, key[2] as f64) + 0.5) * cell + lo;
-            let d = (*p - centre).length_squared();
-            let e = best.entry(key).or_insert((f64::INFINITY, i));
-            if d < e.0 {
-                *e = (d, i);
-            }
-        }
-        let mut idx: Vec<usize> = best.values().map(|&(_, i)| i).collect();
-        idx.sort_unstable();
-        if idx.len() > budget {
-            break;
-        }
-        last = idx;
-        cell *= 0.9;
-    }
-    if last.is_empty() {
-        return points.to_vec();
-    }
-    last.into_iter().map(|i| points[i]).collect()
-}
-
 impl ObjectModel {
     /// Builds an object; checks lengths and labels, and builds its static queries.
     #[allow(clippy::too_many_arguments)]
@@ -437,11 +393,14 @@ impl ObjectIndex {
             )
         };
         ObjectIndex {
-            projected_points: even_subset(points, settings.max_projected_points),
+            projected_points: geom::sample::even_point_subset(
+                points,
+                settings.max_projected_points,
+            ),
             projected_part_points: part_points
                 .iter()
                 .map(|pp| {
-                    even_subset(
+                    geom::sample::even_point_subset(
                         pp,
                         settings.max_projected_points * pp.len() / points.len().max(1),
                     )
@@ -458,7 +417,7 @@ impl ObjectIndex {
     }
 }
 
-/// A grid of squared distances to a point set (smooth near the points, unlike the distance).
+/// A squared-distance grid to a point set with cubic cells, `nodes` along the longest axis.
 fn squared_distance_grid(
     points: &[DVec3],
     min: DVec3,
@@ -468,21 +427,16 @@ fn squared_distance_grid(
     let extent = max - min;
     let h = extent.max_element() / (nodes - 1) as f64;
     let dims = [0, 1, 2].map(|a| ((extent[a] / h).ceil() as usize + 1).max(2));
-    let tree = KdTree::new(&points.iter().map(|p| p.to_array()).collect::<Vec<_>>());
     let max = min
         + DVec3::new(
             (dims[0] - 1) as f64,
             (dims[1] - 1) as f64,
             (dims[2] - 1) as f64,
         ) * h;
-    let (mut grid, _) = DistanceGrid::from_fn(min, max, dims, |p| {
-        tree.nearest(&p.to_array()).map_or(0.0, |(_, d)| d as f32)
-    })
-    .ok()?;
-    // Outside the box the squared distance keeps growing (to first order, by 2·d·δ; we use the
-    // extension of the value plus distance, which is monotone and continuous).
-    grid.outside = geom::Outside::Extend;
-    Some(grid)
+    // Outside the box the value keeps growing (the grid's default extension).
+    DistanceGrid::squared_from_points(points, min, max, dims)
+        .ok()
+        .map(|(g, _)| g)
 }
 
 impl HumanTrack {
@@ -525,16 +479,6 @@ impl HumanTrack {
         };
         h.chunks = build_chunks(&h, 16);
         Ok(h)
-    }
-
-    /// The vertex chunks used to cull penetration tests.
-    pub fn chunk_members(&self) -> &[Vec<u32>] {
-        &self.chunks.members
-    }
-
-    /// Per frame, each chunk's bounding sphere (centre, radius).
-    pub fn chunk_spheres(&self) -> &[Vec<(DVec3, f64)>] {
-        &self.chunks.spheres
     }
 
     /// Number of frames.

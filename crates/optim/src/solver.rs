@@ -36,7 +36,7 @@ pub enum LearningRateSchedule {
     Constant,
     /// Constant until `start` (a fraction of the steps), then a cosine down to `final_factor`
     /// times the rate at the last step. With a constant rate Adam's steps stay about the rate in
-    /// size, so the poses jitter by about a centimetre and half a degree around the optimum.
+    /// size, so the poses jitter by about a centimetre around the optimum.
     CosineTail {
         /// Fraction of the steps after which the decay starts.
         start: f64,

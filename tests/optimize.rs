@@ -386,3 +386,103 @@ fn a_bundle_in_opengl_axes_gives_the_same_poses_in_its_own_axes() {
         assert!(angle < 3.0, "frame {t}: {angle:.2}° off in OpenGL axes");
     }
 }
+
+/// A person can be given as the shipped body plus GVHMR-style motion parameters; the bundle
+/// then holds the skinned vertices, the body's faces and its part labels. Bad body entries
+/// name the field.
+#[test]
+fn a_person_given_as_a_body_model_and_motion_is_skinned_at_load() {
+    use body::clips::{Clip, grounded};
+    use bundle::body::{Body, encode_motion};
+    use bundle::{LoadOptions, LoadedBundle};
+    use glam::{DMat3, DQuat, DVec3};
+
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("scene");
+    let o = SceneOptions::default();
+    write_scene(&dir, &o);
+    // The clip lives in SMPL-X's y-up world; turn it into the camera's OpenCV frame (a half
+    // turn about x) 3 m in front of the camera, as GVHMR's in-camera parameters are.
+    let body = Body::shipped();
+    let mut m = grounded(&body.model, body.skeleton, &Clip::StandHold.motion());
+    let flip = DMat3::from_rotation_x(std::f64::consts::PI);
+    let pelvis = body.model.shape(&[]).joints[1];
+    for t in 0..m.frame_count() {
+        let r = flip * body::rodrigues(m.global_orient[t]);
+        let (axis, angle) = DQuat::from_mat3(&r).to_axis_angle();
+        m.global_orient[t] = axis * angle;
+        // the root turns about the rest pelvis; keep the world pelvis where the flip sends it
+        m.transl[t] = flip * (pelvis + m.transl[t]) - pelvis + DVec3::new(0.0, 0.9, 3.0);
+    }
+    m.global_orient.truncate(o.frames);
+    m.body_pose.truncate(o.frames);
+    m.transl.truncate(o.frames);
+    std::fs::write(dir.join("humans/person_1_motion.npz"), encode_motion(&m)).unwrap();
+    let set_human = |h: serde_json::Value| {
+        edit_manifest(&dir, |j| j["humans"][0] = h.clone());
+    };
+    set_human(serde_json::json!({
+        "name": "person 1",
+        "body_model": {"kind": "hoipage-body"},
+        "motion": "humans/person_1_motion.npz"
+    }));
+    let b = LoadedBundle::load(&dir.join("scene.json"), &LoadOptions::default()).unwrap();
+    let h = &b.humans[0];
+    let expect = body.pose_motion(&m);
+    assert_eq!(h.vertex_count, body.model.template.len());
+    assert_eq!(h.part_labels, body.part_labels);
+    assert_eq!(h.faces.as_ref().unwrap().len(), body.model.faces.len());
+    for (got, want) in h.vertices.iter().zip(expect.iter().flatten()) {
+        assert!((*got - want.as_dvec3()).length() < 1e-6);
+    }
+    // Upright in the camera frame: the head is above (smaller y than) the feet, 3 m away.
+    let head_y = h.vertices[..h.vertex_count]
+        .iter()
+        .zip(&h.part_labels)
+        .filter(|(_, l)| **l == body::parts::code::HEAD)
+        .map(|(v, _)| v.y)
+        .fold(f64::INFINITY, f64::min);
+    assert!(head_y < -0.5, "head at y = {head_y}");
+
+    for (human, expect) in [
+        (
+            serde_json::json!({"name": "person 1", "body_model": {"kind": "smplx"}, "motion": "humans/person_1_motion.npz"}),
+            "humans[0].body_model.path",
+        ),
+        (
+            serde_json::json!({"name": "person 1", "body_model": {"kind": "smpl"}, "motion": "humans/person_1_motion.npz"}),
+            "humans[0].body_model.kind",
+        ),
+        (
+            serde_json::json!({"name": "person 1", "body_model": {"kind": "hoipage-body"}}),
+            "humans[0].motion",
+        ),
+        (
+            serde_json::json!({"name": "person 1", "body_model": {"kind": "smplx", "path": "nowhere.npz"}, "motion": "humans/person_1_motion.npz"}),
+            "nowhere.npz",
+        ),
+    ] {
+        set_human(human);
+        let e = LoadedBundle::load(&dir.join("scene.json"), &LoadOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(expect), "{expect}: {e}");
+    }
+    // A motion with the wrong number of frames names the file and the frame count.
+    m.global_orient.pop();
+    m.body_pose.pop();
+    m.transl.pop();
+    std::fs::write(dir.join("humans/person_1_motion.npz"), encode_motion(&m)).unwrap();
+    set_human(serde_json::json!({
+        "name": "person 1",
+        "body_model": {"kind": "hoipage-body"},
+        "motion": "humans/person_1_motion.npz"
+    }));
+    let e = LoadedBundle::load(&dir.join("scene.json"), &LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("person_1_motion.npz") && e.contains("11 frames"),
+        "{e}"
+    );
+}

@@ -1,16 +1,101 @@
-//! Body model files: an `.npz` with SMPL-X's array names (`v_template`, `f`, `J_regressor`,
-//! `weights`, `kintree_table`, optional `shapedirs`, `posedirs`); pickled object arrays such as
-//! `part2num` are skipped by name. SMPL-X files are licensed: users point hoipage at their own.
+//! Body model and motion files.
+//!
+//! - Body models: an `.npz` with SMPL-X's array names (`v_template`, `f`, `J_regressor` or
+//!   `joints`, `weights`, `kintree_table`, optional `shapedirs`, `posedirs`); pickled object
+//!   arrays such as `part2num` are skipped by name. SMPL-X files are licensed: users point
+//!   hoipage at their own. The shipped CC0 body (`assets/bodies/hoipage_body.npz`) is built in.
+//! - Motions: an `.npz` with GVHMR's `global_orient` (T,3), `body_pose` (T,63), `betas` (T,10)
+//!   or (10,), `transl` (T,3).
 
 use crate::load::BundleError;
-use crate::npy::Npz;
-use geom::body::BodyModel;
-use glam::Vec3;
+use crate::npy::{Npz, NpzWriter};
+use body::{BodyModel, RestJoints, Skeleton, SmplxMotion};
+use glam::{DVec3, Vec3};
 use std::path::Path;
+
+/// The shipped body's file, built into the binary.
+const SHIPPED_BODY: &[u8] = include_bytes!("../../../assets/bodies/hoipage_body.npz");
+
+/// Where the shipped body's file is in the source tree (named in messages).
+pub const SHIPPED_BODY_PATH: &str = "assets/bodies/hoipage_body.npz";
+
+/// A body model with its joint layout and the part code of every vertex.
+#[derive(Debug, Clone)]
+pub struct Body {
+    /// The skinned model.
+    pub model: BodyModel,
+    /// Its joint layout.
+    pub skeleton: Skeleton,
+    /// Body-part code of every vertex (`docs/bundle.md` §1).
+    pub part_labels: Vec<u8>,
+    /// SMPL-X's mean hand pose (`hands_meanl`, `hands_meanr`), added to the fingers as GVHMR's
+    /// body model does (`flat_hand_mean=False`); `None` when the file has none.
+    pub hand_mean: Option<[DVec3; 30]>,
+}
+
+impl Body {
+    /// The shipped CC0 body (MakeHuman via anny; see NOTICE).
+    pub fn shipped() -> Body {
+        let npz = Npz::from_bytes(Path::new(SHIPPED_BODY_PATH), SHIPPED_BODY)
+            .expect("the built-in body is a valid npz");
+        let model = model_from_npz(&npz).expect("the built-in body is a valid model");
+        Body::new(model, Skeleton::HoipageBody).expect("the built-in body has 53 joints")
+    }
+
+    /// A body model read from `path`, with the layout `skeleton`.
+    pub fn load(path: &Path, skeleton: Skeleton) -> Result<Body, BundleError> {
+        let npz = Npz::read(path)?;
+        let model = model_from_npz(&npz)?;
+        let mut body = Body::new(model, skeleton).map_err(|e| BundleError {
+            file: path.into(),
+            key: Some("kintree_table".into()),
+            message: e.to_string(),
+        })?;
+        if skeleton == Skeleton::Smplx
+            && npz.arrays.contains_key("hands_meanl")
+            && npz.arrays.contains_key("hands_meanr")
+        {
+            let (_, l) = npz.f64("hands_meanl", &[Some(45)])?;
+            let (_, r) = npz.f64("hands_meanr", &[Some(45)])?;
+            let mut mean = [DVec3::ZERO; 30];
+            for (m, c) in mean
+                .iter_mut()
+                .zip(l.chunks_exact(3).chain(r.chunks_exact(3)))
+            {
+                *m = DVec3::new(c[0], c[1], c[2]);
+            }
+            body.hand_mean = Some(mean);
+        }
+        Ok(body)
+    }
+
+    fn new(model: BodyModel, skeleton: Skeleton) -> Result<Body, body::PartLabelError> {
+        let part_labels = body::part_labels(&model, skeleton)?;
+        Ok(Body {
+            model,
+            skeleton,
+            part_labels,
+            hand_mean: None,
+        })
+    }
+
+    /// Vertices in every frame of `motion`.
+    pub fn pose_motion(&self, motion: &SmplxMotion) -> Vec<Vec<Vec3>> {
+        let mut rt = body::Retarget::new(&self.model, self.skeleton);
+        if let Some(mean) = &self.hand_mean {
+            rt = rt.with_hand_mean(mean);
+        }
+        body::motion::pose_motion_with(&self.model, &rt, motion)
+    }
+}
 
 /// Reads a body model; every error names the file and the array.
 pub fn load_body_model(path: &Path) -> Result<BodyModel, BundleError> {
-    let z = Npz::read(path)?;
+    model_from_npz(&Npz::read(path)?)
+}
+
+fn model_from_npz(z: &Npz) -> Result<BodyModel, BundleError> {
+    let path = z.path.as_path();
     let (vs, v) = z.f64("v_template", &[None, Some(3)])?;
     let n = vs[0];
     let template: Vec<Vec3> = v
@@ -28,7 +113,16 @@ pub fn load_body_model(path: &Path) -> Result<BodyModel, BundleError> {
     let (ks, kin) = z.i64("kintree_table", &[Some(2), None])?;
     let j = ks[1];
     let parents = &kin[..j];
-    let (_, regressor) = z.f64("J_regressor", &[Some(j), Some(n)])?;
+    let joint_values: Vec<f32>;
+    let joints = if z.arrays.contains_key("J_regressor") || !z.arrays.contains_key("joints") {
+        let (_, r) = z.f64("J_regressor", &[Some(j), Some(n)])?;
+        joint_values = r.iter().map(|&x| x as f32).collect();
+        RestJoints::Regressor(&joint_values)
+    } else {
+        let (_, p) = z.f64("joints", &[Some(j), Some(3)])?;
+        joint_values = p.iter().map(|&x| x as f32).collect();
+        RestJoints::Positions(&joint_values)
+    };
     let (_, weights) = z.f64("weights", &[Some(n), Some(j)])?;
     let shapes = if z.arrays.contains_key("shapedirs") {
         let (s, d) = z.f64("shapedirs", &[Some(n), Some(3), None])?;
@@ -65,14 +159,13 @@ pub fn load_body_model(path: &Path) -> Result<BodyModel, BundleError> {
     } else {
         None
     };
-    let regressor: Vec<f32> = regressor.iter().map(|&x| x as f32).collect();
     let weights: Vec<f32> = weights.iter().map(|&x| x as f32).collect();
     BodyModel::new(
         template,
         faces,
         shapes.as_ref().map(|(d, k)| (&d[..], *k)),
         pose.as_deref(),
-        &regressor,
+        joints,
         &weights,
         parents,
     )
@@ -83,10 +176,91 @@ pub fn load_body_model(path: &Path) -> Result<BodyModel, BundleError> {
     })
 }
 
+/// Reads a GVHMR-style motion; every error names the file and the array.
+pub fn read_motion(path: &Path) -> Result<SmplxMotion, BundleError> {
+    let z = Npz::read(path)?;
+    let (gs, g) = z.f64("global_orient", &[None, Some(3)])?;
+    let t = gs[0];
+    let bad = |key: &str, message: String| BundleError {
+        file: path.into(),
+        key: Some(key.into()),
+        message,
+    };
+    if t == 0 {
+        return Err(bad("global_orient", "has no frames".into()));
+    }
+    let (_, b) = z.f64("body_pose", &[Some(t), Some(63)])?;
+    let (_, tr) = z.f64("transl", &[Some(t), Some(3)])?;
+    let betas = if z.arrays.contains_key("betas") {
+        let a = z.get("betas")?;
+        let v = a.to_f64();
+        match a.shape.as_slice() {
+            [k] => vec![v[..*k].to_vec()],
+            [rows, k] if *rows == t => v.chunks_exact((*k).max(1)).map(<[f64]>::to_vec).collect(),
+            other => {
+                return Err(bad(
+                    "betas",
+                    format!("has shape {other:?}, expected ({t}, K) or (K,)"),
+                ));
+            }
+        }
+    } else {
+        Vec::new()
+    };
+    for (key, values) in [("global_orient", &g), ("body_pose", &b), ("transl", &tr)] {
+        if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+            let width = values.len() / t;
+            return Err(bad(
+                key,
+                format!("frame {} holds a non-finite value", i / width),
+            ));
+        }
+    }
+    let v3 = |c: &[f64]| DVec3::new(c[0], c[1], c[2]);
+    Ok(SmplxMotion {
+        global_orient: g.chunks_exact(3).map(v3).collect(),
+        body_pose: b
+            .chunks_exact(63)
+            .map(|f| {
+                let mut out = [DVec3::ZERO; 21];
+                for (o, c) in out.iter_mut().zip(f.chunks_exact(3)) {
+                    *o = v3(c);
+                }
+                out
+            })
+            .collect(),
+        betas,
+        transl: tr.chunks_exact(3).map(v3).collect(),
+    })
+}
+
+/// A motion as `.npz` bytes with GVHMR's array names (f64).
+pub fn encode_motion(m: &SmplxMotion) -> Vec<u8> {
+    let t = m.frame_count();
+    let flat = |v: &[DVec3]| v.iter().flat_map(|p| p.to_array()).collect::<Vec<f64>>();
+    let body: Vec<f64> = m
+        .body_pose
+        .iter()
+        .flat_map(|f| f.iter().flat_map(|p| p.to_array()))
+        .collect();
+    let mut w = NpzWriter::new();
+    w.add("global_orient", &[t, 3], &flat(&m.global_orient));
+    w.add("body_pose", &[t, 63], &body);
+    w.add("transl", &[t, 3], &flat(&m.transl));
+    if let Some(k) = m.betas.first().map(Vec::len) {
+        let all: Vec<f64> = m.betas.iter().flatten().copied().collect();
+        if m.betas.len() == 1 {
+            w.add("betas", &[k], &all);
+        } else {
+            w.add("betas", &[m.betas.len(), k], &all);
+        }
+    }
+    w.finish()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::npy::NpzWriter;
 
     fn write(dir: &Path, skip: Option<&str>, bad_weights: bool) -> std::path::PathBuf {
         let (v, j) = (4usize, 2usize);
@@ -147,6 +321,194 @@ mod tests {
             .to_string();
         assert!(
             e.contains("weights") && e.contains("expected (4, 2)"),
+            "{e}"
+        );
+    }
+}
+
+#[cfg(test)]
+mod hand_mean_tests {
+    use super::*;
+
+    #[test]
+    fn smplx_mean_hands_bend_the_fingers_of_a_motion_without_hand_parameters() {
+        // 55 joints in SMPL-X's tree at the origin except the left index finger's first joint
+        // (25) at x = 1; vertex 0 at x = 2 rides joint 25, vertex 1 the pelvis.
+        let j = 55;
+        let dir = tempfile::tempdir().unwrap();
+        let mut w = NpzWriter::new();
+        w.add("v_template", &[2, 3], &[2.0f32, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let mut kin: Vec<i64> = body::skeleton::SMPLX_PARENTS.to_vec();
+        kin.extend(0..j as i64);
+        w.add("kintree_table", &[2, j], &kin);
+        let mut joints = vec![0.0f32; j * 3];
+        joints[25 * 3] = 1.0;
+        w.add("joints", &[j, 3], &joints);
+        let mut weights = vec![0.0f32; 2 * j];
+        weights[25] = 1.0;
+        weights[j] = 1.0;
+        w.add("weights", &[2, j], &weights);
+        let mut mean_l = vec![0.0f64; 45];
+        mean_l[2] = std::f64::consts::FRAC_PI_2; // index1: a quarter turn about z
+        w.add("hands_meanl", &[45], &mean_l);
+        w.add("hands_meanr", &[45], &[0.0f64; 45]);
+        let p = dir.path().join("smplx.npz");
+        std::fs::write(&p, w.finish()).unwrap();
+        let b = Body::load(&p, Skeleton::Smplx).unwrap();
+        assert!(b.hand_mean.is_some());
+        let still = SmplxMotion {
+            global_orient: vec![DVec3::ZERO],
+            body_pose: vec![[DVec3::ZERO; 21]],
+            betas: vec![],
+            transl: vec![DVec3::ZERO],
+        };
+        let v = &b.pose_motion(&still)[0];
+        assert!(
+            (v[0] - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6,
+            "{:?}",
+            v[0]
+        );
+        assert!(v[1].length() < 1e-6);
+        let flat = body::pose_motion(&b.model, b.skeleton, &still);
+        assert!((flat[0][0] - Vec3::new(2.0, 0.0, 0.0)).length() < 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod shipped_body_tests {
+    use super::*;
+    use body::clips::{CLIP_FRAMES, Clip, grounded};
+    use body::parts::code;
+
+    #[test]
+    fn the_shipped_body_has_mirrored_usable_parts() {
+        let b = Body::shipped();
+        assert_eq!(b.model.joint_count(), 53);
+        assert!(b.model.template.len() > 2000 && b.model.template.len() < 10_000);
+        let count = |c: u8| b.part_labels.iter().filter(|&&l| l == c).count();
+        assert!(b.part_labels.iter().all(|&l| l <= code::TORSO));
+        for (l, r) in [(0u8, 1u8), (2, 3), (4, 5), (6, 7), (8, 9)] {
+            let (nl, nr) = (count(l), count(r));
+            assert!(nl >= 40, "part {l} has only {nl} vertices");
+            let ratio = nl as f64 / nr as f64;
+            assert!((0.9..=1.1).contains(&ratio), "parts {l}/{r}: {nl} vs {nr}");
+        }
+        assert!(count(code::HEAD) > 100 && count(code::HIPS) > 20);
+        // The left hand is on the body's left (+x), the head on top.
+        let mean = |c: u8| {
+            let (s, n) = b
+                .model
+                .template
+                .iter()
+                .zip(&b.part_labels)
+                .filter(|(_, l)| **l == c)
+                .fold((Vec3::ZERO, 0.0), |(s, n), (p, _)| (s + *p, n + 1.0));
+            s / n
+        };
+        assert!(mean(code::LEFT_HAND).x > 0.3 && mean(code::RIGHT_HAND).x < -0.3);
+        assert!(mean(code::HEAD).y > mean(code::HIPS).y + 0.4);
+        assert!(mean(code::LEFT_FOOT).y < mean(code::LEFT_LEG).y);
+    }
+
+    #[test]
+    fn the_smplx_zero_pose_puts_the_shipped_body_in_a_t_pose() {
+        let b = Body::shipped();
+        let names = Skeleton::HoipageBody.joint_names();
+        let at = |n: &str| names.iter().position(|&m| m == n).unwrap();
+        let rest = b.model.shape(&[]).joints;
+        // At rest (an A-pose) the left hand hangs well below the shoulder...
+        assert!(rest[at("hand_l")].y < rest[at("upperarm_l")].y - 0.2);
+        let zero = SmplxMotion {
+            global_orient: vec![DVec3::ZERO],
+            body_pose: vec![[DVec3::ZERO; 21]],
+            betas: vec![],
+            transl: vec![DVec3::ZERO],
+        };
+        let j = body::motion::posed_joints(&b.model, b.skeleton, &zero, 0);
+        // ...driven by SMPL-X's zero pose the arm is horizontal along +x.
+        for (s, dir) in [("l", 1.0), ("r", -1.0)] {
+            let shoulder = j[at(&format!("upperarm_{s}"))];
+            for child in ["lowerarm", "hand"] {
+                let d = (j[at(&format!("{child}_{s}"))] - shoulder).normalize();
+                assert!(d.x * dir > 0.999, "{child}_{s}: {d:?}");
+            }
+        }
+        // Legs and spine were not touched.
+        assert!((j[at("calf_l")] - rest[at("calf_l")]).length() < 1e-9);
+    }
+
+    #[test]
+    fn every_clip_keeps_its_feet_on_the_ground_and_moves_smoothly() {
+        let b = Body::shipped();
+        for clip in Clip::ALL {
+            let m = grounded(&b.model, b.skeleton, &clip.motion());
+            assert_eq!(m.frame_count(), CLIP_FRAMES);
+            let frames = b.pose_motion(&m);
+            let mut worst = 0.0f32;
+            for (t, f) in frames.iter().enumerate() {
+                let low = f.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
+                assert!(
+                    low.abs() < 1e-4,
+                    "{} frame {t}: lowest vertex at {low}",
+                    clip.name()
+                );
+                if t > 0 {
+                    let step = f
+                        .iter()
+                        .zip(&frames[t - 1])
+                        .map(|(a, b)| a.distance(*b))
+                        .fold(0.0, f32::max);
+                    worst = worst.max(step);
+                }
+            }
+            // At 8 fps no vertex moves more than 0.3 m between frames (≈ 2.4 m/s).
+            // At 8 fps a swinging foot of the 0.7 m/s walk moves 0.39 m between frames; a
+            // flipped axis-angle or a grounding jump would be far more.
+            assert!(worst < 0.45, "{}: a vertex jumps {worst} m", clip.name());
+        }
+        // The clips do what their names say.
+        let hands = |clip: Clip, t: usize| {
+            let m = grounded(&b.model, b.skeleton, &clip.motion());
+            let j = body::motion::posed_joints(&b.model, b.skeleton, &m, t);
+            (j[8], j[27], j[1])
+        };
+        let (_, _, start) = hands(Clip::Walk, 0);
+        let (_, _, end) = hands(Clip::Walk, 48);
+        assert!(end.z - start.z > 3.0, "walks forward");
+        let (l, r, pelvis) = hands(Clip::StandHold, 20);
+        assert!(
+            l.z > pelvis.z + 0.2 && r.z > pelvis.z + 0.2,
+            "hands in front"
+        );
+        assert!(
+            (l.x - r.x) > 0.3 && (l.x - r.x) < 0.8,
+            "two hands apart: {l:?} {r:?}"
+        );
+        let (l, _, _) = hands(Clip::Lift, 22);
+        assert!(l.y < 0.3, "reaches the floor: {l:?}");
+        let (_, _, seated) = hands(Clip::Sit, 48);
+        let (_, _, standing) = hands(Clip::Sit, 0);
+        assert!(
+            standing.y - seated.y > 0.3,
+            "sits down: {standing:?} → {seated:?}"
+        );
+    }
+
+    #[test]
+    fn motions_round_trip_and_bad_arrays_name_themselves() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = Clip::Walk.motion();
+        let p = dir.path().join("motion.npz");
+        std::fs::write(&p, encode_motion(&m)).unwrap();
+        assert_eq!(read_motion(&p).unwrap(), m);
+        let mut w = NpzWriter::new();
+        w.add("global_orient", &[2, 3], &[0.0f64; 6]);
+        w.add("body_pose", &[2, 60], &[0.0f64; 120]);
+        w.add("transl", &[2, 3], &[0.0f64; 6]);
+        std::fs::write(&p, w.finish()).unwrap();
+        let e = read_motion(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("motion.npz") && e.contains("body_pose") && e.contains("63"),
             "{e}"
         );
     }

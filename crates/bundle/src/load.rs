@@ -913,18 +913,21 @@ fn load_human(
     axes: &Axes,
 ) -> Result<LoadedHuman, BundleError> {
     let key = |k: &str| Some(format!("humans[{i}].{k}"));
-    if spec.body_model.is_some() || spec.motion.is_some() {
+    if let Some(bm) = &spec.body_model {
+        return load_model_human(dir, mp, i, spec, bm, t, axes);
+    }
+    if spec.motion.is_some() {
         return Err(BundleError::new(
             mp,
-            key("body_model"),
-            "body models and motion parameters are not read by this build; give per-frame \"vertices\" and \"part_labels\"",
+            key("motion"),
+            "motion parameters need a \"body_model\" next to them",
         ));
     }
     let rel = spec.vertices.as_ref().ok_or_else(|| {
         BundleError::new(
             mp,
             key("vertices"),
-            "missing; expected a (T, V, 3) array of per-frame vertices",
+            "missing; expected a (T, V, 3) array of per-frame vertices, or a \"body_model\" and \"motion\"",
         )
     })?;
     let (p, a) = read_array(dir, rel)?;
@@ -982,6 +985,70 @@ fn load_human(
         vertex_count,
         faces,
         part_labels,
+    })
+}
+
+/// A person given as a body model driven by motion parameters (`docs/bundle.md` §4).
+fn load_model_human(
+    dir: &Path,
+    mp: &Path,
+    i: usize,
+    spec: &HumanSpec,
+    bm: &crate::manifest::BodyModelSpec,
+    t: usize,
+    axes: &Axes,
+) -> Result<LoadedHuman, BundleError> {
+    let key = |k: &str| Some(format!("humans[{i}].{k}"));
+    let body = match (bm.kind.as_str(), &bm.path) {
+        ("hoipage-body", None) => crate::body::Body::shipped(),
+        ("hoipage-body", Some(rel)) => {
+            crate::body::Body::load(&dir.join(rel), body::Skeleton::HoipageBody)?
+        }
+        ("smplx", Some(rel)) => crate::body::Body::load(&dir.join(rel), body::Skeleton::Smplx)?,
+        ("smplx", None) => {
+            return Err(BundleError::new(
+                mp,
+                key("body_model.path"),
+                "missing; SMPL-X files are licensed, so point to your own SMPLX_NEUTRAL.npz",
+            ));
+        }
+        (other, _) => {
+            return Err(BundleError::new(
+                mp,
+                key("body_model.kind"),
+                format!("is \"{other}\"; expected \"smplx\" or \"hoipage-body\""),
+            ));
+        }
+    };
+    let rel = spec.motion.as_ref().ok_or_else(|| {
+        BundleError::new(
+            mp,
+            key("motion"),
+            "missing; a body model needs an .npz of motion parameters",
+        )
+    })?;
+    let motion_path = dir.join(rel);
+    let motion = crate::body::read_motion(&motion_path)?;
+    if motion.frame_count() != t {
+        return Err(BundleError::new(
+            &motion_path,
+            Some("global_orient".into()),
+            format!("has {} frames; the bundle has {t}", motion.frame_count()),
+        ));
+    }
+    let frames = body.pose_motion(&motion);
+    let vertex_count = body.model.template.len();
+    let vertices = frames
+        .iter()
+        .flatten()
+        .map(|v| axes.point_in(v.as_dvec3()))
+        .collect();
+    Ok(LoadedHuman {
+        name: spec.name.clone(),
+        vertices,
+        vertex_count,
+        faces: Some(body.model.faces.clone()),
+        part_labels: body.part_labels,
     })
 }
 

@@ -188,8 +188,9 @@ pub struct HumanSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BodyModelSpec {
-    /// The `.npz`.
-    pub path: String,
+    /// The `.npz`; optional for `"hoipage-body"` (the built-in copy is used).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
     /// `"smplx"` or `"hoipage-body"`.
     pub kind: String,
 }

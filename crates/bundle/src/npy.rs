@@ -297,13 +297,26 @@ pub struct Npz {
 impl Npz {
     /// Reads every array of an `.npz` file.
     pub fn read(path: &Path) -> Result<Npz, NpyError> {
+        let file = std::fs::File::open(path).map_err(|e| NpyError {
+            path: path.into(),
+            array: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        Npz::from_reader(path, file)
+    }
+
+    /// Reads every array of an `.npz` held in memory; `path` names it in errors.
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Npz, NpyError> {
+        Npz::from_reader(path, std::io::Cursor::new(bytes))
+    }
+
+    fn from_reader<R: Read + std::io::Seek>(path: &Path, reader: R) -> Result<Npz, NpyError> {
         let err = |array: Option<String>, message: String| NpyError {
             path: path.into(),
             array,
             message,
         };
-        let file = std::fs::File::open(path).map_err(|e| err(None, format!("cannot read: {e}")))?;
-        let mut zip = zip::ZipArchive::new(file)
+        let mut zip = zip::ZipArchive::new(reader)
             .map_err(|e| err(None, format!("not an .npz (zip) archive: {e}")))?;
         let mut out = Npz {
             path: path.into(),
@@ -326,7 +339,11 @@ impl Npz {
                 Ok(a) => {
                     out.arrays.insert(name, a);
                 }
-                Err(m) if m.contains("pickled") => out.skipped.push(name),
+                // Pickled objects and strings (joint names, say) are not numbers: skip them by
+                // name; asking for one later says so.
+                Err(m) if m.contains("pickled") || m.contains("unsupported dtype '<U") => {
+                    out.skipped.push(name)
+                }
                 Err(m) => return Err(err(Some(name), m)),
             }
         }
@@ -344,6 +361,12 @@ impl Npz {
     /// The array `name`, which must exist.
     pub fn get(&self, name: &str) -> Result<&NpyArray, NpyError> {
         self.arrays.get(name).ok_or_else(|| {
+            if self.skipped.iter().any(|k| k == name) {
+                return self.err(
+                    name,
+                    "is a pickled or text array, which hoipage does not read".into(),
+                );
+            }
             let known: Vec<&str> = self.arrays.keys().map(String::as_str).collect();
             self.err(name, format!("missing; the archive holds {known:?}"))
         })

@@ -9,7 +9,6 @@
 //!
 //! Lengths are metres. Mesh data is f32; query results that feed gradients are f64.
 
-pub mod body;
 pub mod camera;
 pub mod grid;
 pub mod mesh;

@@ -5,10 +5,6 @@
 //!
 //! Arrays are f32 as in the model files; joint chains are composed in f64.
 
-mod parts;
-
-pub use parts::{PartLabelError, smplx_part_labels};
-
 use glam::{DMat3, DMat4, DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -38,14 +34,35 @@ pub struct BodyModel {
     pub faces: Vec<[u32; 3]>,
     /// Shape blend shapes, `[k][3V]` (k-major so a shape is one contiguous vector).
     shape_dirs: Vec<Vec<f32>>,
-    /// Pose correctives, `[9(J−1)][3V]`.
-    pose_dirs: Vec<Vec<f32>>,
-    /// Joint regressor, sparse rows `(vertex, weight)` per joint.
-    regressor: Vec<Vec<(u32, f32)>>,
+    /// Pose correctives, `[3V][9(J−1)]` row-major (as in the file): one row per vertex
+    /// coordinate, so a frame's correctives are 3V dot products with its 9(J−1) features.
+    pose_dirs: Vec<f32>,
+    /// Where the rest joints come from.
+    joints: JointSource,
     /// Skin weights, the non-zero `(joint, weight)` of each vertex.
     weights: Vec<Vec<(u16, f32)>>,
     /// Parent of each joint (`-1` for the root, which must be joint 0).
     pub parents: Vec<i32>,
+}
+
+/// How a model's rest joints are found: regressed from the shaped vertices (SMPL-X's
+/// `J_regressor`, so joints follow the shape) or given as fixed positions (`joints`, as the
+/// shipped body has: it has no shape space).
+#[derive(Debug, Clone)]
+enum JointSource {
+    /// Sparse rows `(vertex, weight)` per joint.
+    Regressor(Vec<Vec<(u32, f32)>>),
+    /// Rest joint positions.
+    Fixed(Vec<DVec3>),
+}
+
+/// The rest joints given to [`BodyModel::new`].
+#[derive(Debug, Clone, Copy)]
+pub enum RestJoints<'a> {
+    /// A (J,V) regressor, row-major (SMPL-X's `J_regressor`).
+    Regressor(&'a [f32]),
+    /// (J,3) joint positions, row-major.
+    Positions(&'a [f32]),
 }
 
 /// A body's shape in rest pose: vertices and joints.
@@ -59,7 +76,7 @@ pub struct ShapedBody {
 
 impl BodyModel {
     /// Checks and builds a model. `shape_dirs` is (V,3,K) flattened, `pose_dirs` (V,3,9(J−1)),
-    /// `regressor` (J,V), `weights` (V,J), `parents` (J) with −1 (or any out-of-range value) at
+    /// `joints` a regressor or positions, `weights` (V,J), `parents` (J) with −1 (or any out-of-range value) at
     /// the root.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
@@ -67,7 +84,7 @@ impl BodyModel {
         faces: Vec<[u32; 3]>,
         shape_dirs: Option<(&[f32], usize)>,
         pose_dirs: Option<&[f32]>,
-        regressor: &[f32],
+        joints: RestJoints<'_>,
         weights: &[f32],
         parents: &[i64],
     ) -> Result<BodyModel, BodyModelError> {
@@ -110,12 +127,44 @@ impl BodyModel {
                 "joint 0 must be the root and every other joint's parent must come before it",
             ));
         }
-        if regressor.len() != j * v {
-            return Err(err(
-                "J_regressor",
-                format!("has {} values, expected ({j}, {v})", regressor.len()),
-            ));
-        }
+        let joints = match joints {
+            RestJoints::Regressor(r) => {
+                if r.len() != j * v {
+                    return Err(err(
+                        "J_regressor",
+                        format!("has {} values, expected ({j}, {v})", r.len()),
+                    ));
+                }
+                JointSource::Regressor(
+                    (0..j)
+                        .map(|row| {
+                            (0..v)
+                                .filter_map(|c| {
+                                    let w = r[row * v + c];
+                                    (w != 0.0).then_some((c as u32, w))
+                                })
+                                .collect()
+                        })
+                        .collect(),
+                )
+            }
+            RestJoints::Positions(p) => {
+                if p.len() != j * 3 {
+                    return Err(err(
+                        "joints",
+                        format!("has {} values, expected ({j}, 3)", p.len()),
+                    ));
+                }
+                if let Some(i) = p.iter().position(|x| !x.is_finite()) {
+                    return Err(err("joints", format!("joint {} is not finite", i / 3)));
+                }
+                JointSource::Fixed(
+                    p.chunks_exact(3)
+                        .map(|c| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64))
+                        .collect(),
+                )
+            }
+        };
         if weights.len() != v * j {
             return Err(err(
                 "weights",
@@ -146,21 +195,9 @@ impl BodyModel {
                         format!("has {} values, expected ({v}, 3, {n})", p.len()),
                     ));
                 }
-                (0..n)
-                    .map(|b| (0..v * 3).map(|i| p[i * n + b]).collect())
-                    .collect()
+                p.to_vec()
             }
         };
-        let regressor = (0..j)
-            .map(|r| {
-                (0..v)
-                    .filter_map(|c| {
-                        let w = regressor[r * v + c];
-                        (w != 0.0).then_some((c as u32, w))
-                    })
-                    .collect()
-            })
-            .collect();
         let weights: Vec<Vec<(u16, f32)>> = (0..v)
             .map(|r| {
                 (0..j)
@@ -179,7 +216,7 @@ impl BodyModel {
             faces,
             shape_dirs,
             pose_dirs,
-            regressor,
+            joints,
             weights,
             parents,
         })
@@ -213,15 +250,17 @@ impl BodyModel {
             .chunks_exact(3)
             .map(|c| Vec3::new(c[0], c[1], c[2]))
             .collect();
-        let joints = self
-            .regressor
-            .iter()
-            .map(|row| {
-                row.iter().fold(DVec3::ZERO, |s, &(i, w)| {
-                    s + vertices[i as usize].as_dvec3() * w as f64
+        let joints = match &self.joints {
+            JointSource::Regressor(rows) => rows
+                .iter()
+                .map(|row| {
+                    row.iter().fold(DVec3::ZERO, |s, &(i, w)| {
+                        s + vertices[i as usize].as_dvec3() * w as f64
+                    })
                 })
-            })
-            .collect();
+                .collect(),
+            JointSource::Fixed(j) => j.clone(),
+        };
         ShapedBody { vertices, joints }
     }
 
@@ -243,8 +282,9 @@ impl BodyModel {
     }
 
     /// Shaped vertices plus pose correctives from (R_j − I), j ≥ 1, row-major, for a batch of
-    /// frames at once: each corrective (3V floats) is read once per batch rather than per frame,
-    /// which is what bounds the speed (486 × 3V floats are far more than a cache holds).
+    /// frames at once: the correctives (486 × 3V floats, far more than a cache holds) are read
+    /// once per batch of up to 8 frames rather than once per frame, which is what bounds the
+    /// speed.
     fn corrected(&self, shaped: &[&ShapedBody], rots: &[Vec<DMat3>]) -> Vec<Vec<f32>> {
         let mut posed: Vec<Vec<f32>> = shaped
             .iter()
@@ -265,16 +305,12 @@ impl BodyModel {
                     .collect()
             })
             .collect();
-        for (k, dir) in self.pose_dirs.iter().enumerate() {
-            for (out, f) in posed.iter_mut().zip(&features) {
-                let c = f[k];
-                if c != 0.0 {
-                    for (x, d) in out.iter_mut().zip(dir) {
-                        *x += c * d;
-                    }
-                }
-            }
-        }
+        corrective::add(
+            &self.pose_dirs,
+            9 * (self.joint_count() - 1),
+            &features,
+            &mut posed,
+        );
         posed
     }
 
@@ -412,6 +448,83 @@ impl BodyModel {
     }
 }
 
+/// The pose-corrective product `posed[b][i] += Σ_k dirs[i][k] · features[b][k]`, in batches of
+/// 8 frames that share each row of `dirs`; with AVX2 and FMA when the CPU has them (checked at
+/// run time, so the binary stays portable).
+mod corrective {
+    /// Adds the correctives of every frame in `features` to the matching `posed` vector.
+    pub fn add(dirs: &[f32], n: usize, features: &[Vec<f32>], posed: &mut [Vec<f32>]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has the features the function is compiled for (checked above).
+            unsafe { add_fma(dirs, n, features, posed) };
+            return;
+        }
+        add_rows::<false>(dirs, n, features, posed);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn add_fma(dirs: &[f32], n: usize, f: &[Vec<f32>], p: &mut [Vec<f32>]) {
+        add_rows::<true>(dirs, n, f, p);
+    }
+
+    /// Each row of `dirs` is streamed from memory once for all frames (it stays in L1 while
+    /// groups of 8 frames use it). Batches larger than 8 frames were slower here: their
+    /// features no longer fit in L1.
+    #[inline(always)]
+    fn add_rows<const FMA: bool>(dirs: &[f32], n: usize, f: &[Vec<f32>], p: &mut [Vec<f32>]) {
+        for (i, row) in dirs.chunks_exact(n).enumerate() {
+            let mut start = 0;
+            while start < f.len() {
+                if f.len() - start >= 8 {
+                    let sums = dots::<8, FMA>(row, &f[start..start + 8]);
+                    for (b, s) in sums.iter().enumerate() {
+                        p[start + b][i] += s;
+                    }
+                    start += 8;
+                } else {
+                    let [s] = dots::<1, FMA>(row, &f[start..start + 1]);
+                    p[start][i] += s;
+                    start += 1;
+                }
+            }
+        }
+    }
+
+    /// `row · f[b]` for `B` frames, with `B` independent 8-lane accumulators so the
+    /// multiply-add units stay busy.
+    #[inline(always)]
+    fn dots<const B: usize, const FMA: bool>(row: &[f32], f: &[Vec<f32>]) -> [f32; B] {
+        let n = row.len();
+        let lanes = n / 8 * 8;
+        let mut acc = [[0.0f32; 8]; B];
+        for k in (0..lanes).step_by(8) {
+            let x: &[f32; 8] = row[k..k + 8].try_into().expect("8 lanes");
+            for (a, fb) in acc.iter_mut().zip(f) {
+                let y: &[f32; 8] = fb[k..k + 8].try_into().expect("8 lanes");
+                for l in 0..8 {
+                    a[l] = if FMA {
+                        x[l].mul_add(y[l], a[l])
+                    } else {
+                        x[l] * y[l] + a[l]
+                    };
+                }
+            }
+        }
+        let mut out = [0.0f32; B];
+        for (b, a) in acc.iter().enumerate() {
+            let mut sum = ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]));
+            for k in lanes..n {
+                sum += row[k] * f[b][k];
+            }
+            out[b] = sum;
+        }
+        out
+    }
+}
+
 /// The rotation of an axis-angle vector.
 pub fn rodrigues(a: DVec3) -> DMat3 {
     let theta = a.length();
@@ -422,4 +535,5 @@ pub fn rodrigues(a: DVec3) -> DMat3 {
 }
 
 #[cfg(test)]
+#[path = "model_tests.rs"]
 mod tests;

@@ -1,7 +1,7 @@
 //! Forward-pass tests on synthetic models, against a plain dense implementation.
 
 use super::*;
-use crate::Rng;
+use geom::Rng;
 use proptest::prelude::*;
 
 /// A random chain-and-branch skeleton over random vertices, each weighted to up to 3 joints.
@@ -45,7 +45,7 @@ fn model(seed: u64, v: usize, j: usize, shapes: usize, correctives: bool) -> Bod
         vec![],
         (shapes > 0).then_some((&sd[..], shapes)),
         correctives.then_some(&pd[..]),
-        &regressor,
+        RestJoints::Regressor(&regressor),
         &weights,
         &parents,
     )
@@ -67,10 +67,11 @@ fn brute(m: &BodyModel, betas: &[f64], pose: &[DVec3], tr: DVec3) -> Vec<DVec3> 
         }
     }
     let joints: Vec<DVec3> = (0..j)
-        .map(|r| {
-            m.regressor[r]
+        .map(|r| match &m.joints {
+            JointSource::Regressor(rows) => rows[r]
                 .iter()
-                .fold(DVec3::ZERO, |s, &(i, w)| s + shaped[i as usize] * w as f64)
+                .fold(DVec3::ZERO, |s, &(i, w)| s + shaped[i as usize] * w as f64),
+            JointSource::Fixed(p) => p[r],
         })
         .collect();
     let rot: Vec<DMat3> = (0..j)
@@ -90,7 +91,7 @@ fn brute(m: &BodyModel, betas: &[f64], pose: &[DVec3], tr: DVec3) -> Vec<DVec3> 
                 p[c] += feature
                     .iter()
                     .enumerate()
-                    .map(|(k, f)| f * m.pose_dirs[k][i * 3 + c] as f64)
+                    .map(|(k, f)| f * m.pose_dirs[(i * 3 + c) * (9 * (j - 1)) + k] as f64)
                     .sum::<f64>();
             }
         }
@@ -178,10 +179,11 @@ fn rotating_a_leaf_moves_only_its_vertices() {
 #[test]
 fn batched_frames_equal_single_frames_and_translation_is_added_last() {
     let m = model(5, 50, 6, 2, true);
-    let poses: Vec<Vec<DVec3>> = (0..5).map(|t| pose_of(t, 6)).collect();
-    let trs: Vec<DVec3> = (0..5).map(|t| DVec3::new(t as f64, 0.0, 0.0)).collect();
+    // 27 frames: three full batches of 8 (one group sharing each corrective row) and 3 more.
+    let poses: Vec<Vec<DVec3>> = (0..27).map(|t| pose_of(t, 6)).collect();
+    let trs: Vec<DVec3> = (0..27).map(|t| DVec3::new(t as f64, 0.0, 0.0)).collect();
     let batched = m.pose_frames(&[vec![0.3, 0.1]], &poses, &trs);
-    for t in 0..5 {
+    for t in 0..27 {
         let single = m.pose(&m.shape(&[0.3, 0.1]), &poses[t], trs[t]);
         assert_eq!(batched[t], single);
         let at_origin = m.pose(&m.shape(&[0.3, 0.1]), &poses[t], DVec3::ZERO);
@@ -196,14 +198,23 @@ fn batched_frames_equal_single_frames_and_translation_is_added_last() {
 #[test]
 fn bad_arrays_name_themselves() {
     let t = vec![Vec3::ZERO; 3];
-    let e = BodyModel::new(t.clone(), vec![], None, None, &[0.0; 5], &[1.0; 3], &[-1]).unwrap_err();
+    let e = BodyModel::new(
+        t.clone(),
+        vec![],
+        None,
+        None,
+        RestJoints::Regressor(&[0.0; 5]),
+        &[1.0; 3],
+        &[-1],
+    )
+    .unwrap_err();
     assert_eq!(e.array, "J_regressor");
     let e = BodyModel::new(
         t.clone(),
         vec![[0, 1, 7]],
         None,
         None,
-        &[0.0; 3],
+        RestJoints::Regressor(&[0.0; 3]),
         &[1.0; 3],
         &[-1],
     )
@@ -214,7 +225,7 @@ fn bad_arrays_name_themselves() {
         vec![],
         None,
         None,
-        &[0.0; 6],
+        RestJoints::Regressor(&[0.0; 6]),
         &[1.0; 6],
         &[-1, 1],
     )
@@ -225,7 +236,7 @@ fn bad_arrays_name_themselves() {
         vec![],
         Some((&[0.0; 4], 2)),
         None,
-        &[0.0; 3],
+        RestJoints::Regressor(&[0.0; 3]),
         &[1.0; 3],
         &[-1],
     )
@@ -234,34 +245,41 @@ fn bad_arrays_name_themselves() {
 }
 
 #[test]
-fn smplx_labels_follow_the_largest_summed_weight() {
-    // 55 joints; vertex i is weighted 0.6 to joint i % 55 and 0.4 to the root.
-    let v = 110;
-    let j = 55;
-    let mut weights = vec![0.0f32; v * j];
-    for i in 0..v {
-        weights[i * j + i % j] += 0.6;
-        weights[i * j] += 0.4;
-    }
-    let parents: Vec<i64> = (0..j as i64).map(|i| i - 1).collect();
+fn fixed_joint_positions_are_used_as_given() {
+    let t = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
     let m = BodyModel::new(
-        vec![Vec3::ZERO; v],
+        t.clone(),
+        vec![[0, 1, 2]],
+        None,
+        None,
+        RestJoints::Positions(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0]),
+        &[1.0, 0.0, 0.0, 1.0, 0.0, 1.0],
+        &[-1, 0],
+    )
+    .unwrap();
+    assert_eq!(m.shape(&[]).joints[1], DVec3::X);
+    // A quarter turn of joint 1 about z moves vertex 1 (at the joint) not at all and vertex 2
+    // (one unit above the origin, weighted to joint 1) to (0, 0)+(1,0)+R·(−1, 1).
+    let posed = m.pose(
+        &m.shape(&[]),
+        &[DVec3::ZERO, DVec3::Z * std::f64::consts::FRAC_PI_2],
+        DVec3::ZERO,
+    );
+    assert!((posed[1] - Vec3::X).length() < 1e-6);
+    assert!(
+        (posed[2] - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-6,
+        "{:?}",
+        posed[2]
+    );
+    let e = BodyModel::new(
+        t,
         vec![],
         None,
         None,
-        &vec![0.0; j * v],
-        &weights,
-        &parents,
+        RestJoints::Positions(&[0.0; 5]),
+        &[1.0; 6],
+        &[-1, 0],
     )
-    .unwrap();
-    let labels = smplx_part_labels(&m).unwrap();
-    assert_eq!(labels[20], 0, "left wrist → left hand");
-    assert_eq!(labels[40 + 55], 1, "right index → right hand");
-    assert_eq!(labels[16], 2, "left_shoulder joint → left (upper) arm");
-    assert_eq!(labels[13], 4, "left collar → left shoulder");
-    assert_eq!(labels[15], 10, "head");
-    assert_eq!(labels[6], 12, "spine → torso");
-    assert_eq!(labels[0], 11, "pelvis → hips");
-    assert!(labels.iter().all(|&l| l <= 12));
-    assert!(smplx_part_labels(&model(1, 10, 5, 0, false)).is_err());
+    .unwrap_err();
+    assert_eq!(e.array, "joints");
 }

@@ -2,11 +2,14 @@
 //! 10 shape coefficients, 486 pose correctives; generated here), single-threaded, against a
 //! dense-weights skinning loop measured in the same run.
 //!
-//! Run: `cargo bench -p geom --bench body`
+//! Also the shipped CC0 body (3,452 vertices, 53 joints, no correctives) playing a clip
+//! through the SMPL-X retargeting.
+//!
+//! Run: `cargo bench -p body --bench skinning`
 
+use body::{BodyModel, RestJoints};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use geom::Rng;
-use geom::body::BodyModel;
 use glam::{DMat4, DVec3, Vec3};
 
 fn smplx_sized(correctives: bool) -> BodyModel {
@@ -48,7 +51,7 @@ fn smplx_sized(correctives: bool) -> BodyModel {
         vec![],
         Some((&sd, k)),
         correctives.then_some(&pd[..]),
-        &regressor,
+        RestJoints::Regressor(&regressor),
         &weights,
         &parents,
     )
@@ -117,9 +120,20 @@ fn skinning(c: &mut Criterion) {
     g.finish();
 }
 
+fn shipped_body(c: &mut Criterion) {
+    let b = bundle::body::Body::shipped();
+    let m = body::clips::Clip::Walk.motion();
+    let mut g = c.benchmark_group("skinned_frames_shipped_body");
+    g.throughput(Throughput::Elements(m.frame_count() as u64));
+    g.bench_function("clip_walk_49_frames_retargeted", |bench| {
+        bench.iter(|| b.pose_motion(&m))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = skinning
+    targets = skinning, shipped_body
 }
 criterion_main!(benches);

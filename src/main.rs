@@ -42,6 +42,24 @@ enum Command {
     /// settings.
     #[command(after_help = "Example:\n  hoipage bench --scene tests/data/refscene")]
     Bench(commands::bench::BenchArgs),
+    /// Write a synthetic bundle with known ground truth (docs/synth.md).
+    ///
+    /// The shipped body plays a clip, procedural objects with named parts follow the hands, a
+    /// virtual camera films them, and the upstream models' errors are simulated: depth noise,
+    /// point-map drift, mask boundary errors, part confusion, missed detections.
+    #[command(
+        after_help = "Example:\n  hoipage synth suitcase-umbrella -o scenes/su --seed 3\n  hoipage synth --list"
+    )]
+    Synth(commands::synth::SynthArgs),
+    /// The paper's metrics of results: smoothness, non-collision, contact, part-level contact,
+    /// diversity, and pose errors against ground truth (docs/metrics.md).
+    #[command(
+        after_help = "Example:\n  hoipage eval out/demo/result\n  hoipage eval run_a run_b run_c --json"
+    )]
+    Eval(commands::eval::EvalArgs),
+    /// Synthesize the default scene, optimise it and evaluate it, offline, in well under a minute.
+    #[command(after_help = "Example:\n  hoipage demo -o out/demo")]
+    Demo(commands::demo::DemoArgs),
 }
 
 /// Exit codes shared by all subcommands.
@@ -67,6 +85,9 @@ fn main() -> ExitCode {
         Command::Pag(cmd) => commands::pag::run(cmd),
         Command::Optimize(args) => commands::optimize::run(args),
         Command::Bench(args) => commands::bench::run(args),
+        Command::Synth(args) => commands::synth::run(args),
+        Command::Eval(args) => commands::eval::run(args),
+        Command::Demo(args) => commands::demo::run(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -1,5 +1,8 @@
 //! One module per subcommand; each turns flags into library calls and results into text.
 
 pub mod bench;
+pub mod demo;
+pub mod eval;
 pub mod optimize;
 pub mod pag;
+pub mod synth;

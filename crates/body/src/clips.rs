@@ -203,8 +203,8 @@ fn lift(u: f64) -> Pose {
     p.fold_legs(100.0 * down, 125.0 * down, 27.5 * down);
     p.lean(55.0 * down);
     // arms reach down and forward while squatting, then hold the object in front
-    let reach_l = rx(-35.0 * down) * rz(-80.0);
-    let reach_r = rx(-35.0 * down) * rz(80.0);
+    let reach_l = rx(-60.0 * down) * rz(-80.0);
+    let reach_r = rx(-60.0 * down) * rz(80.0);
     let mut hold = Pose::new();
     hold.arms_hold();
     p.joints[16] = slerp(reach_l, hold.joints[16], holding);
@@ -217,8 +217,8 @@ fn lift(u: f64) -> Pose {
 
 fn push(time: f64) -> Pose {
     let mut p = walk(time, 0.35, 14.0, 1.5);
-    p.joints[16] = rx(15.0) * ry(-80.0);
-    p.joints[17] = rx(15.0) * ry(80.0);
+    p.joints[16] = rx(30.0) * ry(-80.0);
+    p.joints[17] = rx(30.0) * ry(80.0);
     p.joints[18] = ry(-25.0);
     p.joints[19] = ry(25.0);
     p.lean(12.0);

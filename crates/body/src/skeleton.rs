@@ -213,6 +213,15 @@ impl Skeleton {
         }
     }
 
+    /// The joint SMPL-X's root (the pelvis, joint 0) drives: `global_orient` turns the body
+    /// about its rest position.
+    pub fn smplx_root(self) -> usize {
+        match self {
+            Skeleton::Smplx => 0,
+            Skeleton::HoipageBody => 1,
+        }
+    }
+
     /// For each SMPL-X joint, the joint of this skeleton it drives (`None`: this skeleton has no
     /// such joint; SMPL-X's jaw and eyes on the shipped body).
     pub fn from_smplx(self) -> [Option<usize>; 55] {

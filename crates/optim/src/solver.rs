@@ -182,11 +182,7 @@ pub fn initial_poses(problem: &Problem, rotations: &[DMat3]) -> Poses {
                     if f.points.is_empty() {
                         return None;
                     }
-                    let (lo, hi) = f.points.iter().fold(
-                        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-                        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-                    );
-                    Some((lo + hi) * 0.5)
+                    robust_box_centre(&f.points)
                 })
                 .collect();
             let s = obj.centre();
@@ -206,6 +202,30 @@ pub fn initial_poses(problem: &Problem, rotations: &[DMat3]) -> Poses {
                 .collect()
         })
         .collect()
+}
+
+/// The bounding-box centre of `points` after dropping outliers: points farther than 3 median
+/// absolute deviations from the median on any axis (flying pixels of a point map). On clean
+/// surface samples nothing is dropped (a uniform spread ends at 2 MADs), so this is the plain
+/// bounding-box centre there.
+fn robust_box_centre(points: &[DVec3]) -> Option<DVec3> {
+    let median = |mut v: Vec<f64>| -> f64 {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut m = DVec3::ZERO;
+    let mut mad = DVec3::ZERO;
+    for axis in 0..3 {
+        let vals: Vec<f64> = points.iter().map(|p| p[axis]).collect();
+        m[axis] = median(vals.clone());
+        mad[axis] = median(vals.iter().map(|x| (x - m[axis]).abs()).collect());
+    }
+    let keep = |p: &DVec3| (0..3).all(|a| (p[a] - m[a]).abs() <= 3.0 * mad[a] + 1e-9);
+    let (lo, hi) = points.iter().filter(|p| keep(p)).fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    (lo.x <= hi.x).then_some((lo + hi) * 0.5)
 }
 
 /// Runs Adam from `initial` for `settings.steps` steps. `on_step(step, total)` is called after
@@ -316,6 +336,34 @@ impl ParameterLayout {
     }
 }
 
+/// Objects whose translation is tied (the PAG says they do not move) start from one translation
+/// for all frames, the per-axis median of the per-frame starts: a tied step keeps whatever
+/// spread the start had.
+fn tie_initial_translations(
+    problem: &Problem,
+    objective: &Objective,
+    settings: &SolverSettings,
+    poses: &mut Poses,
+) {
+    if !settings.tie_static_motion || objective.settings.ignore_motion_flags {
+        return;
+    }
+    for (o, p) in problem.objects.iter().zip(poses.iter_mut()) {
+        if o.is_translational || p.is_empty() {
+            continue;
+        }
+        let mut m = DVec3::ZERO;
+        for axis in 0..3 {
+            let mut v: Vec<f64> = p.iter().map(|q| q.translation[axis]).collect();
+            v.sort_by(f64::total_cmp);
+            m[axis] = v[v.len() / 2];
+        }
+        for q in p.iter_mut() {
+            q.translation = m;
+        }
+    }
+}
+
 /// Runs every restart in parallel and returns them in order; the best is
 /// [`best_restart`]. `on_step(restart, step, total)` reports progress.
 pub fn optimize_restarts(
@@ -331,7 +379,8 @@ pub fn optimize_restarts(
         .par_iter()
         .enumerate()
         .map(|(k, rotations)| {
-            let initial = initial_poses(problem, rotations);
+            let mut initial = initial_poses(problem, rotations);
+            tie_initial_translations(problem, objective, settings, &mut initial);
             let (poses, history, steps_done) =
                 optimize(problem, objective, initial, settings, cancel, &|s, v| {
                     on_step(k, s, v)

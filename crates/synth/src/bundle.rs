@@ -1,0 +1,465 @@
+//! From a posed scene to a bundle: the camera, the people (the shipped body and their motion),
+//! the object meshes, the ground truth, the PAG, and simulated upstream observations with
+//! realistic errors (`docs/synth.md`).
+
+use crate::NoiseSettings;
+use crate::objects::to_obj;
+use crate::raster::{Frame, Hit};
+use crate::scenes::PosedScene;
+use body::SmplxMotion;
+use bundle::AtomicDir;
+use bundle::npy::NpzWriter;
+use geom::{PinholeCamera, Rng};
+use glam::{DMat3, DQuat, DVec3};
+use std::path::{Path, PathBuf};
+
+/// Image size of the virtual camera.
+pub const IMAGE_SIZE: (usize, usize) = (640, 480);
+
+/// The virtual camera: intrinsics and the camera-from-world transform of the y-up scene.
+#[derive(Debug, Clone, Copy)]
+pub struct SceneCamera {
+    /// Intrinsics in pixels.
+    pub intrinsics: PinholeCamera,
+    /// Camera-from-world rotation (rows: right, down, forward).
+    pub rotation: DMat3,
+    /// Camera centre in the world.
+    pub centre: DVec3,
+}
+
+impl SceneCamera {
+    /// A level camera 1.1 m high, `distance` from `target`, at `azimuth_deg` about +y from
+    /// the direction `facing` (a unit vector on the ground).
+    pub fn looking_at(
+        target: DVec3,
+        facing: DVec3,
+        distance: f64,
+        azimuth_deg: f64,
+    ) -> SceneCamera {
+        let dir = DMat3::from_rotation_y(azimuth_deg.to_radians()) * facing;
+        let centre = DVec3::new(target.x, 1.1, target.z) + dir * distance;
+        let mut forward = target - centre;
+        forward.y = 0.0;
+        let forward = forward.normalize();
+        let down = -DVec3::Y;
+        let right = down.cross(forward);
+        SceneCamera {
+            intrinsics: PinholeCamera {
+                fx: 600.0,
+                fy: 600.0,
+                cx: (IMAGE_SIZE.0 as f64 - 1.0) / 2.0,
+                cy: (IMAGE_SIZE.1 as f64 - 1.0) / 2.0,
+            },
+            rotation: DMat3::from_cols(right, down, forward).transpose(),
+            centre,
+        }
+    }
+
+    /// A world point in the camera frame.
+    pub fn point(&self, p: DVec3) -> DVec3 {
+        self.rotation * (p - self.centre)
+    }
+}
+
+/// The camera a scene is filmed with.
+pub fn scene_camera(scene: &PosedScene) -> SceneCamera {
+    let mut sum = DVec3::ZERO;
+    let mut n = 0.0f64;
+    for p in &scene.people {
+        for t in &p.motion.transl {
+            sum += *t;
+            n += 1.0;
+        }
+    }
+    for o in &scene.objects {
+        for (_, t) in &o.poses {
+            sum += *t;
+            n += 1.0;
+        }
+    }
+    let target = sum / n.max(1.0);
+    let heading = scene.spec.people[0].heading_deg.to_radians();
+    let facing = DVec3::new(heading.sin(), 0.0, heading.cos());
+    let (distance, azimuth) = scene.spec.camera;
+    SceneCamera::looking_at(target, facing, distance, azimuth)
+}
+
+fn file_stem(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+fn pose_rows(r: DMat3, t: DVec3) -> [f64; 16] {
+    [
+        r.x_axis.x, r.y_axis.x, r.z_axis.x, t.x, r.x_axis.y, r.y_axis.y, r.z_axis.y, t.y,
+        r.x_axis.z, r.y_axis.z, r.z_axis.z, t.z, 0.0, 0.0, 0.0, 1.0,
+    ]
+}
+
+/// The people's motion in the camera frame (the bundle's world).
+fn motion_in_camera(m: &SmplxMotion, cam: &SceneCamera, j0: DVec3) -> SmplxMotion {
+    SmplxMotion {
+        global_orient: m
+            .global_orient
+            .iter()
+            .map(|&a| {
+                let (axis, angle) = DQuat::from_mat3(&(cam.rotation * body::rodrigues(a)))
+                    .normalize()
+                    .to_axis_angle();
+                axis * angle
+            })
+            .collect(),
+        body_pose: m.body_pose.clone(),
+        betas: m.betas.clone(),
+        transl: m
+            .transl
+            .iter()
+            .map(|&t| cam.rotation * (j0 + t - cam.centre) - j0)
+            .collect(),
+    }
+}
+
+/// Body-part names by code (the PAG vocabulary).
+fn body_part_name(code: u8) -> &'static str {
+    pag::BodyPart::from_code(code).map_or("torso", |b| b.name())
+}
+
+/// Writes the bundle of `scene` to `dir` (atomically) and returns the manifest's path.
+pub fn write_bundle(
+    dir: &Path,
+    scene: &PosedScene,
+    noise: &NoiseSettings,
+    seed: u64,
+    shipped: &bundle::body::Body,
+) -> Result<PathBuf, bundle::BundleError> {
+    let cam = scene_camera(scene);
+    let k = cam.intrinsics;
+    let frames = scene.people.first().map_or(0, |p| p.vertices.len());
+    let out = AtomicDir::new(dir)?;
+    let j0 = shipped.model.shape(&[]).joints[body::Skeleton::HoipageBody.smplx_root()];
+
+    // People: the shipped body and their motion in the camera frame.
+    let mut humans = Vec::new();
+    for p in &scene.people {
+        let rel = format!("humans/{}_motion.npz", file_stem(&p.name));
+        out.write(
+            &rel,
+            &bundle::body::encode_motion(&motion_in_camera(&p.motion, &cam, j0)),
+        )?;
+        humans.push(serde_json::json!({
+            "name": p.name,
+            "body_model": {"kind": "hoipage-body"},
+            "motion": rel,
+        }));
+    }
+
+    // Objects, ground truth, motion flags.
+    let mut objects = Vec::new();
+    let mut gt = Vec::new();
+    let mut states = Vec::new();
+    for o in &scene.objects {
+        let rel = format!("objects/{}.obj", file_stem(&o.name));
+        out.write(&rel, to_obj(&o.kind.mesh()).as_bytes())?;
+        objects.push(serde_json::json!({
+            "name": o.name, "mesh": rel, "up": "+y", "parts": {"from": "names"}
+        }));
+        for &(r, t) in &o.poses {
+            gt.extend_from_slice(&pose_rows(cam.rotation * r, cam.point(t)));
+        }
+        let (r0, t0) = o.poses[0];
+        let translates = o.poses.iter().any(|(_, t)| t.distance(t0) > 0.01);
+        let rotates = o.poses.iter().any(|(r, _)| {
+            DQuat::from_mat3(&(r.transpose() * r0)).angle_between(DQuat::IDENTITY)
+                > 1f64.to_radians()
+        });
+        states.push(serde_json::json!({
+            "name": o.name,
+            "is_translational": translates,
+            "is_rotational": rotates,
+            "description": format!("a {}", o.name),
+        }));
+    }
+    out.write_npy("gt/poses.npy", &[scene.objects.len(), frames, 4, 4], &gt)?;
+
+    // The PAG.
+    let mut object_nodes = Vec::new();
+    for o in &scene.objects {
+        for p in o.kind.parts() {
+            object_nodes.push(format!("{}, {p}", o.name));
+        }
+    }
+    let mut body_nodes: Vec<String> = Vec::new();
+    let mut edges = Vec::new();
+    for e in &scene.spec.edges {
+        let a = format!("{}, {}", scene.objects[e.object.0].name, e.object.1);
+        let b = match e.other {
+            Ok((p, code)) => {
+                let n = format!("{}, {}", scene.people[p].name, body_part_name(code));
+                if !body_nodes.contains(&n) {
+                    body_nodes.push(n.clone());
+                }
+                n
+            }
+            Err((o, part)) => format!("{}, {part}", scene.objects[o].name),
+        };
+        edges.push(serde_json::json!({
+            "nodes": [a, b], "is_rel_static": e.relatively_static, "is_continuous": e.continuous
+        }));
+    }
+    let pag = serde_json::json!({
+        "object part nodes": object_nodes,
+        "body part nodes": body_nodes,
+        "interaction edges": edges,
+        "interaction": scene.spec.description,
+        "object states": states,
+        "human states": scene.people.iter().map(|p| serde_json::json!({
+            "name": p.name, "description": format!("{} in: {}", p.name, scene.spec.description)
+        })).collect::<Vec<_>>(),
+    });
+    out.write_json("pag.json", &pag)?;
+
+    // Observations.
+    let observed = simulate_observations(scene, &cam, noise, seed, shipped);
+    let mut obs_map = serde_json::Map::new();
+    for (o, npz) in scene.objects.iter().zip(&observed) {
+        let rel = format!("observed/{}.npz", file_stem(&o.name));
+        out.write_npz(&rel, npz)?;
+        obs_map.insert(
+            o.name.clone(),
+            serde_json::json!({"path": rel, "parts": o.kind.parts()}),
+        );
+    }
+
+    let manifest = serde_json::json!({
+        "hoipage_bundle": 1,
+        "name": format!("synth {}", scene.spec.name),
+        "frame_count": frames,
+        "fps": body::clips::CLIP_FPS,
+        "image_size": [IMAGE_SIZE.0, IMAGE_SIZE.1],
+        "axes": "opencv",
+        "pag": "pag.json",
+        "camera": {"intrinsics": [[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]]},
+        "objects": objects,
+        "humans": humans,
+        "observations": {"objects": obs_map},
+        "ground_truth": {"poses": "gt/poses.npy"},
+    });
+    out.write_json("scene.json", &manifest)?;
+    out.write_json(
+        "synth.json",
+        &serde_json::json!({
+            "scene": scene.spec.name, "seed": seed, "noise": noise,
+            "generator": format!("hoipage {}", env!("CARGO_PKG_VERSION")),
+        }),
+    )?;
+    let dir = out.commit()?;
+    Ok(dir.join("scene.json"))
+}
+
+/// A smooth random sequence (AR(1) with unit stationary variance).
+fn drift(rng: &mut Rng, frames: usize) -> Vec<f64> {
+    let a: f64 = 0.8;
+    let mut x = rng.normal();
+    (0..frames)
+        .map(|_| {
+            let v = x;
+            x = a * x + (1.0 - a * a).sqrt() * rng.normal();
+            v
+        })
+        .collect()
+}
+
+/// Renders every frame and turns it into each object's lifted observations (`docs/bundle.md`
+/// §6): masks with boundary errors and part confusion, a drifting noisy point map, missing
+/// detections.
+pub fn simulate_observations(
+    scene: &PosedScene,
+    cam: &SceneCamera,
+    noise: &NoiseSettings,
+    seed: u64,
+    shipped: &bundle::body::Body,
+) -> Vec<NpzWriter> {
+    let frames = scene.people.first().map_or(0, |p| p.vertices.len());
+    let k = cam.intrinsics;
+    let (w, h) = IMAGE_SIZE;
+    let mut rng = Rng::new(seed ^ 0x5eed_0b5e);
+    let scale: Vec<f64> = drift(&mut rng, frames)
+        .iter()
+        .map(|x| (noise.scale_drift * x).exp())
+        .collect();
+    let off: Vec<[f64; 3]> = {
+        let d: Vec<Vec<f64>> = (0..3).map(|_| drift(&mut rng, frames)).collect();
+        (0..frames)
+            .map(|t| [d[0][t], d[1][t], d[2][t]].map(|x| x * noise.offset_drift))
+            .collect()
+    };
+    let meshes: Vec<geom::TriMesh> = scene.objects.iter().map(|o| o.kind.mesh()).collect();
+    // floor plane y = 0 in the world, in the camera frame: n·p = d
+    let floor_n = cam.rotation * DVec3::Y;
+    let floor_d = floor_n.dot(cam.point(DVec3::ZERO));
+    let n_obj = scene.objects.len();
+    let mut acc: Vec<Obs> = (0..n_obj).map(|_| Obs::default()).collect();
+    for t in 0..frames {
+        let mut f = Frame::new(w, h);
+        f.floor(&k, floor_n, floor_d);
+        for (i, p) in scene.people.iter().enumerate() {
+            for tri in &shipped.model.faces {
+                let v = tri.map(|j| cam.point(p.vertices[t][j as usize].as_dvec3()));
+                f.triangle(&k, v, Hit::Person(i as u16));
+            }
+        }
+        for (o, (obj, mesh)) in scene.objects.iter().zip(&meshes).enumerate() {
+            let (r, tr) = obj.poses[t];
+            for (tri, g) in mesh.triangles().iter().zip(&mesh.face_groups) {
+                let v = tri.map(|j| cam.point(r * mesh.positions()[j as usize].as_dvec3() + tr));
+                f.triangle(&k, v, Hit::Object(o as u16, *g as i16));
+            }
+        }
+        for (o, a) in acc.iter_mut().enumerate() {
+            let missing = rng.next_f64() < noise.missing_frames;
+            if !missing {
+                let grow = if noise.mask_boundary_px == 0 {
+                    0
+                } else {
+                    rng.below(2 * noise.mask_boundary_px + 1) as i64 - noise.mask_boundary_px as i64
+                };
+                let labels = object_mask(&f, o as u16, grow, noise.part_confusion, &mut rng);
+                let mut pts = Vec::new();
+                for (i, label) in labels.iter().enumerate() {
+                    let Some(part) = *label else { continue };
+                    let (u, v) = ((i % w) as f64, (i / w) as f64);
+                    a.pixels.push([u, v]);
+                    a.pixels_part.push(part as i64);
+                    // The lifted 3D set is what a flying-pixel filter keeps (`hoipage lift`):
+                    // pixels whose point-map depth is the object's and whose 4 neighbours are
+                    // too; a few flying pixels survive at random depths (`outliers`).
+                    let z = f.depth[i];
+                    let inner = [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)].iter().all(|(dx, dy)| {
+                        let (x, y) = ((i % w) as i64 + dx, (i / w) as i64 + dy);
+                        x >= 0
+                            && y >= 0
+                            && (x as usize) < w
+                            && (y as usize) < h
+                            && matches!(f.hits[y as usize * w + x as usize], Hit::Object(oo, _) if oo == o as u16)
+                    });
+                    let own = matches!(f.hits[i], Hit::Object(oo, _) if oo == o as u16);
+                    let flying = noise.outliers > 0.0 && rng.next_f64() < noise.outliers;
+                    if z.is_finite() && ((own && inner) || flying) {
+                        let z = if own && inner {
+                            z
+                        } else {
+                            z * rng.uniform(0.7, 1.3)
+                        };
+                        let zn = z * (1.0 + noise.depth_noise * rng.normal());
+                        let p = k.back_project(u, v, zn) * scale[t] + DVec3::from_array(off[t]);
+                        pts.push((p, part));
+                    }
+                }
+                // the point budget: a seeded random subset
+                if pts.len() > noise.points_per_object {
+                    for i in 0..noise.points_per_object {
+                        let j = i + rng.below(pts.len() - i);
+                        pts.swap(i, j);
+                    }
+                    pts.truncate(noise.points_per_object);
+                }
+                for (p, part) in pts {
+                    a.points.push(p.to_array());
+                    a.points_part.push(part as i64);
+                }
+            }
+            a.points_offsets.push(a.points.len() as i64);
+            a.pixels_offsets.push(a.pixels.len() as i64);
+        }
+    }
+    acc.into_iter().map(Obs::into_npz).collect()
+}
+
+#[derive(Default)]
+struct Obs {
+    points: Vec<[f64; 3]>,
+    points_part: Vec<i64>,
+    points_offsets: Vec<i64>,
+    pixels: Vec<[f64; 2]>,
+    pixels_part: Vec<i64>,
+    pixels_offsets: Vec<i64>,
+}
+
+impl Obs {
+    fn into_npz(self) -> NpzWriter {
+        let mut w = NpzWriter::new();
+        let mut po = vec![0i64];
+        po.extend(&self.points_offsets);
+        let mut xo = vec![0i64];
+        xo.extend(&self.pixels_offsets);
+        let pts: Vec<f64> = self.points.iter().flatten().copied().collect();
+        let pix: Vec<f64> = self.pixels.iter().flatten().copied().collect();
+        w.add("points", &[self.points.len(), 3], &pts)
+            .add("points_offsets", &[po.len()], &po)
+            .add("points_part", &[self.points_part.len()], &self.points_part)
+            .add("pixels", &[self.pixels.len(), 2], &pix)
+            .add("pixels_offsets", &[xo.len()], &xo)
+            .add("pixels_part", &[self.pixels_part.len()], &self.pixels_part);
+        w
+    }
+}
+
+/// The object's mask as SAM2 might give it: grown (`grow` > 0) or shrunk by `|grow|` pixels,
+/// each pixel's part label taken from the nearest true object pixel, and with probability
+/// `confusion` from a random object pixel up to 3 pixels away instead.
+fn object_mask(f: &Frame, o: u16, grow: i64, confusion: f64, rng: &mut Rng) -> Vec<Option<i16>> {
+    let (w, h) = (f.width as i64, f.height as i64);
+    let label_at = |x: i64, y: i64| -> Option<i16> {
+        if x < 0 || y < 0 || x >= w || y >= h {
+            return None;
+        }
+        match f.hits[(y * w + x) as usize] {
+            Hit::Object(oo, p) if oo == o => Some(p),
+            _ => None,
+        }
+    };
+    let r = grow.abs();
+    let mut out = vec![None; (w * h) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let own = label_at(x, y);
+            let keep = if grow >= 0 {
+                own.or_else(|| {
+                    // nearest object pixel within r (Chebyshev rings)
+                    (1..=r).find_map(|d| {
+                        (-d..=d).find_map(|dy| {
+                            (-d..=d).find_map(|dx| {
+                                if dx.abs() == d || dy.abs() == d {
+                                    label_at(x + dx, y + dy)
+                                } else {
+                                    None
+                                }
+                            })
+                        })
+                    })
+                })
+            } else {
+                own.filter(|_| {
+                    (-r..=r).all(|dy| (-r..=r).all(|dx| label_at(x + dx, y + dy).is_some()))
+                })
+            };
+            if let Some(mut part) = keep {
+                if confusion > 0.0 && rng.next_f64() < confusion {
+                    let (dx, dy) = (rng.below(7) as i64 - 3, rng.below(7) as i64 - 3);
+                    if let Some(q) = label_at(x + dx, y + dy) {
+                        part = q;
+                    }
+                }
+                out[(y * w + x) as usize] = Some(part);
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,86 @@
+//! Synthetic scenes whose true answer is known: the only honest proof, without the upstream
+//! networks, that the optimiser recovers object poses (`docs/synth.md`).
+//!
+//! Data flows one way: a [`scenes::SceneSpec`] (people, clips, object placements, PAG edges) →
+//! [`scenes::pose_scene`] (posed people, object poses in a y-up world) → [`bundle::write_bundle`]
+//! (camera, simulated observations, a complete bundle with ground truth).
+
+pub mod bundle;
+pub mod objects;
+pub mod raster;
+pub mod scenes;
+
+use serde::{Deserialize, Serialize};
+
+/// How wrong the simulated upstream models are. Defaults are moderate errors of the kind MoGe
+/// and SAM2 make; [`NoiseSettings::none`] gives exact observations.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseSettings {
+    /// Depth noise: standard deviation as a fraction of the depth (MoGe-like).
+    pub depth_noise: f64,
+    /// Per-frame point-map scale drift: standard deviation of its log (a smooth AR(1) sequence).
+    pub scale_drift: f64,
+    /// Per-frame point-map offset drift, metres (smooth, per axis).
+    pub offset_drift: f64,
+    /// Masks grow or shrink by up to this many pixels per frame and object (SAM2-like).
+    pub mask_boundary_px: usize,
+    /// Probability that a mask pixel takes the part label of a random pixel up to 3 px away.
+    pub part_confusion: f64,
+    /// Probability that an object has no detection in a frame.
+    pub missing_frames: f64,
+    /// Fraction of mask pixels whose 3D point is a flying pixel at a wrong depth (±30 %) that
+    /// survived the lifting filter.
+    pub outliers: f64,
+    /// Lifted 3D points kept per object and frame.
+    pub points_per_object: usize,
+}
+
+impl Default for NoiseSettings {
+    fn default() -> Self {
+        NoiseSettings {
+            depth_noise: 0.003,
+            scale_drift: 0.005,
+            offset_drift: 0.005,
+            mask_boundary_px: 2,
+            part_confusion: 0.05,
+            missing_frames: 0.04,
+            outliers: 0.01,
+            points_per_object: 1500,
+        }
+    }
+}
+
+impl NoiseSettings {
+    /// Exact observations: visible surfaces only, nothing else wrong.
+    pub fn none() -> NoiseSettings {
+        NoiseSettings {
+            depth_noise: 0.0,
+            scale_drift: 0.0,
+            offset_drift: 0.0,
+            mask_boundary_px: 0,
+            part_confusion: 0.0,
+            missing_frames: 0.0,
+            outliers: 0.0,
+            ..NoiseSettings::default()
+        }
+    }
+}
+
+/// Poses scene `name` and writes its bundle to `dir`; returns the manifest's path.
+pub fn synthesize(
+    name: &str,
+    dir: &std::path::Path,
+    seed: u64,
+    noise: &NoiseSettings,
+) -> Result<std::path::PathBuf, String> {
+    let spec = scenes::scene(name).ok_or_else(|| {
+        format!(
+            "unknown scene {name:?}; the scenes are: {}",
+            scenes::SUITE.join(", ")
+        )
+    })?;
+    let body = ::bundle::body::Body::shipped();
+    let posed = scenes::pose_scene(&spec, &body.model, &body.part_labels);
+    bundle::write_bundle(dir, &posed, noise, seed, &body).map_err(|e| e.to_string())
+}

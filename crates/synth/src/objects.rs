@@ -1,0 +1,250 @@
+//! Procedural objects with named parts, in their canonical frame: metres, **y up**, resting on
+//! y = 0 where they stand on the floor, centred on the y axis. Part names are the PAG's.
+
+use geom::TriMesh;
+use geom::shapes::{box_mesh, cylinder, merge};
+use glam::Vec3;
+
+/// A procedural object kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ObjectKind {
+    /// Main compartment, handle on top, two wheels at the bottom.
+    Suitcase,
+    /// Handle (grip), shaft, canopy.
+    Umbrella,
+    /// A bar held with both hands and two plates.
+    Dumbbell,
+    /// Seat on four legs.
+    Stool,
+    /// A long board on two legs.
+    IroningBoard,
+    /// Soleplate and handle.
+    Iron,
+    /// A box with a handle cut-out on each side, `half` its half extents.
+    Box {
+        /// Half extents (x, y, z).
+        half: [f32; 3],
+    },
+}
+
+impl ObjectKind {
+    /// The default name of the object in the PAG.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ObjectKind::Suitcase => "suitcase",
+            ObjectKind::Umbrella => "umbrella",
+            ObjectKind::Dumbbell => "dumbbell",
+            ObjectKind::Stool => "stool",
+            ObjectKind::IroningBoard => "ironing board",
+            ObjectKind::Iron => "iron",
+            ObjectKind::Box { .. } => "box",
+        }
+    }
+
+    /// Part names in label order.
+    pub fn parts(&self) -> &'static [&'static str] {
+        match self {
+            ObjectKind::Suitcase => &["main compartment", "handle", "wheels"],
+            ObjectKind::Umbrella => &["handle", "shaft", "canopy"],
+            ObjectKind::Dumbbell => &["handle", "plates"],
+            ObjectKind::Stool => &["seat", "legs"],
+            ObjectKind::IroningBoard => &["board", "legs"],
+            ObjectKind::Iron => &["soleplate", "handle"],
+            ObjectKind::Box { .. } => &["body", "handles"],
+        }
+    }
+
+    /// The mesh, one group per part (group names = part names).
+    pub fn mesh(&self) -> TriMesh {
+        let v = Vec3::new;
+        match *self {
+            ObjectKind::Suitcase => merge(&[
+                (
+                    "main compartment",
+                    box_mesh(v(0.0, 0.34, 0.0), v(0.2, 0.26, 0.09), 3),
+                ),
+                (
+                    "handle",
+                    box_mesh(v(0.0, 0.66, 0.0), v(0.07, 0.011, 0.011), 2),
+                ),
+                (
+                    "wheels",
+                    merge(&[
+                        (
+                            "w",
+                            cylinder(v(0.12, 0.04, -0.04), v(0.17, 0.04, -0.04), 0.04, 16),
+                        ),
+                        (
+                            "w",
+                            cylinder(v(-0.17, 0.04, -0.04), v(-0.12, 0.04, -0.04), 0.04, 16),
+                        ),
+                    ]),
+                ),
+            ]),
+            ObjectKind::Umbrella => merge(&[
+                (
+                    "handle",
+                    // a J-shaped grip, so the umbrella's turn about its shaft is observable
+                    merge(&[
+                        (
+                            "g",
+                            cylinder(v(0.0, -0.12, 0.0), v(0.0, 0.0, 0.0), 0.013, 16),
+                        ),
+                        ("g", box_mesh(v(0.04, -0.13, 0.0), v(0.05, 0.012, 0.012), 1)),
+                        ("g", box_mesh(v(0.085, -0.1, 0.0), v(0.012, 0.03, 0.012), 1)),
+                    ]),
+                ),
+                (
+                    "shaft",
+                    cylinder(v(0.0, 0.0, 0.0), v(0.0, 1.1, 0.0), 0.012, 12),
+                ),
+                (
+                    "canopy",
+                    cylinder(v(0.0, 1.1, 0.0), v(0.0, 1.16, 0.0), 0.5, 32),
+                ),
+            ]),
+            ObjectKind::Dumbbell => merge(&[
+                (
+                    "handle",
+                    cylinder(v(-0.32, 0.0, 0.0), v(0.32, 0.0, 0.0), 0.016, 16),
+                ),
+                (
+                    "plates",
+                    merge(&[
+                        (
+                            "p",
+                            cylinder(v(0.32, 0.0, 0.0), v(0.37, 0.0, 0.0), 0.11, 24),
+                        ),
+                        (
+                            "p",
+                            cylinder(v(-0.37, 0.0, 0.0), v(-0.32, 0.0, 0.0), 0.11, 24),
+                        ),
+                    ]),
+                ),
+            ]),
+            ObjectKind::Stool => {
+                let legs: Vec<(&str, TriMesh)> =
+                    [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+                        .iter()
+                        .map(|&(sx, sz)| {
+                            (
+                                "l",
+                                cylinder(
+                                    v(0.13 * sx, 0.0, 0.13 * sz),
+                                    v(0.1 * sx, 0.43, 0.1 * sz),
+                                    0.016,
+                                    10,
+                                ),
+                            )
+                        })
+                        .collect();
+                merge(&[
+                    (
+                        "seat",
+                        cylinder(v(0.0, 0.43, 0.0), v(0.0, 0.47, 0.0), 0.18, 32),
+                    ),
+                    ("legs", merge(&legs)),
+                ])
+            }
+            ObjectKind::IroningBoard => merge(&[
+                ("board", box_mesh(v(0.0, 0.84, 0.0), v(0.18, 0.015, 0.6), 3)),
+                (
+                    "legs",
+                    merge(&[
+                        (
+                            "l",
+                            cylinder(v(0.0, 0.0, -0.35), v(0.0, 0.825, 0.3), 0.015, 10),
+                        ),
+                        (
+                            "l",
+                            cylinder(v(0.0, 0.0, 0.35), v(0.0, 0.825, -0.3), 0.015, 10),
+                        ),
+                    ]),
+                ),
+            ]),
+            ObjectKind::Iron => merge(&[
+                (
+                    "soleplate",
+                    box_mesh(v(0.0, 0.025, 0.0), v(0.06, 0.025, 0.12), 2),
+                ),
+                (
+                    "handle",
+                    box_mesh(v(0.0, 0.11, 0.0), v(0.015, 0.015, 0.08), 2),
+                ),
+            ]),
+            ObjectKind::Box { half } => {
+                let h = Vec3::from(half);
+                merge(&[
+                    ("body", box_mesh(v(0.0, h.y, 0.0), h, 3)),
+                    (
+                        "handles",
+                        merge(&[
+                            // bars 3 cm off the sides, where a hand fits between
+                            (
+                                "h",
+                                box_mesh(v(h.x + 0.03, 1.5 * h.y, 0.0), v(0.008, 0.008, 0.06), 1),
+                            ),
+                            (
+                                "h",
+                                box_mesh(v(-h.x - 0.03, 1.5 * h.y, 0.0), v(0.008, 0.008, 0.06), 1),
+                            ),
+                        ]),
+                    ),
+                ])
+            }
+        }
+    }
+}
+
+/// An OBJ file of `mesh` with one `o` group per mesh group (how hoipage reads part names).
+pub fn to_obj(mesh: &TriMesh) -> String {
+    let mut out = String::from("# hoipage synth: procedural object, metres, y up\n");
+    for p in mesh.positions() {
+        out.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
+    }
+    for (g, name) in mesh.group_names.iter().enumerate() {
+        out.push_str(&format!("o {name}\n"));
+        for (tri, fg) in mesh.triangles().iter().zip(&mesh.face_groups) {
+            if *fg == g as u32 {
+                out.push_str(&format!("f {} {} {}\n", tri[0] + 1, tri[1] + 1, tri[2] + 1));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_object_has_its_parts_as_groups_and_survives_obj() {
+        for kind in [
+            ObjectKind::Suitcase,
+            ObjectKind::Umbrella,
+            ObjectKind::Dumbbell,
+            ObjectKind::Stool,
+            ObjectKind::IroningBoard,
+            ObjectKind::Iron,
+            ObjectKind::Box {
+                half: [0.25, 0.2, 0.2],
+            },
+        ] {
+            let m = kind.mesh();
+            let names: Vec<&str> = m.group_names.iter().map(String::as_str).collect();
+            assert_eq!(names, kind.parts(), "{}", kind.name());
+            for g in 0..names.len() {
+                assert!(m.face_groups.contains(&(g as u32)));
+            }
+            let (lo, hi) = m.bounds();
+            assert!(lo.y >= -0.15 && hi.y < 1.3, "{}: {lo} {hi}", kind.name());
+            // Round trip through OBJ keeps the groups.
+            let dir = tempfile::tempdir().unwrap();
+            let p = dir.path().join("o.obj");
+            std::fs::write(&p, to_obj(&m)).unwrap();
+            let back = TriMesh::load(&p).unwrap();
+            assert_eq!(back.group_names, m.group_names);
+            assert_eq!(back.triangles().len(), m.triangles().len());
+        }
+    }
+}

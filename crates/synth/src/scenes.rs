@@ -1,0 +1,658 @@
+//! The synthetic scenes: people playing clips, objects placed from the people's posed hands so
+//! that the planned contacts hold (3 mm gaps, nothing inside a body), the PAG, and the camera.
+//!
+//! Everything here is in the scene's **y-up world** (metres, ground at y = 0); `crate::bundle`
+//! turns it into the camera's OpenCV frame that bundles use.
+
+use crate::objects::ObjectKind;
+use body::clips::{Clip, grounded};
+use body::parts::code;
+use body::{BodyModel, Skeleton, SmplxMotion};
+use glam::{DMat3, DQuat, DVec3, Vec3};
+
+/// Gap left between a hand and the part it holds, metres.
+pub const GRIP_GAP: f64 = 0.003;
+
+/// A person in a scene.
+#[derive(Debug, Clone)]
+pub struct PersonSpec {
+    /// PAG name ("person 1").
+    pub name: String,
+    /// The clip played.
+    pub clip: Clip,
+    /// Start position on the ground (y ignored).
+    pub position: DVec3,
+    /// Heading: degrees about +y from facing +z.
+    pub heading_deg: f64,
+}
+
+/// How an object moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Placement {
+    /// Hangs upright below one hand (code), the top of part `grip` just under the hand;
+    /// turned by `yaw_deg` from the person's heading.
+    BelowHand {
+        /// Person index.
+        person: usize,
+        /// Hand part code.
+        hand: u8,
+        /// Extra yaw.
+        yaw_deg: f64,
+    },
+    /// Upright beside one hand, on the outer side, the grip centred on the hand.
+    BesideHand {
+        /// Person index.
+        person: usize,
+        /// Hand part code.
+        hand: u8,
+    },
+    /// A bar under both hands of a person, along their left–right axis.
+    UnderBothHands {
+        /// Person index.
+        person: usize,
+    },
+    /// A box held at its side handles by both hands of each listed person; before frame
+    /// `grab` it rests on the floor where it is picked up.
+    BetweenHands {
+        /// People holding it.
+        people: [Option<usize>; 2],
+        /// First frame in the hands.
+        grab: usize,
+    },
+    /// A box on the floor just in front of a person's hands, sliding as they push.
+    PushedBy {
+        /// Person index.
+        person: usize,
+    },
+    /// Fixed under where a person sits at the end of their clip.
+    SeatFor {
+        /// Person index.
+        person: usize,
+    },
+    /// Fixed under a person's right hand at frame 0, along their heading (an ironing board).
+    UnderRightHand {
+        /// Person index.
+        person: usize,
+    },
+    /// Resting on the top of object `board`, following the person's right hand (an iron).
+    OnTopFollowingRightHand {
+        /// Person index.
+        person: usize,
+        /// Index of the object it rests on.
+        board: usize,
+    },
+}
+
+/// An object in a scene.
+#[derive(Debug, Clone)]
+pub struct ObjectSpec {
+    /// Its kind (and, for boxes, a size that placement may refine).
+    pub kind: ObjectKind,
+    /// How it moves.
+    pub placement: Placement,
+}
+
+/// A PAG contact edge: object part ↔ a person's body part or another object's part.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EdgeSpec {
+    /// Object index and part name.
+    pub object: (usize, &'static str),
+    /// The other node: `Ok((person, body part code))` or `Err((object, part))`.
+    pub other: Result<(usize, u8), (usize, &'static str)>,
+    /// The contact holds in every frame.
+    pub continuous: bool,
+    /// The two parts keep their relative pose while in contact.
+    pub relatively_static: bool,
+}
+
+/// A scene's settings.
+#[derive(Debug, Clone)]
+pub struct SceneSpec {
+    /// Name on the command line.
+    pub name: &'static str,
+    /// The interaction in words (the PAG's "interaction").
+    pub description: &'static str,
+    /// People.
+    pub people: Vec<PersonSpec>,
+    /// Objects.
+    pub objects: Vec<ObjectSpec>,
+    /// Contact edges.
+    pub edges: Vec<EdgeSpec>,
+    /// Camera: distance from the action (m), azimuth from person 1's facing direction (deg).
+    pub camera: (f64, f64),
+}
+
+/// A person with their motion and posed vertices, in the scene world.
+#[derive(Debug, Clone)]
+pub struct ScenePerson {
+    /// PAG name.
+    pub name: String,
+    /// Motion in the scene world.
+    pub motion: SmplxMotion,
+    /// Vertices per frame.
+    pub vertices: Vec<Vec<Vec3>>,
+}
+
+/// An object with its mesh and world poses per frame.
+#[derive(Debug, Clone)]
+pub struct SceneObject {
+    /// PAG name.
+    pub name: String,
+    /// Kind (with its final size).
+    pub kind: ObjectKind,
+    /// Rotation and translation per frame (world from object).
+    pub poses: Vec<(DMat3, DVec3)>,
+}
+
+/// A posed scene in its y-up world.
+#[derive(Debug, Clone)]
+pub struct PosedScene {
+    /// The settings it came from.
+    pub spec: SceneSpec,
+    /// People.
+    pub people: Vec<ScenePerson>,
+    /// Objects.
+    pub objects: Vec<SceneObject>,
+}
+
+fn yaw(deg: f64) -> DMat3 {
+    DMat3::from_rotation_y(deg.to_radians())
+}
+
+/// The suite's scene names.
+pub const SUITE: [&str; 9] = [
+    "suitcase-carry",
+    "umbrella-walk",
+    "suitcase-umbrella",
+    "box-lift",
+    "dumbbell-hold",
+    "stool-sit",
+    "ironing",
+    "box-carry-two",
+    "box-push",
+];
+
+fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpec {
+    PersonSpec {
+        name: name.into(),
+        clip,
+        position: DVec3::new(x, 0.0, z),
+        heading_deg,
+    }
+}
+
+fn hand_edge(object: usize, part: &'static str, person: usize, hand: u8, cont: bool) -> EdgeSpec {
+    EdgeSpec {
+        object: (object, part),
+        other: Ok((person, hand)),
+        continuous: cont,
+        relatively_static: true,
+    }
+}
+
+/// The scene called `name`.
+pub fn scene(name: &str) -> Option<SceneSpec> {
+    let p1 = "person 1";
+    let bx = ObjectKind::Box {
+        half: [0.2, 0.12, 0.1],
+    };
+    Some(match name {
+        "suitcase-carry" => SceneSpec {
+            name: "suitcase-carry",
+            description: "A person walks while carrying a suitcase by its handle in the right hand.",
+            people: vec![person(p1, Clip::Walk, 0.0, 0.0, 90.0)],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Suitcase,
+                placement: Placement::BelowHand {
+                    person: 0,
+                    hand: code::RIGHT_HAND,
+                    yaw_deg: 90.0,
+                },
+            }],
+            edges: vec![hand_edge(0, "handle", 0, code::RIGHT_HAND, true)],
+            camera: (5.5, -70.0),
+        },
+        "umbrella-walk" => SceneSpec {
+            name: "umbrella-walk",
+            description: "A person walks holding an umbrella by its handle in the left hand.",
+            people: vec![person(p1, Clip::Walk, 0.0, 0.0, -90.0)],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Umbrella,
+                placement: Placement::BesideHand {
+                    person: 0,
+                    hand: code::LEFT_HAND,
+                },
+            }],
+            edges: vec![hand_edge(0, "handle", 0, code::LEFT_HAND, true)],
+            camera: (5.5, 70.0),
+        },
+        "suitcase-umbrella" => SceneSpec {
+            name: "suitcase-umbrella",
+            description: "A person walks with a suitcase in the right hand and an umbrella in the left.",
+            people: vec![person(p1, Clip::Walk, 0.0, 0.0, 90.0)],
+            objects: vec![
+                ObjectSpec {
+                    kind: ObjectKind::Suitcase,
+                    placement: Placement::BelowHand {
+                        person: 0,
+                        hand: code::RIGHT_HAND,
+                        yaw_deg: 90.0,
+                    },
+                },
+                ObjectSpec {
+                    kind: ObjectKind::Umbrella,
+                    placement: Placement::BesideHand {
+                        person: 0,
+                        hand: code::LEFT_HAND,
+                    },
+                },
+            ],
+            edges: vec![
+                hand_edge(0, "handle", 0, code::RIGHT_HAND, true),
+                hand_edge(1, "handle", 0, code::LEFT_HAND, true),
+            ],
+            camera: (6.0, -60.0),
+        },
+        "box-lift" => SceneSpec {
+            name: "box-lift",
+            description: "A person squats, lifts a box from the floor by its side handles and stands up holding it.",
+            people: vec![person(p1, Clip::Lift, 0.0, 0.0, 0.0)],
+            objects: vec![ObjectSpec {
+                kind: bx,
+                placement: Placement::BetweenHands {
+                    people: [Some(0), None],
+                    grab: 22,
+                },
+            }],
+            edges: vec![
+                hand_edge(0, "handles", 0, code::LEFT_HAND, false),
+                hand_edge(0, "handles", 0, code::RIGHT_HAND, false),
+            ],
+            camera: (3.5, 40.0),
+        },
+        "dumbbell-hold" => SceneSpec {
+            name: "dumbbell-hold",
+            description: "A person stands holding a dumbbell bar with both hands.",
+            people: vec![person(p1, Clip::StandHold, 0.0, 0.0, 0.0)],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Dumbbell,
+                placement: Placement::UnderBothHands { person: 0 },
+            }],
+            edges: vec![
+                hand_edge(0, "handle", 0, code::LEFT_HAND, true),
+                hand_edge(0, "handle", 0, code::RIGHT_HAND, true),
+            ],
+            camera: (3.2, 30.0),
+        },
+        "stool-sit" => SceneSpec {
+            name: "stool-sit",
+            description: "A person sits down on a stool.",
+            people: vec![person(p1, Clip::Sit, 0.0, 0.0, 0.0)],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Stool,
+                placement: Placement::SeatFor { person: 0 },
+            }],
+            edges: vec![EdgeSpec {
+                object: (0, "seat"),
+                other: Ok((0, code::HIPS)),
+                continuous: false,
+                relatively_static: true,
+            }],
+            camera: (3.5, 60.0),
+        },
+        "ironing" => SceneSpec {
+            name: "ironing",
+            description: "A person irons on an ironing board, moving the iron by its handle with the right hand.",
+            people: vec![person(p1, Clip::StandHold, 0.0, 0.0, 0.0)],
+            objects: vec![
+                ObjectSpec {
+                    kind: ObjectKind::IroningBoard,
+                    placement: Placement::UnderRightHand { person: 0 },
+                },
+                ObjectSpec {
+                    kind: ObjectKind::Iron,
+                    placement: Placement::OnTopFollowingRightHand {
+                        person: 0,
+                        board: 0,
+                    },
+                },
+            ],
+            edges: vec![
+                hand_edge(1, "handle", 0, code::RIGHT_HAND, true),
+                EdgeSpec {
+                    object: (1, "soleplate"),
+                    other: Err((0, "board")),
+                    continuous: true,
+                    relatively_static: false,
+                },
+            ],
+            camera: (3.5, 35.0),
+        },
+        "box-carry-two" => SceneSpec {
+            name: "box-carry-two",
+            description: "Two people face each other and hold a box between them by its sides.",
+            people: vec![
+                person(p1, Clip::StandHold, 0.0, -0.5, 0.0),
+                person("person 2", Clip::StandHold, 0.0, 0.5, 180.0),
+            ],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Box {
+                    half: [0.22, 0.17, 0.12],
+                },
+                placement: Placement::BetweenHands {
+                    people: [Some(0), Some(1)],
+                    grab: 0,
+                },
+            }],
+            edges: vec![
+                hand_edge(0, "body", 0, code::LEFT_HAND, true),
+                hand_edge(0, "body", 0, code::RIGHT_HAND, true),
+                hand_edge(0, "body", 1, code::LEFT_HAND, true),
+                hand_edge(0, "body", 1, code::RIGHT_HAND, true),
+            ],
+            camera: (3.8, 90.0),
+        },
+        "box-push" => SceneSpec {
+            name: "box-push",
+            description: "A person pushes a box forward across the floor with both hands.",
+            people: vec![person(p1, Clip::Push, 0.0, 0.0, 90.0)],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Box {
+                    half: [0.3, 0.5, 0.25],
+                },
+                placement: Placement::PushedBy { person: 0 },
+            }],
+            edges: vec![
+                hand_edge(0, "body", 0, code::LEFT_HAND, true),
+                hand_edge(0, "body", 0, code::RIGHT_HAND, true),
+            ],
+            camera: (4.5, -70.0),
+        },
+        _ => return None,
+    })
+}
+
+/// Plays the people's clips and places the objects.
+pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedScene {
+    let people: Vec<ScenePerson> = spec
+        .people
+        .iter()
+        .map(|p| {
+            let m = grounded(body, Skeleton::HoipageBody, &p.clip.motion());
+            let r = yaw(p.heading_deg);
+            let j0 = body.shape(&[]).joints[Skeleton::HoipageBody.smplx_root()];
+            let motion = SmplxMotion {
+                global_orient: m
+                    .global_orient
+                    .iter()
+                    .map(|&a| axis_angle(r * body::rodrigues(a)))
+                    .collect(),
+                body_pose: m.body_pose.clone(),
+                betas: m.betas.clone(),
+                transl: m
+                    .transl
+                    .iter()
+                    .map(|&t| r * (j0 + t) - j0 + p.position)
+                    .collect(),
+            };
+            let vertices = body::pose_motion(body, Skeleton::HoipageBody, &motion);
+            ScenePerson {
+                name: p.name.clone(),
+                motion,
+                vertices,
+            }
+        })
+        .collect();
+    let frames = people.first().map_or(0, |p| p.vertices.len());
+    let ctx = Ctx {
+        spec,
+        people: &people,
+        labels,
+    };
+    let mut objects: Vec<SceneObject> = Vec::new();
+    for o in &spec.objects {
+        let (kind, poses) = ctx.place(o, frames, &objects);
+        objects.push(SceneObject {
+            name: kind.name().to_string(),
+            kind,
+            poses,
+        });
+    }
+    PosedScene {
+        spec: spec.clone(),
+        people,
+        objects,
+    }
+}
+
+struct Ctx<'a> {
+    spec: &'a SceneSpec,
+    people: &'a [ScenePerson],
+    labels: &'a [u8],
+}
+
+impl Ctx<'_> {
+    fn part(&self, person: usize, t: usize, code: u8) -> impl Iterator<Item = DVec3> + '_ {
+        self.people[person].vertices[t]
+            .iter()
+            .zip(self.labels)
+            .filter(move |(_, l)| **l == code)
+            .map(|(v, _)| v.as_dvec3())
+    }
+
+    fn centroid(&self, person: usize, t: usize, code: u8) -> DVec3 {
+        let (s, n) = self
+            .part(person, t, code)
+            .fold((DVec3::ZERO, 0.0), |(s, n), p| (s + p, n + 1.0));
+        s / n
+    }
+
+    fn heading(&self, person: usize) -> DMat3 {
+        yaw(self.spec.people[person].heading_deg)
+    }
+
+    fn place(
+        &self,
+        o: &ObjectSpec,
+        frames: usize,
+        placed: &[SceneObject],
+    ) -> (ObjectKind, Vec<(DMat3, DVec3)>) {
+        let mesh = o.kind.mesh();
+        let part_bounds = |name: &str| -> (Vec3, Vec3) {
+            let g = o.kind.parts().iter().position(|p| *p == name).unwrap_or(0) as u32;
+            let pts: Vec<Vec3> = mesh
+                .triangles()
+                .iter()
+                .zip(&mesh.face_groups)
+                .filter(|(_, fg)| **fg == g)
+                .flat_map(|(t, _)| t.map(|i| mesh.positions()[i as usize]))
+                .collect();
+            geom::mesh::bounds(&pts)
+        };
+        match o.placement {
+            Placement::BelowHand {
+                person,
+                hand,
+                yaw_deg,
+            } => {
+                let r = self.heading(person) * yaw(yaw_deg);
+                let (lo, hi) = part_bounds("handle");
+                let grip = ((lo + hi) / 2.0).as_dvec3();
+                let poses = (0..frames)
+                    .map(|t| (r, self.centroid(person, t, hand) - r * grip))
+                    .collect();
+                (o.kind, poses)
+            }
+            Placement::BesideHand { person, hand } => {
+                let _ = hand;
+                let r = self.heading(person);
+                let (lo, hi) = part_bounds("handle");
+                let grip = ((lo + hi) / 2.0).as_dvec3();
+                let poses = (0..frames)
+                    .map(|t| (r, self.centroid(person, t, hand) - r * grip))
+                    .collect();
+                (o.kind, poses)
+            }
+            Placement::UnderBothHands { person } => {
+                let r = self.heading(person);
+                let poses = (0..frames)
+                    .map(|t| {
+                        let l = self.centroid(person, t, code::LEFT_HAND);
+                        let rr = self.centroid(person, t, code::RIGHT_HAND);
+                        (r, (l + rr) / 2.0)
+                    })
+                    .collect();
+                (o.kind, poses)
+            }
+            Placement::BetweenHands { people, grab } => {
+                let who: Vec<usize> = people.iter().flatten().copied().collect();
+                let r = self.heading(who[0]);
+                let ObjectKind::Box { half } = o.kind else {
+                    return (o.kind, vec![(DMat3::IDENTITY, DVec3::ZERO); frames]);
+                };
+                let right_axis = r * DVec3::X;
+                let centre = |t: usize| {
+                    let mut s = DVec3::ZERO;
+                    let mut n = 0.0;
+                    for &p in &who {
+                        for h in [code::LEFT_HAND, code::RIGHT_HAND] {
+                            s += self.centroid(p, t, h);
+                            n += 1.0;
+                        }
+                    }
+                    s / n
+                };
+                // Width: the box's sides (or handles) stop GRIP_GAP short of the nearest hand
+                // vertex over all held frames.
+                let two = people[1].is_some();
+                let mut inner = f64::INFINITY;
+                let mut handle_reach = f64::INFINITY;
+                let hold = grab.min(frames.saturating_sub(1))..frames;
+                for t in hold.clone() {
+                    let c = centre(t);
+                    for &p in &who {
+                        for h in [code::LEFT_HAND, code::RIGHT_HAND] {
+                            handle_reach = handle_reach
+                                .min((self.centroid(p, t, h) - c).dot(right_axis).abs());
+                            for v in self.part(p, t, h) {
+                                inner = inner.min((v - c).dot(right_axis).abs());
+                            }
+                        }
+                    }
+                }
+                let mut half = half;
+                // One person grips the side handles (their centres at the hands); two people
+                // press their palms on the sides (GRIP_GAP short of the nearest hand vertex).
+                half[0] = if two {
+                    (inner - GRIP_GAP) as f32
+                } else {
+                    (handle_reach - 0.03) as f32
+                }
+                .max(0.05);
+                if two {
+                    // two people: the box spans the gap between their hands along the heading
+                    let fwd = r * DVec3::Z;
+                    let c = centre(0);
+                    let mut depth = f64::INFINITY;
+                    for &p in &who {
+                        for h in [code::LEFT_HAND, code::RIGHT_HAND] {
+                            for v in self.part(p, 0, h) {
+                                depth = depth.min((v - c).dot(fwd).abs());
+                            }
+                        }
+                    }
+                    half[2] = half[2].max((depth + 0.02) as f32);
+                }
+                let kind = ObjectKind::Box { half };
+                let lift = if two { 1.0 } else { 1.5 } * half[1] as f64;
+                let first = centre(hold.start);
+                let poses = (0..frames)
+                    .map(|t| {
+                        if t < hold.start {
+                            (r, DVec3::new(first.x, 0.0, first.z))
+                        } else {
+                            let c = centre(t);
+                            (r, DVec3::new(c.x, (c.y - lift).max(0.0), c.z))
+                        }
+                    })
+                    .collect();
+                (kind, poses)
+            }
+            Placement::PushedBy { person } => {
+                let r = self.heading(person);
+                let fwd = r * DVec3::Z;
+                let ObjectKind::Box { half } = o.kind else {
+                    return (o.kind, vec![(DMat3::IDENTITY, DVec3::ZERO); frames]);
+                };
+                let poses = (0..frames)
+                    .map(|t| {
+                        let pelvis = self.people[person].motion.transl[t];
+                        let reach = self
+                            .part(person, t, code::LEFT_HAND)
+                            .chain(self.part(person, t, code::RIGHT_HAND))
+                            .map(|p| (p - pelvis).dot(fwd))
+                            .fold(f64::NEG_INFINITY, f64::max);
+                        let c = pelvis + fwd * (reach + GRIP_GAP + half[2] as f64);
+                        (r, DVec3::new(c.x, 0.0, c.z))
+                    })
+                    .collect();
+                (o.kind, poses)
+            }
+            Placement::SeatFor { person } => {
+                let last = frames.saturating_sub(1);
+                let pelvis = self.people[person].motion.transl[last];
+                let (_, hi) = part_bounds("seat");
+                // the lowest hip or thigh vertex within 12 cm of the pelvis (horizontally)
+                let low = self
+                    .part(person, last, code::HIPS)
+                    .chain(self.part(person, last, code::LEFT_LEG))
+                    .chain(self.part(person, last, code::RIGHT_LEG))
+                    .filter(|p| DVec3::new(p.x - pelvis.x, 0.0, p.z - pelvis.z).length() < 0.12)
+                    .map(|p| p.y)
+                    .fold(f64::INFINITY, f64::min);
+                let r = self.heading(person);
+                // The seat's top goes GRIP_GAP under the hips; when they are higher than the
+                // seat the stool stays on the floor (a gap), when lower it sinks a little.
+                let t0 = DVec3::new(pelvis.x, (low - GRIP_GAP - hi.y as f64).min(0.0), pelvis.z);
+                (o.kind, vec![(r, t0); frames])
+            }
+            Placement::UnderRightHand { person } => {
+                let r = self.heading(person);
+                let c = self.centroid(person, 0, code::RIGHT_HAND);
+                let low = self
+                    .part(person, 0, code::RIGHT_HAND)
+                    .map(|p| p.y)
+                    .fold(f64::INFINITY, f64::min);
+                // board top = where an iron held under the hand would stand
+                let iron_height = 0.125;
+                let (_, hi) = part_bounds("board");
+                let top = low - GRIP_GAP - iron_height;
+                let fwd = r * DVec3::Z;
+                let at = DVec3::new(c.x, top - hi.y as f64, c.z) + fwd * 0.45;
+                (o.kind, vec![(r, at); frames])
+            }
+            Placement::OnTopFollowingRightHand { person, board } => {
+                let r = self.heading(person);
+                let (board_rot, board_at) = placed[board].poses[0];
+                let board_mesh = placed[board].kind.mesh();
+                let top = board_mesh
+                    .positions()
+                    .iter()
+                    .map(|p| (board_rot * p.as_dvec3() + board_at).y)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let poses = (0..frames)
+                    .map(|t| {
+                        let c = self.centroid(person, t, code::RIGHT_HAND);
+                        (r, DVec3::new(c.x, top, c.z))
+                    })
+                    .collect();
+                (o.kind, poses)
+            }
+        }
+    }
+}
+
+fn axis_angle(m: DMat3) -> DVec3 {
+    let (axis, angle) = DQuat::from_mat3(&m).normalize().to_axis_angle();
+    axis * angle
+}

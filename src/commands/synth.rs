@@ -1,0 +1,107 @@
+//! `hoipage synth`: write a synthetic bundle whose true answer is known.
+
+use anyhow::{Result, anyhow};
+use clap::Args;
+use std::path::PathBuf;
+use synth::NoiseSettings;
+
+/// Flags of `hoipage synth`.
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    /// The scene (see --list).
+    #[arg(required_unless_present = "list")]
+    pub scene: Option<String>,
+    /// Where to write the bundle folder.
+    #[arg(short, long, value_name = "DIR", required_unless_present = "list")]
+    pub output: Option<PathBuf>,
+    /// Seed of the simulated observation errors.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Exact observations (visible surfaces only, no other error).
+    #[arg(long)]
+    pub clean: bool,
+    /// Depth noise, as a fraction of the depth [default: 0.003].
+    #[arg(long)]
+    pub depth_noise: Option<f64>,
+    /// Point-map scale drift per frame (std of its log) [default: 0.005].
+    #[arg(long)]
+    pub scale_drift: Option<f64>,
+    /// Point-map offset drift per frame, metres [default: 0.005].
+    #[arg(long)]
+    pub offset_drift: Option<f64>,
+    /// Masks grow or shrink by up to this many pixels [default: 2].
+    #[arg(long)]
+    pub mask_boundary_px: Option<usize>,
+    /// Part-label confusion probability [default: 0.05].
+    #[arg(long)]
+    pub part_confusion: Option<f64>,
+    /// Probability of a missed detection per object and frame [default: 0.04].
+    #[arg(long)]
+    pub missing_frames: Option<f64>,
+    /// List the scenes and exit.
+    #[arg(long)]
+    pub list: bool,
+}
+
+impl SynthArgs {
+    /// The noise the flags ask for.
+    pub fn noise(&self) -> NoiseSettings {
+        let mut n = if self.clean {
+            NoiseSettings::none()
+        } else {
+            NoiseSettings::default()
+        };
+        if let Some(v) = self.depth_noise {
+            n.depth_noise = v;
+        }
+        if let Some(v) = self.scale_drift {
+            n.scale_drift = v;
+        }
+        if let Some(v) = self.offset_drift {
+            n.offset_drift = v;
+        }
+        if let Some(v) = self.mask_boundary_px {
+            n.mask_boundary_px = v;
+        }
+        if let Some(v) = self.part_confusion {
+            n.part_confusion = v;
+        }
+        if let Some(v) = self.missing_frames {
+            n.missing_frames = v;
+        }
+        n
+    }
+}
+
+/// Runs the command.
+pub fn run(args: SynthArgs) -> Result<u8> {
+    if args.list {
+        for name in synth::scenes::SUITE {
+            let s = synth::scenes::scene(name).expect("suite scenes exist");
+            println!("{name:<18} {}", s.description);
+        }
+        return Ok(crate::exit::OK);
+    }
+    let (Some(scene), Some(out)) = (&args.scene, &args.output) else {
+        return Err(anyhow!("give a SCENE and -o DIR (or --list)"));
+    };
+    let noise = args.noise();
+    for (name, v) in [
+        ("--depth-noise", noise.depth_noise),
+        ("--scale-drift", noise.scale_drift),
+        ("--offset-drift", noise.offset_drift),
+        ("--part-confusion", noise.part_confusion),
+        ("--missing-frames", noise.missing_frames),
+    ] {
+        if !(v.is_finite() && v >= 0.0)
+            || (name.ends_with("confusion") || name.ends_with("frames")) && v > 1.0
+        {
+            return Err(anyhow!(
+                "{name} {v}: expected a non-negative number (a probability for --part-confusion and --missing-frames)"
+            ));
+        }
+    }
+    let manifest = synth::synthesize(scene, out, args.seed, &noise).map_err(|e| anyhow!(e))?;
+    eprintln!("wrote {}", manifest.display());
+    Ok(crate::exit::OK)
+}

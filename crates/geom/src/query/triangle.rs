@@ -39,7 +39,9 @@ pub fn closest_point_on_triangle(
         return (b, [0.0, 1.0, 0.0], Feature::Vertex(1));
     }
     let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+    // (each edge branch needs a non-zero edge: zero-length edges of degenerate triangles fall
+    // through to the edge fallback below instead of dividing 0 by 0)
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 && d1 - d3 > 0.0 {
         let v = d1 / (d1 - d3);
         return (a + ab * v, [1.0 - v, v, 0.0], Feature::Edge(0));
     }
@@ -50,12 +52,12 @@ pub fn closest_point_on_triangle(
         return (c, [0.0, 0.0, 1.0], Feature::Vertex(2));
     }
     let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 && d2 - d6 > 0.0 {
         let w = d2 / (d2 - d6);
         return (a + ac * w, [1.0 - w, 0.0, w], Feature::Edge(2));
     }
     let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 && (d4 - d3) + (d5 - d6) > 0.0 {
         let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
         return (b + (c - b) * w, [0.0, 1.0 - w, w], Feature::Edge(1));
     }
@@ -156,5 +158,23 @@ mod tests {
         let (q, _, f) = closest_point_on_triangle(Vec3A::new(0.5, 1.0, 0.0), a, b, b * 0.5);
         assert!((q - Vec3A::new(0.5, 0.0, 0.0)).length() < 1e-6);
         assert!(matches!(f, Feature::Edge(_) | Feature::Vertex(_)));
+    }
+}
+
+#[cfg(test)]
+mod degenerate_tests {
+    use super::*;
+
+    #[test]
+    fn a_triangle_with_two_equal_corners_acts_as_its_segment() {
+        // Found by the triangle-soup property test: corners a = b, query beyond c on the line.
+        let (a, c) = (Vec3A::ZERO, Vec3A::new(0.0, 0.0, -0.121_393_17));
+        let p = Vec3A::new(0.0, 0.0, -1.763_887_8);
+        let (q, bary, _) = closest_point_on_triangle(p, a, a, c);
+        assert!(q.is_finite() && bary.iter().all(|x| x.is_finite()));
+        assert!((q - c).length() < 1e-6, "{q:?}");
+        // and a query beside the segment's middle
+        let (q, _, _) = closest_point_on_triangle(Vec3A::new(0.3, 0.0, -0.06), a, a, c);
+        assert!((q - Vec3A::new(0.0, 0.0, -0.06)).length() < 1e-6, "{q:?}");
     }
 }

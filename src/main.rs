@@ -60,6 +60,11 @@ enum Command {
     /// Synthesize the default scene, optimise it and evaluate it, offline, in well under a minute.
     #[command(after_help = "Example:\n  hoipage demo -o out/demo")]
     Demo(commands::demo::DemoArgs),
+    /// Export a result to glTF (Blender, Unity, Unreal), an OBJ sequence, or npz (docs/export.md).
+    #[command(
+        after_help = "Example:\n  hoipage export out/demo/result -o scene.glb --part-colours\n  hoipage export out/demo/result --format obj -o frames/"
+    )]
+    Export(commands::export::ExportArgs),
 }
 
 /// Exit codes shared by all subcommands.
@@ -88,6 +93,7 @@ fn main() -> ExitCode {
         Command::Synth(args) => commands::synth::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Demo(args) => commands::demo::run(args),
+        Command::Export(args) => commands::export::run(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Runs the Python helpers' tests (tools/test_*.py). They need numpy only; when the system
-# Python has none, a virtual environment with a pinned numpy is made under target/py-tools.
+# Runs the Python helpers' tests (tools/test_*.py; numpy only: when the system Python has none,
+# a virtual environment with a pinned numpy is made under target/py-tools), then validates the
+# glTF files that `cargo test` exported with the Khronos glTF Validator (npm, pinned).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=python3
@@ -12,4 +13,16 @@ if ! python3 -c 'import numpy' 2>/dev/null; then
   fi
   py="$venv/bin/python3"
 fi
-exec "$py" -m unittest discover -s tools -p 'test_*.py' "$@"
+"$py" -m unittest discover -s tools -p 'test_*.py' "$@"
+
+# glTF files exported by `cargo test` (tests/export.rs) through the Khronos glTF Validator.
+shopt -s nullglob
+glbs=(target/test-exports/*.glb)
+if [ ${#glbs[@]} -eq 0 ]; then
+  echo "tools/test.sh: no exported glTF files; run cargo test first" >&2
+  exit 1
+fi
+if [ ! -d target/npm/node_modules/gltf-validator ]; then
+  npm install --silent --no-audit --no-fund --prefix target/npm gltf-validator@2.0.0-dev.3.10 >/dev/null
+fi
+NODE_PATH=target/npm/node_modules node tools/validate_gltf.cjs "${glbs[@]}"

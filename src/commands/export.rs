@@ -1,0 +1,143 @@
+//! `hoipage export`: a result into glTF, an OBJ sequence or npz (docs/export.md).
+
+use crate::fsutil::write_atomic;
+use anyhow::{Context, Result, bail};
+use bundle::npy::NpzWriter;
+use bundle::{LoadOptions, LoadedBundle, read_result};
+use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
+pub enum Format {
+    /// One glTF 2.0 binary: animated object nodes, people as morph-target meshes, the camera.
+    Glb,
+    /// A folder with one OBJ per frame (objects and people), for Blender's stop-motion import.
+    Obj,
+    /// Object poses, and for people with motion parameters AMASS-like files.
+    Npz,
+}
+
+/// Flags of `hoipage export`.
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// The result folder (or its result.json).
+    pub result: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "glb")]
+    pub format: Format,
+    /// Output file (glb, npz) or folder (obj).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Colour vertices by object part and body part (glb).
+    #[arg(long)]
+    pub part_colours: bool,
+}
+
+fn load(result: &Path) -> Result<(LoadedBundle, optim::Poses)> {
+    let (manifest, bundle_path) = read_result(result)?;
+    let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())
+        .with_context(|| format!("loading the bundle of {}", result.display()))?;
+    let dir = if result.is_dir() {
+        result.to_path_buf()
+    } else {
+        result.parent().unwrap_or(Path::new(".")).to_path_buf()
+    };
+    let t = bundle.manifest.frame_count;
+    let poses =
+        bundle::load::read_poses(&dir, &manifest.poses, bundle.objects.len(), t, &bundle.axes)?;
+    Ok((bundle, poses))
+}
+
+/// Runs the command.
+pub fn run(args: ExportArgs) -> Result<u8> {
+    let start = Instant::now();
+    let (bundle, poses) = load(&args.result)?;
+    let size = match args.format {
+        Format::Glb => {
+            let bytes = export::glb(
+                &bundle,
+                &poses,
+                export::GlbOptions {
+                    part_colours: args.part_colours,
+                },
+            );
+            write_atomic(&args.output, &bytes)?;
+            bytes.len()
+        }
+        Format::Obj => {
+            if args.output.exists() {
+                bail!("{} exists; give a new folder", args.output.display());
+            }
+            let out = bundle::AtomicDir::new(&args.output)?;
+            let mut total = 0;
+            for (name, text) in export::obj_sequence(&bundle, &poses) {
+                total += text.len();
+                out.write(&name, text.as_bytes())?;
+            }
+            out.commit()?;
+            total
+        }
+        Format::Npz => {
+            let t = bundle.manifest.frame_count;
+            let mut w = NpzWriter::new();
+            let mut flat = Vec::new();
+            for o in &poses {
+                for p in o {
+                    let r = bundle.axes.rotation_out(p.rotation);
+                    let x = bundle.axes.point_out(p.translation);
+                    flat.extend_from_slice(&[
+                        r.x_axis.x, r.y_axis.x, r.z_axis.x, x.x, r.x_axis.y, r.y_axis.y,
+                        r.z_axis.y, x.y, r.x_axis.z, r.y_axis.z, r.z_axis.z, x.z, 0.0, 0.0, 0.0,
+                        1.0,
+                    ]);
+                }
+            }
+            w.add("object_poses", &[poses.len(), t, 4, 4], &flat);
+            w.add("mocap_framerate", &[], &[bundle.manifest.fps]);
+            let mut bytes = w.finish();
+            write_atomic(&args.output, &bytes)?;
+            // People with motion parameters: one AMASS-like file each, next to it.
+            for h in &bundle.manifest.humans {
+                let Some(rel) = &h.motion else { continue };
+                let m = bundle::body::read_motion(&bundle.dir.join(rel))?;
+                let mut poses165 = vec![0.0f64; t * 165];
+                for f in 0..t {
+                    let a = m.global_orient[f];
+                    poses165[f * 165..f * 165 + 3].copy_from_slice(&a.to_array());
+                    for (j, b) in m.body_pose[f].iter().enumerate() {
+                        poses165[f * 165 + 3 + 3 * j..f * 165 + 6 + 3 * j]
+                            .copy_from_slice(&b.to_array());
+                    }
+                }
+                let trans: Vec<f64> = m.transl.iter().flat_map(|v| v.to_array()).collect();
+                let root: Vec<f64> = m.global_orient.iter().flat_map(|v| v.to_array()).collect();
+                let betas: Vec<f64> = m.betas.first().cloned().unwrap_or_else(|| vec![0.0; 10]);
+                let mut pw = NpzWriter::new();
+                pw.add("trans", &[t, 3], &trans)
+                    .add("root_orient", &[t, 3], &root)
+                    .add("poses", &[t, 165], &poses165)
+                    .add("betas", &[betas.len()], &betas)
+                    .add("mocap_framerate", &[], &[bundle.manifest.fps]);
+                let stem = args.output.with_extension("");
+                let name = format!(
+                    "{}_{}.npz",
+                    stem.display(),
+                    h.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
+                );
+                let pb = pw.finish();
+                write_atomic(Path::new(&name), &pb)?;
+                bytes.extend_from_slice(&pb);
+            }
+            bytes.len()
+        }
+    };
+    eprintln!(
+        "wrote {} ({:.1} MB) in {:.2} s",
+        args.output.display(),
+        size as f64 / 1e6,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(crate::exit::OK)
+}

@@ -1,0 +1,146 @@
+//! `hoipage export`: glTF read back with the `gltf` crate (and, from tools/test.sh, checked by
+//! the Khronos validator), OBJ sequences, npz.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn hoipage(args: &[&str]) -> (String, String, i32) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
+        .args(args)
+        .output()
+        .expect("hoipage runs");
+    (
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+        out.status.code().unwrap_or(-1),
+    )
+}
+
+fn run(args: &[&str]) {
+    let (_, err, code) = hoipage(args);
+    assert_eq!(code, 0, "{args:?}: {err}");
+}
+
+/// Where exported files are kept for tools/test.sh to validate.
+fn exports_dir() -> PathBuf {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-exports");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("scene");
+    let res = tmp.path().join("res");
+    let s = scene.to_str().unwrap();
+    let r = res.to_str().unwrap();
+    run(&["synth", "box-carry-two", "-o", s]);
+    run(&["optimize", s, "-o", r, "--steps", "20", "--quiet"]);
+    let glb = exports_dir().join("box-carry-two.glb");
+    run(&["export", r, "-o", glb.to_str().unwrap(), "--part-colours"]);
+
+    let bundle = bundle::LoadedBundle::load(&scene, &bundle::LoadOptions::default()).unwrap();
+    let (m, _) = bundle::read_result(&res).unwrap();
+    let poses = bundle::load::read_poses(&res, &m.poses, 1, 49, &bundle.axes).unwrap();
+
+    let (doc, buffers, _) = gltf::import(&glb).unwrap();
+    let names: Vec<String> = doc
+        .nodes()
+        .filter_map(|n| n.name().map(String::from))
+        .collect();
+    assert_eq!(names, ["box", "person 1", "person 2", "video camera"]);
+    let anim = doc.animations().next().expect("one animation");
+    let mut checked = 0;
+    for ch in anim.channels() {
+        let node = ch.target().node();
+        if node.name() != Some("box") {
+            continue;
+        }
+        let reader = ch.reader(|b| Some(&buffers[b.index()]));
+        let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+        assert_eq!(times.len(), 49);
+        assert!((times[8] - 1.0).abs() < 1e-6, "8 fps");
+        match reader.read_outputs().unwrap() {
+            gltf::animation::util::ReadOutputs::Translations(t) => {
+                for (f, v) in t.enumerate().step_by(7) {
+                    let want = poses[0][f].translation;
+                    let w = [want.x as f32, -want.y as f32, -want.z as f32];
+                    for k in 0..3 {
+                        assert!((v[k] - w[k]).abs() < 1e-5, "frame {f}: {v:?} vs {w:?}");
+                    }
+                    checked += 1;
+                }
+            }
+            gltf::animation::util::ReadOutputs::Rotations(r) => {
+                let f = glam::DMat3::from_diagonal(glam::DVec3::new(1.0, -1.0, -1.0));
+                for (fr, q) in r.into_f32().enumerate().step_by(7) {
+                    let q =
+                        glam::DQuat::from_xyzw(q[0] as f64, q[1] as f64, q[2] as f64, q[3] as f64);
+                    let want = f * poses[0][fr].rotation;
+                    let got = glam::DMat3::from_quat(q);
+                    assert!(
+                        (got - want).abs().to_cols_array().iter().all(|d| *d < 1e-5),
+                        "frame {fr}"
+                    );
+                    checked += 1;
+                }
+            }
+            _ => panic!("unexpected channel"),
+        }
+    }
+    assert_eq!(checked, 14);
+    // People: one mesh each with 48 morph targets (frame 0 is the base) and a weights channel.
+    let person = doc.meshes().find(|m| m.name() == Some("person 1")).unwrap();
+    let prim = person.primitives().next().unwrap();
+    assert_eq!(prim.morph_targets().count(), 48);
+    assert_eq!(
+        prim.get(&gltf::Semantic::Positions).unwrap().count(),
+        bundle.humans[0].vertex_count
+    );
+    // The camera's vertical field of view matches the intrinsics.
+    let cam = doc.cameras().next().unwrap();
+    let gltf::camera::Projection::Perspective(p) = cam.projection() else {
+        panic!()
+    };
+    let fy = bundle.cameras[0].fy;
+    assert!((p.yfov() as f64 - 2.0 * (240.0 / fy).atan()).abs() < 1e-6);
+
+    // OBJ sequence: 49 files, each with every object's and person's vertices.
+    let objs = tmp.path().join("frames");
+    run(&["export", r, "--format", "obj", "-o", objs.to_str().unwrap()]);
+    let files: Vec<_> = std::fs::read_dir(&objs).unwrap().collect();
+    assert_eq!(files.len(), 49);
+    let expect = bundle.objects[0].mesh.positions().len()
+        + bundle.humans.iter().map(|h| h.vertex_count).sum::<usize>();
+    for f in ["frame_00000.obj", "frame_00048.obj"] {
+        let text = std::fs::read_to_string(objs.join(f)).unwrap();
+        assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), expect);
+    }
+    // npz: the poses in the bundle's axes, and AMASS-like files for both people.
+    let npz = tmp.path().join("poses.npz");
+    run(&["export", r, "--format", "npz", "-o", npz.to_str().unwrap()]);
+    let z = bundle::npy::Npz::read(&npz).unwrap();
+    let (shape, v) = z
+        .f64("object_poses", &[Some(1), Some(49), Some(4), Some(4)])
+        .unwrap();
+    assert_eq!(shape, [1, 49, 4, 4]);
+    assert!((v[3] - poses[0][0].translation.x).abs() < 1e-12);
+    for p in ["poses_person_1.npz", "poses_person_2.npz"] {
+        let a = bundle::npy::Npz::read(&tmp.path().join(p)).unwrap();
+        for key in ["trans", "root_orient", "poses", "betas", "mocap_framerate"] {
+            assert!(a.arrays.contains_key(key), "{p}: {key}");
+        }
+        assert_eq!(a.get("poses").unwrap().shape, [49, 165]);
+    }
+    // A bad result path names itself and leaves nothing.
+    let (_, err, code) = hoipage(&[
+        "export",
+        "/nonexistent/result",
+        "-o",
+        tmp.path().join("x.glb").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent/result"), "{err}");
+    assert!(!tmp.path().join("x.glb").exists());
+}

@@ -30,6 +30,14 @@ enum Command {
         after_help = "Example:\n  hoipage pag check --repair reply.txt -o pag.json"
     )]
     Pag(commands::pag::PagCommand),
+    /// Ask an LLM (any OpenAI-compatible endpoint) for a part affordance graph and the video
+    /// prompt; invalid replies are sent back with the validation report (docs/plan.md).
+    ///
+    /// The API key is read from HOIPAGE_LLM_API_KEY (or OPENAI_API_KEY) only, and never printed.
+    #[command(
+        after_help = "Example:\n  HOIPAGE_LLM_API_KEY=... hoipage plan --objects suitcase,umbrella \\\n    --prompt \"a person drags a suitcase and holds an umbrella\" -o pag.json\n  hoipage plan --reply saved_reply.txt -o pag.json"
+    )]
+    Plan(commands::plan::PlanArgs),
     /// Fit every object's pose in every frame to a bundle (docs/bundle.md), with restarts.
     ///
     /// Writes a result folder: result.json (settings, loss history, chosen restart, timings)
@@ -88,6 +96,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Pag(cmd) => commands::pag::run(cmd),
+        Command::Plan(args) => commands::plan::run(args),
         Command::Optimize(args) => commands::optimize::run(args),
         Command::Bench(args) => commands::bench::run(args),
         Command::Synth(args) => commands::synth::run(args),

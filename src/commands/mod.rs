@@ -6,4 +6,5 @@ pub mod eval;
 pub mod export;
 pub mod optimize;
 pub mod pag;
+pub mod plan;
 pub mod synth;

@@ -123,8 +123,9 @@ pub fn run(args: PlanArgs) -> Result<u8> {
         Some(t) => t,
         None => parse_f64("HOIPAGE_LLM_TIMEOUT")?.unwrap_or(300.0),
     };
-    if !(timeout.is_finite() && timeout > 0.0) || !(args.backoff.is_finite() && args.backoff >= 0.0)
-    {
+    let valid =
+        timeout.is_finite() && timeout > 0.0 && args.backoff.is_finite() && args.backoff >= 0.0;
+    if !valid {
         bail!("--timeout must be positive and --backoff non-negative");
     }
     let settings = PlanSettings {

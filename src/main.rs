@@ -73,6 +73,14 @@ enum Command {
         after_help = "Example:\n  hoipage export out/demo/result -o scene.glb --part-colours\n  hoipage export out/demo/result --format obj -o frames/"
     )]
     Export(commands::export::ExportArgs),
+    /// Render a result to PNG frames (and GIFs) from fixed views, without a display.
+    #[command(
+        after_help = "Example:\n  hoipage render out/demo/result -o out/frames --views 3 --gif"
+    )]
+    Render(commands::render::RenderArgs),
+    /// Watch results in a window: orbit, timeline, part colours, contacts, losses.
+    #[command(after_help = "Example:\n  hoipage view out/demo/result out/demo/bundle")]
+    View(commands::view::ViewArgs),
 }
 
 /// Exit codes shared by all subcommands.
@@ -103,6 +111,8 @@ fn main() -> ExitCode {
         Command::Eval(args) => commands::eval::run(args),
         Command::Demo(args) => commands::demo::run(args),
         Command::Export(args) => commands::export::run(args),
+        Command::Render(args) => commands::render::run(args),
+        Command::View(args) => commands::view::run(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -7,4 +7,6 @@ pub mod export;
 pub mod optimize;
 pub mod pag;
 pub mod plan;
+pub mod render;
 pub mod synth;
+pub mod view;

@@ -1,6 +1,13 @@
-//! Playback of 4D interactions. Today: the timeline ([`timeline::Playback`]) that the window and
-//! the headless renderer share; the renderer and the egui window build on it.
+//! Playback of 4D interactions: the timeline ([`timeline::Playback`]), what is shown
+//! ([`scene::ViewScene`]), the camera ([`camera::OrbitCamera`]), a wgpu renderer that works
+//! without a window ([`render::Renderer`], lavapipe on CPU-only machines), headless rendering to
+//! PNG and GIF ([`headless`]), and the eframe window ([`app`]).
 
+pub mod app;
+pub mod camera;
+pub mod headless;
+pub mod render;
+pub mod scene;
 pub mod timeline;
 
 pub use timeline::Playback;

@@ -1,0 +1,95 @@
+//! `hoipage render`: PNG frames and GIFs of a result from fixed views, without a display.
+
+use anyhow::{Result, anyhow, bail};
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Instant;
+use viewer::headless::{RenderSettings, render_to_dir};
+use viewer::render::Renderer;
+use viewer::scene::{ViewOptions, ViewScene};
+
+/// Flags of `hoipage render`.
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// A result folder, or a bundle with ground truth.
+    pub path: PathBuf,
+    /// Output folder.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Fixed views (view 0 from the video camera's side, the others evenly around).
+    #[arg(long, default_value_t = 1)]
+    pub views: usize,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480")]
+    pub size: String,
+    /// Also write an animated GIF per view.
+    #[arg(long)]
+    pub gif: bool,
+    /// Only these frames (comma-separated) [default: all].
+    #[arg(long, value_delimiter = ',')]
+    pub frames: Vec<usize>,
+    /// Show the bundle's ground truth instead of the result.
+    #[arg(long)]
+    pub ground_truth: bool,
+    /// Plain colours instead of part colours.
+    #[arg(long)]
+    pub no_part_colours: bool,
+}
+
+/// Parses "640x480".
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| anyhow!("--size {s:?}: expected WIDTHxHEIGHT"))?;
+    let (w, h): (u32, u32) = (w.trim().parse()?, h.trim().parse()?);
+    if w == 0 || h == 0 || w > 8192 || h > 8192 {
+        bail!("--size {s}: each side must be 1..8192");
+    }
+    Ok((w, h))
+}
+
+/// Runs the command.
+pub fn run(args: RenderArgs) -> Result<u8> {
+    let start = Instant::now();
+    let size = parse_size(&args.size)?;
+    let scene = ViewScene::load(std::slice::from_ref(&args.path)).map_err(|e| anyhow!(e))?;
+    let sequence = if args.ground_truth {
+        scene
+            .sequences
+            .iter()
+            .position(|s| s.label == "ground truth")
+            .ok_or_else(|| anyhow!("{}: no ground truth to show", args.path.display()))?
+    } else {
+        0
+    };
+    if let Some(bad) = args.frames.iter().find(|&&f| f >= scene.frame_count()) {
+        bail!(
+            "--frames {bad}: the sequence has {} frames",
+            scene.frame_count()
+        );
+    }
+    let mut renderer = Renderer::headless().map_err(|e| anyhow!(e))?;
+    let settings = RenderSettings {
+        size,
+        views: args.views,
+        frames: (!args.frames.is_empty()).then(|| args.frames.clone()),
+        gif: args.gif,
+        sequence,
+        options: ViewOptions {
+            part_colours: !args.no_part_colours,
+            ..Default::default()
+        },
+    };
+    let tmp = crate::fsutil::temp_dir_beside(&args.output)?;
+    let files =
+        render_to_dir(&scene, &mut renderer, tmp.path(), &settings).map_err(|e| anyhow!(e))?;
+    crate::fsutil::replace_dir(tmp, &args.output)?;
+    eprintln!(
+        "rendered {} files to {} in {:.1} s on {}",
+        files.len(),
+        args.output.display(),
+        start.elapsed().as_secs_f64(),
+        renderer.adapter
+    );
+    Ok(crate::exit::OK)
+}

@@ -1,0 +1,133 @@
+//! The viewer: a golden image of a fixed scene rendered headless (lavapipe or any GPU), and the
+//! window starting under Xvfb, drawing frames, taking a screenshot and closing by itself.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn hoipage(args: &[&str]) -> (String, String, i32) {
+    let runtime = std::env::temp_dir().join("hoipage-xdg");
+    let _ = std::fs::create_dir_all(&runtime);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700));
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .output()
+        .expect("hoipage runs");
+    (
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+        out.status.code().unwrap_or(-1),
+    )
+}
+
+/// A small fixed scene: the stool scene's ground truth, clean observations.
+fn scene(dir: &Path) -> PathBuf {
+    let d = dir.join("stool");
+    let (_, err, code) = hoipage(&["synth", "stool-sit", "-o", d.to_str().unwrap(), "--clean"]);
+    assert_eq!(code, 0, "{err}");
+    d
+}
+
+fn golden() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/render/stool-sit-frame30.png")
+}
+
+#[test]
+fn a_fixed_scene_renders_like_its_golden_image() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scene(tmp.path());
+    let out = tmp.path().join("frames");
+    let (_, err, code) = hoipage(&[
+        "render",
+        s.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--ground-truth",
+        "--size",
+        "320x240",
+        "--frames",
+        "30",
+        "--views",
+        "2",
+        "--gif",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let got = image::open(out.join("view_0/frame_00030.png"))
+        .unwrap()
+        .to_rgba8();
+    assert!(out.join("view_1/frame_00030.png").exists() && out.join("view_0.gif").exists());
+    if std::env::var_os("HOIPAGE_UPDATE_GOLDEN").is_some() {
+        std::fs::create_dir_all(golden().parent().unwrap()).unwrap();
+        got.save(golden()).unwrap();
+    }
+    let want = image::open(golden())
+        .expect("golden image (HOIPAGE_UPDATE_GOLDEN=1)")
+        .to_rgba8();
+    assert_eq!(got.dimensions(), want.dimensions());
+    // Small tolerance: another adapter or driver may round a few edge pixels differently.
+    let differing = got
+        .pixels()
+        .zip(want.pixels())
+        .filter(|(a, b)| a.0.iter().zip(b.0.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    let total = (got.width() * got.height()) as usize;
+    assert!(
+        differing * 200 < total,
+        "{differing} of {total} pixels differ"
+    );
+    // The image is not blank: the scene covers a good part of it with several colours.
+    let background = want.get_pixel(0, 0);
+    let covered = got.pixels().filter(|p| *p != background).count();
+    assert!(covered * 20 > total, "only {covered} pixels drawn");
+}
+
+/// Needs `xvfb-run` (installed by .ci/run); the window draws frames on the software Vulkan
+/// adapter and closes itself.
+#[test]
+fn the_window_starts_under_xvfb_draws_and_closes_by_itself() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scene(tmp.path());
+    let shot = tmp.path().join("shot.png");
+    let runtime = std::env::temp_dir().join("hoipage-xdg");
+    let _ = std::fs::create_dir_all(&runtime);
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24"])
+        .arg(env!("CARGO_BIN_EXE_hoipage"))
+        .args([
+            "view",
+            s.to_str().unwrap(),
+            "--play",
+            "--size",
+            "960x540",
+            "--exit-after-frames",
+            "30",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ])
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .output()
+        .expect("xvfb-run is installed (apt-get install xvfb)");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("frames drawn, closing") && err.contains("rendering on"),
+        "{err}"
+    );
+    let img = image::open(&shot).expect("a screenshot").to_rgba8();
+    assert!(
+        img.width() >= 900 && img.height() >= 500,
+        "{}x{}",
+        img.width(),
+        img.height()
+    );
+    let first = *img.get_pixel(img.width() / 3, img.height() / 2);
+    let distinct = img.pixels().filter(|p| **p != first).count();
+    assert!(
+        distinct > (img.width() * img.height() / 10) as usize,
+        "the screenshot is nearly uniform"
+    );
+}

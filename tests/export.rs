@@ -1,20 +1,10 @@
 //! `hoipage export`: glTF read back with the `gltf` crate (and, from tools/test.sh, checked by
 //! the Khronos validator), OBJ sequences, npz.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn hoipage(args: &[&str]) -> (String, String, i32) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
-        .args(args)
-        .output()
-        .expect("hoipage runs");
-    (
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-        out.status.code().unwrap_or(-1),
-    )
-}
+use common::hoipage;
+use std::path::{Path, PathBuf};
 
 fn run(args: &[&str]) {
     let (_, err, code) = hoipage(args);

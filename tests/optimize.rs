@@ -5,7 +5,7 @@
 mod common;
 
 use bundle::npy::{parse_npy, read_npy};
-use common::{SceneOptions, truth, write_scene};
+use common::{SceneOptions, hoipage, truth, write_scene};
 use std::path::Path;
 use std::process::Command;
 
@@ -25,18 +25,6 @@ fn pose_error(pred: &[f64], r: glam::DMat3, t: glam::DVec3) -> (f64, f64) {
     (
         (pt - t).length(),
         optim::so3::angle_between(pr, r).to_degrees(),
-    )
-}
-
-fn hoipage(args: &[&str]) -> (String, String, i32) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
-        .args(args)
-        .output()
-        .expect("hoipage runs");
-    (
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-        out.status.code().unwrap_or(-1),
     )
 }
 

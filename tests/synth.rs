@@ -1,20 +1,10 @@
 //! Synthetic scenes with known answers (`hoipage synth`), the metrics (`hoipage eval`), the demo,
 //! and what the optimiser recovers on them.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
-fn hoipage(args: &[&str]) -> (String, String, i32) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
-        .args(args)
-        .output()
-        .expect("hoipage runs");
-    (
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-        out.status.code().unwrap_or(-1),
-    )
-}
+use common::hoipage;
+use std::path::Path;
 
 fn synth(scene: &str, dir: &Path, extra: &[&str]) {
     let d = dir.to_str().unwrap();

@@ -184,3 +184,16 @@ pub fn write_scene(dir: &Path, o: &SceneOptions) -> PathBuf {
     out.commit().unwrap();
     dir.to_path_buf()
 }
+
+/// Runs the built `hoipage` binary: (stdout, stderr, exit code).
+pub fn hoipage(args: &[&str]) -> (String, String, i32) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hoipage"))
+        .args(args)
+        .output()
+        .expect("hoipage runs");
+    (
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+        out.status.code().unwrap_or(-1),
+    )
+}

@@ -41,6 +41,24 @@ pub mod code {
     pub const TORSO: u8 = 12;
 }
 
+/// Display colours (linear RGB) of the part codes 0..=12 (the 12 PAG body parts and torso);
+/// object parts cycle through the same colours. Shared by the viewer and the glTF exporter.
+pub const PART_PALETTE: [[f32; 3]; 13] = [
+    [0.90, 0.30, 0.25],
+    [0.25, 0.55, 0.90],
+    [0.95, 0.65, 0.20],
+    [0.35, 0.75, 0.40],
+    [0.65, 0.40, 0.80],
+    [0.20, 0.75, 0.75],
+    [0.85, 0.45, 0.65],
+    [0.55, 0.55, 0.30],
+    [0.40, 0.40, 0.85],
+    [0.80, 0.80, 0.35],
+    [0.95, 0.80, 0.70],
+    [0.50, 0.30, 0.20],
+    [0.70, 0.70, 0.70],
+];
+
 /// Rest-pose distance (metres) from the shoulder joint within which arm and torso vertices join
 /// the shoulder part.
 pub const SHOULDER_RADIUS: f32 = 0.085;

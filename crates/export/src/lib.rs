@@ -6,6 +6,7 @@
 //! internal (OpenCV) frame. glTF's world is y up, −z forward (OpenGL): a point `(x, y, z)` of
 //! the OpenCV camera frame is `(x, −y, −z)` there. OBJ and npz are written in the bundle's axes.
 
+use body::parts::PART_PALETTE as PALETTE;
 use bundle::LoadedBundle;
 use glam::{DMat3, DQuat, DVec3};
 use optim::Poses;
@@ -16,23 +17,6 @@ pub struct GlbOptions {
     /// Colour vertices by object part and body part.
     pub part_colours: bool,
 }
-
-/// The part palette: object parts cycle through it; body parts use the 12 PAG codes (+ torso).
-const PALETTE: [[f32; 3]; 13] = [
-    [0.90, 0.30, 0.25],
-    [0.25, 0.55, 0.90],
-    [0.95, 0.65, 0.20],
-    [0.35, 0.75, 0.40],
-    [0.65, 0.40, 0.80],
-    [0.20, 0.75, 0.75],
-    [0.85, 0.45, 0.65],
-    [0.55, 0.55, 0.30],
-    [0.40, 0.40, 0.85],
-    [0.80, 0.80, 0.35],
-    [0.95, 0.80, 0.70],
-    [0.50, 0.30, 0.20],
-    [0.70, 0.70, 0.70],
-];
 
 fn to_gl(v: DVec3) -> [f32; 3] {
     [v.x as f32, -v.y as f32, -v.z as f32]

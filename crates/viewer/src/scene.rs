@@ -2,6 +2,7 @@
 //! truth), and per frame the geometry to draw in the display frame (y up, the video camera at the
 //! origin looking down −z: an OpenCV camera point `(x, y, z)` is `(x, −y, −z)` here).
 
+use body::parts::PART_PALETTE as PALETTE;
 use bundle::{LoadOptions, LoadedBundle, read_result};
 use geom::{KdTree, MeshSdf};
 use glam::{DVec3, Vec3};
@@ -99,23 +100,6 @@ pub struct ViewScene {
     /// Bounds of everything over all frames (display frame).
     pub bounds: (Vec3, Vec3),
 }
-
-/// Palette of parts (object parts cycle; body parts by code).
-pub const PALETTE: [[f32; 3]; 13] = [
-    [0.90, 0.30, 0.25],
-    [0.25, 0.55, 0.90],
-    [0.95, 0.65, 0.20],
-    [0.35, 0.75, 0.40],
-    [0.65, 0.40, 0.80],
-    [0.20, 0.75, 0.75],
-    [0.85, 0.45, 0.65],
-    [0.55, 0.55, 0.30],
-    [0.40, 0.40, 0.85],
-    [0.80, 0.80, 0.35],
-    [0.95, 0.80, 0.70],
-    [0.50, 0.30, 0.20],
-    [0.70, 0.70, 0.70],
-];
 
 /// Internal (OpenCV) → display.
 pub fn to_display(p: DVec3) -> Vec3 {

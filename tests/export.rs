@@ -39,7 +39,17 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
         .nodes()
         .filter_map(|n| n.name().map(String::from))
         .collect();
-    assert_eq!(names, ["box", "person 1", "person 2", "video camera"]);
+    for n in [
+        "box",
+        "person 1",
+        "person 2",
+        "person 1 mesh",
+        "person 2 mesh",
+        "person 1 pelvis",
+        "video camera",
+    ] {
+        assert!(names.iter().any(|m| m == n), "no node {n}: {names:?}");
+    }
     let anim = doc.animations().next().expect("one animation");
     let mut checked = 0;
     for ch in anim.channels() {
@@ -80,14 +90,91 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
         }
     }
     assert_eq!(checked, 14);
-    // People: one mesh each with 48 morph targets (frame 0 is the base) and a weights channel.
-    let person = doc.meshes().find(|m| m.name() == Some("person 1")).unwrap();
-    let prim = person.primitives().next().unwrap();
-    assert_eq!(prim.morph_targets().count(), 48);
-    assert_eq!(
-        prim.get(&gltf::Semantic::Positions).unwrap().count(),
-        bundle.humans[0].vertex_count
-    );
+    // (the box's channels; people's joint channels are checked by skinning below)
+    // People (the shipped body with motion parameters): skinned meshes whose joints are
+    // animated. Skin every vertex from the file's own joint animation at a few frames and
+    // compare with the vertices hoipage computed.
+    let skin = doc.skins().next().expect("a skin per person");
+    assert_eq!(doc.skins().count(), 2);
+    assert_eq!(skin.joints().count(), 53);
+    let ibm: Vec<[[f32; 4]; 4]> = skin
+        .reader(|b| Some(&buffers[b.index()]))
+        .read_inverse_bind_matrices()
+        .unwrap()
+        .collect();
+    let joint_nodes: Vec<usize> = skin.joints().map(|n| n.index()).collect();
+    // animated local transforms per node at frame f
+    let mut rot: std::collections::HashMap<usize, Vec<[f32; 4]>> = Default::default();
+    let mut tra: std::collections::HashMap<usize, Vec<[f32; 3]>> = Default::default();
+    for ch in anim.channels() {
+        let reader = ch.reader(|b| Some(&buffers[b.index()]));
+        let n = ch.target().node().index();
+        match reader.read_outputs().unwrap() {
+            gltf::animation::util::ReadOutputs::Rotations(r) => {
+                rot.insert(n, r.into_f32().collect());
+            }
+            gltf::animation::util::ReadOutputs::Translations(t) => {
+                tra.insert(n, t.collect());
+            }
+            _ => {}
+        }
+    }
+    let mut parent = vec![None; doc.nodes().count()];
+    for n in doc.nodes() {
+        for c in n.children() {
+            parent[c.index()] = Some(n.index());
+        }
+    }
+    let local = |n: &gltf::Node, f: usize| -> glam::Mat4 {
+        let (t, r, _) = n.transform().decomposed();
+        let t = tra.get(&n.index()).map_or(t, |v| v[f]);
+        let r = rot.get(&n.index()).map_or(r, |v| v[f]);
+        glam::Mat4::from_rotation_translation(glam::Quat::from_array(r), glam::Vec3::from(t))
+    };
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    let person = &bundle.humans[0];
+    let mesh_node = nodes
+        .iter()
+        .find(|n| n.skin().is_some_and(|s| s.index() == skin.index()))
+        .unwrap();
+    let prim = mesh_node.mesh().unwrap().primitives().next().unwrap();
+    let pr = prim.reader(|b| Some(&buffers[b.index()]));
+    let pos: Vec<[f32; 3]> = pr.read_positions().unwrap().collect();
+    let j0: Vec<[u16; 4]> = pr.read_joints(0).unwrap().into_u16().collect();
+    let j1: Vec<[u16; 4]> = pr.read_joints(1).unwrap().into_u16().collect();
+    let w0: Vec<[f32; 4]> = pr.read_weights(0).unwrap().into_f32().collect();
+    let w1: Vec<[f32; 4]> = pr.read_weights(1).unwrap().into_f32().collect();
+    assert_eq!(pos.len(), person.vertex_count);
+    for f in [0usize, 17, 48] {
+        let global = |mut n: usize| {
+            let mut m = glam::Mat4::IDENTITY;
+            loop {
+                m = local(&nodes[n], f) * m;
+                match parent[n] {
+                    Some(p) => n = p,
+                    None => return m,
+                }
+            }
+        };
+        let mats: Vec<glam::Mat4> = joint_nodes
+            .iter()
+            .zip(&ibm)
+            .map(|(&n, b)| global(n) * glam::Mat4::from_cols_array_2d(b))
+            .collect();
+        let mut worst = 0.0f32;
+        for (v, p) in pos.iter().enumerate() {
+            let mut acc = glam::Vec3::ZERO;
+            for (js, ws) in [(j0[v], w0[v]), (j1[v], w1[v])] {
+                for k in 0..4 {
+                    acc += mats[js[k] as usize].transform_point3(glam::Vec3::from(*p)) * ws[k];
+                }
+            }
+            let want = person.vertices[f * person.vertex_count + v];
+            let want = glam::Vec3::new(want.x as f32, -want.y as f32, -want.z as f32);
+            worst = worst.max((acc - want).length());
+        }
+        assert!(worst < 1e-4, "frame {f}: a skinned vertex is {worst} m off");
+    }
     // The camera's vertical field of view matches the intrinsics.
     let cam = doc.cameras().next().unwrap();
     let gltf::camera::Projection::Perspective(p) = cam.projection() else {

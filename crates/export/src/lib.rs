@@ -105,6 +105,33 @@ fn soup(
     (p, n, c)
 }
 
+/// A person the exporter can skin: the shipped body (no pose correctives, so glTF skinning
+/// reproduces hoipage's vertices exactly) and its motion.
+struct SkinnedPerson {
+    body: bundle::body::Body,
+    motion: body::SmplxMotion,
+}
+
+fn skinnable(bundle: &LoadedBundle, h: usize) -> Option<SkinnedPerson> {
+    let spec = bundle.manifest.humans.get(h)?;
+    let bm = spec.body_model.as_ref()?;
+    if bm.kind != "hoipage-body" {
+        return None;
+    }
+    let body = match &bm.path {
+        None => bundle::body::Body::shipped(),
+        Some(rel) => {
+            bundle::body::Body::load(&bundle.dir.join(rel), body::Skeleton::HoipageBody).ok()?
+        }
+    };
+    let motion = bundle::body::read_motion(&bundle.dir.join(spec.motion.as_ref()?)).ok()?;
+    (motion.frame_count() == bundle.manifest.frame_count).then_some(SkinnedPerson { body, motion })
+}
+
+fn quat(q: DQuat) -> [f32; 4] {
+    [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
+}
+
 /// The whole result as one `.glb`.
 pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8> {
     let t_count = poses.first().map_or(0, Vec::len);
@@ -114,6 +141,7 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
     let mut nodes = Vec::new();
     let mut channels = Vec::new();
     let mut samplers = Vec::new();
+    let mut skins: Vec<serde_json::Value> = Vec::new();
     let times: Vec<f32> = (0..t_count).map(|t| (t as f64 / fps) as f32).collect();
     let time_acc = bin.floats(&times, "SCALAR", 1, None, true);
     let material = serde_json::json!([{"name": "hoipage", "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8}, "doubleSided": true}]);
@@ -163,7 +191,140 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
         channels.push(serde_json::json!({"sampler": samplers.len() - 1, "target": {"node": node, "path": "rotation"}}));
     }
 
-    for h in &bundle.humans {
+    for (hi, h) in bundle.humans.iter().enumerate() {
+        if let Some(sp) = skinnable(bundle, hi) {
+            let model = &sp.body.model;
+            let rest = model.shape(&[]).joints;
+            // the person's frame: declared world → internal (OpenCV) → glTF
+            let world = rotation_to_gl(bundle.axes.to_internal);
+            let wq = DQuat::from_mat3(&world).normalize();
+            let mut node_of = Vec::with_capacity(rest.len());
+            let person_node = nodes.len();
+            nodes.push(serde_json::json!({"name": h.name, "rotation": quat(wq), "children": []}));
+            for (j, p) in model.parents.iter().enumerate() {
+                let offset = if *p < 0 {
+                    rest[j]
+                } else {
+                    rest[j] - rest[*p as usize]
+                };
+                node_of.push(nodes.len());
+                nodes.push(serde_json::json!({
+                    "name": format!("{} {}", h.name, body::Skeleton::HoipageBody.joint_names()[j]),
+                    "translation": [offset.x as f32, offset.y as f32, offset.z as f32],
+                    "children": [],
+                }));
+                if *p < 0 {
+                    nodes[person_node]["children"]
+                        .as_array_mut()
+                        .expect("array")
+                        .push(node_of[j].into());
+                } else {
+                    nodes[node_of[*p as usize]]["children"]
+                        .as_array_mut()
+                        .expect("array")
+                        .push(node_of[j].into());
+                }
+            }
+            // skin: inverse bind matrices take the mesh (model frame) to each rest joint's frame
+            let ibm: Vec<f32> = rest
+                .iter()
+                .flat_map(|j| {
+                    glam::DMat4::from_translation(-*j)
+                        .to_cols_array()
+                        .map(|x| x as f32)
+                })
+                .collect();
+            let ibm_acc = bin.floats(&ibm, "MAT4", 16, None, false);
+            // vertices in the model frame with up to 8 influences (two JOINTS/WEIGHTS sets)
+            let pos: Vec<f32> = model.template.iter().flat_map(|p| p.to_array()).collect();
+            let mut joints = [
+                vec![0u16; model.template.len() * 4],
+                vec![0u16; model.template.len() * 4],
+            ];
+            let mut weights = [
+                vec![0f32; model.template.len() * 4],
+                vec![0f32; model.template.len() * 4],
+            ];
+            for vi in 0..model.template.len() {
+                let mut w: Vec<(u16, f32)> = model.vertex_weights(vi).to_vec();
+                w.sort_by(|a, b| b.1.total_cmp(&a.1));
+                w.truncate(8);
+                let sum: f32 = w.iter().map(|x| x.1).sum();
+                for (k, (j, x)) in w.iter().enumerate() {
+                    joints[k / 4][vi * 4 + k % 4] = *j;
+                    weights[k / 4][vi * 4 + k % 4] = x / sum;
+                }
+            }
+            let pa = bin.floats(&pos, "VEC3", 3, Some(34962), true);
+            let mut attributes = serde_json::json!({"POSITION": pa});
+            for set in 0..2 {
+                let jb: Vec<u8> = joints[set].iter().flat_map(|x| x.to_le_bytes()).collect();
+                let view = bin.view(&jb, Some(34962));
+                bin.accessors.push(serde_json::json!({"bufferView": view, "componentType": 5123, "count": model.template.len(), "type": "VEC4"}));
+                attributes[format!("JOINTS_{set}")] = (bin.accessors.len() - 1).into();
+                attributes[format!("WEIGHTS_{set}")] = bin
+                    .floats(&weights[set], "VEC4", 4, Some(34962), false)
+                    .into();
+            }
+            if options.part_colours {
+                let c: Vec<f32> = sp
+                    .body
+                    .part_labels
+                    .iter()
+                    .flat_map(|&l| PALETTE[(l as usize).min(PALETTE.len() - 1)])
+                    .collect();
+                attributes["COLOR_0"] = bin.floats(&c, "VEC3", 3, Some(34962), false).into();
+            }
+            let idx: Vec<u32> = model.faces.iter().flatten().copied().collect();
+            let ia = bin.indices(&idx);
+            meshes.push(serde_json::json!({"name": h.name, "primitives": [{"attributes": attributes, "indices": ia, "material": 0}]}));
+            skins.push(serde_json::json!({"name": h.name, "inverseBindMatrices": ibm_acc, "skeleton": node_of[0], "joints": node_of}));
+            nodes.push(serde_json::json!({"name": format!("{} mesh", h.name), "mesh": meshes.len() - 1, "skin": skins.len() - 1}));
+            // animation: every joint's rotation, the root's translation
+            let rt = body::Retarget::new(model, body::Skeleton::HoipageBody);
+            let per_frame: Vec<Vec<glam::DVec3>> = (0..t_count)
+                .map(|t| rt.joint_rotations(&sp.motion.smplx_pose(t)))
+                .collect();
+            for (j, &node) in node_of.iter().enumerate() {
+                let mut prev = DQuat::IDENTITY;
+                let r: Vec<f32> = per_frame
+                    .iter()
+                    .flat_map(|f| {
+                        let a = f[j];
+                        let mut q = if a.length() < 1e-12 {
+                            DQuat::IDENTITY
+                        } else {
+                            DQuat::from_axis_angle(a.normalize(), a.length())
+                        };
+                        if q.dot(prev) < 0.0 {
+                            q = -q;
+                        }
+                        prev = q;
+                        quat(q)
+                    })
+                    .collect();
+                let ra = bin.floats(&r, "VEC4", 4, None, false);
+                samplers.push(
+                    serde_json::json!({"input": time_acc, "output": ra, "interpolation": "LINEAR"}),
+                );
+                channels.push(serde_json::json!({"sampler": samplers.len() - 1, "target": {"node": node, "path": "rotation"}}));
+            }
+            let tr: Vec<f32> = sp
+                .motion
+                .transl
+                .iter()
+                .flat_map(|t| {
+                    let x = rest[0] + *t;
+                    [x.x as f32, x.y as f32, x.z as f32]
+                })
+                .collect();
+            let ta = bin.floats(&tr, "VEC3", 3, None, false);
+            samplers.push(
+                serde_json::json!({"input": time_acc, "output": ta, "interpolation": "LINEAR"}),
+            );
+            channels.push(serde_json::json!({"sampler": samplers.len() - 1, "target": {"node": node_of[0], "path": "translation"}}));
+            continue;
+        }
         let v = h.vertex_count;
         let frame = |t: usize| -> Vec<[f32; 3]> {
             h.vertices[t * v..(t + 1) * v]
@@ -238,10 +399,25 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
         nodes.push(serde_json::json!({"name": "video camera", "camera": 0}));
     }
 
+    // scene roots: nodes nobody lists as a child; empty child lists are left out (glTF wants none)
+    let mut is_child = vec![false; nodes.len()];
+    for n in &nodes {
+        for c in n["children"].as_array().into_iter().flatten() {
+            if let Some(i) = c.as_u64() {
+                is_child[i as usize] = true;
+            }
+        }
+    }
+    for n in nodes.iter_mut() {
+        if n["children"].as_array().is_some_and(|c| c.is_empty()) {
+            n.as_object_mut().expect("object").remove("children");
+        }
+    }
+    let roots: Vec<usize> = (0..nodes.len()).filter(|&i| !is_child[i]).collect();
     let mut doc = serde_json::json!({
         "asset": {"version": "2.0", "generator": format!("hoipage {}", env!("CARGO_PKG_VERSION"))},
         "scene": 0,
-        "scenes": [{"name": bundle.manifest.name.clone().unwrap_or_else(|| "hoipage".into()), "nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "scenes": [{"name": bundle.manifest.name.clone().unwrap_or_else(|| "hoipage".into()), "nodes": roots}],
         "nodes": nodes,
         "meshes": meshes,
         "materials": material,
@@ -251,6 +427,9 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
     });
     if !cameras.is_empty() {
         doc["cameras"] = cameras.into();
+    }
+    if !skins.is_empty() {
+        doc["skins"] = skins.into();
     }
     if t_count > 1 && !channels.is_empty() {
         doc["animations"] = serde_json::json!([{"name": "interaction", "channels": channels, "samplers": samplers}]);

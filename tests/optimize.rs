@@ -383,7 +383,7 @@ fn a_person_given_as_a_body_model_and_motion_is_skinned_at_load() {
     use body::clips::{Clip, grounded};
     use bundle::body::{Body, encode_motion};
     use bundle::{LoadOptions, LoadedBundle};
-    use glam::{DMat3, DQuat, DVec3};
+    use glam::{DMat3, DVec3};
 
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("scene");
@@ -392,16 +392,13 @@ fn a_person_given_as_a_body_model_and_motion_is_skinned_at_load() {
     // The clip lives in SMPL-X's y-up world; turn it into the camera's OpenCV frame (a half
     // turn about x) 3 m in front of the camera, as GVHMR's in-camera parameters are.
     let body = Body::shipped();
-    let mut m = grounded(&body.model, body.skeleton, &Clip::StandHold.motion());
     let flip = DMat3::from_rotation_x(std::f64::consts::PI);
     let pelvis = body.model.shape(&[]).joints[1];
-    for t in 0..m.frame_count() {
-        let r = flip * body::rodrigues(m.global_orient[t]);
-        let (axis, angle) = DQuat::from_mat3(&r).to_axis_angle();
-        m.global_orient[t] = axis * angle;
-        // the root turns about the rest pelvis; keep the world pelvis where the flip sends it
-        m.transl[t] = flip * (pelvis + m.transl[t]) - pelvis + DVec3::new(0.0, 0.9, 3.0);
-    }
+    let mut m = grounded(&body.model, body.skeleton, &Clip::StandHold.motion()).transformed(
+        flip,
+        DVec3::new(0.0, 0.9, 3.0),
+        pelvis,
+    );
     m.global_orient.truncate(o.frames);
     m.body_pose.truncate(o.frames);
     m.transl.truncate(o.frames);

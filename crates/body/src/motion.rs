@@ -33,6 +33,36 @@ impl SmplxMotion {
         self.global_orient.len()
     }
 
+    /// The same motion seen in another world frame, `x' = rotation · x + translation`. The root
+    /// turns about its rest joint `root_rest` (the model's joint SMPL-X's pelvis drives), so
+    /// the translation changes as well as the orientation.
+    pub fn transformed(
+        &self,
+        rotation: DMat3,
+        translation: DVec3,
+        root_rest: DVec3,
+    ) -> SmplxMotion {
+        SmplxMotion {
+            global_orient: self
+                .global_orient
+                .iter()
+                .map(|&a| {
+                    let (axis, angle) = DQuat::from_mat3(&(rotation * rodrigues(a)))
+                        .normalize()
+                        .to_axis_angle();
+                    axis * angle
+                })
+                .collect(),
+            body_pose: self.body_pose.clone(),
+            betas: self.betas.clone(),
+            transl: self
+                .transl
+                .iter()
+                .map(|&t| rotation * (root_rest + t) + translation - root_rest)
+                .collect(),
+        }
+    }
+
     /// All 55 SMPL-X joint rotations of frame `t` (jaw, eyes and fingers at rest).
     pub fn smplx_pose(&self, t: usize) -> [DVec3; 55] {
         let mut p = [DVec3::ZERO; 55];

@@ -6,7 +6,6 @@ use crate::NoiseSettings;
 use crate::objects::to_obj;
 use crate::raster::{Frame, Hit};
 use crate::scenes::PosedScene;
-use body::SmplxMotion;
 use bundle::AtomicDir;
 use bundle::npy::NpzWriter;
 use geom::{PinholeCamera, Rng};
@@ -103,29 +102,6 @@ fn pose_rows(r: DMat3, t: DVec3) -> [f64; 16] {
     ]
 }
 
-/// The people's motion in the camera frame (the bundle's world).
-fn motion_in_camera(m: &SmplxMotion, cam: &SceneCamera, j0: DVec3) -> SmplxMotion {
-    SmplxMotion {
-        global_orient: m
-            .global_orient
-            .iter()
-            .map(|&a| {
-                let (axis, angle) = DQuat::from_mat3(&(cam.rotation * body::rodrigues(a)))
-                    .normalize()
-                    .to_axis_angle();
-                axis * angle
-            })
-            .collect(),
-        body_pose: m.body_pose.clone(),
-        betas: m.betas.clone(),
-        transl: m
-            .transl
-            .iter()
-            .map(|&t| cam.rotation * (j0 + t - cam.centre) - j0)
-            .collect(),
-    }
-}
-
 /// Body-part names by code (the PAG vocabulary).
 fn body_part_name(code: u8) -> &'static str {
     pag::BodyPart::from_code(code).map_or("torso", |b| b.name())
@@ -151,7 +127,11 @@ pub fn write_bundle(
         let rel = format!("humans/{}_motion.npz", file_stem(&p.name));
         out.write(
             &rel,
-            &bundle::body::encode_motion(&motion_in_camera(&p.motion, &cam, j0)),
+            &bundle::body::encode_motion(&p.motion.transformed(
+                cam.rotation,
+                -(cam.rotation * cam.centre),
+                j0,
+            )),
         )?;
         humans.push(serde_json::json!({
             "name": p.name,

@@ -8,7 +8,7 @@ use crate::objects::ObjectKind;
 use body::clips::{Clip, grounded};
 use body::parts::code;
 use body::{BodyModel, Skeleton, SmplxMotion};
-use glam::{DMat3, DQuat, DVec3, Vec3};
+use glam::{DMat3, DVec3, Vec3};
 
 /// Gap left between a hand and the part it holds, metres.
 pub const GRIP_GAP: f64 = 0.003;
@@ -381,20 +381,7 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
             let m = grounded(body, Skeleton::HoipageBody, &p.clip.motion());
             let r = yaw(p.heading_deg);
             let j0 = body.shape(&[]).joints[Skeleton::HoipageBody.smplx_root()];
-            let motion = SmplxMotion {
-                global_orient: m
-                    .global_orient
-                    .iter()
-                    .map(|&a| axis_angle(r * body::rodrigues(a)))
-                    .collect(),
-                body_pose: m.body_pose.clone(),
-                betas: m.betas.clone(),
-                transl: m
-                    .transl
-                    .iter()
-                    .map(|&t| r * (j0 + t) - j0 + p.position)
-                    .collect(),
-            };
+            let motion = m.transformed(r, p.position, j0);
             let vertices = body::pose_motion(body, Skeleton::HoipageBody, &motion);
             ScenePerson {
                 name: p.name.clone(),
@@ -650,9 +637,4 @@ impl Ctx<'_> {
             }
         }
     }
-}
-
-fn axis_angle(m: DMat3) -> DVec3 {
-    let (axis, angle) = DQuat::from_mat3(&m).normalize().to_axis_angle();
-    axis * angle
 }

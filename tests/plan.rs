@@ -271,7 +271,6 @@ fn an_invalid_reply_is_sent_back_with_its_report_and_never_cached() {
         .collect();
     assert_eq!(cached.len(), 1);
     let text = std::fs::read_to_string(cached[0].as_ref().unwrap().path()).unwrap();
-    assert!(!text.contains("tentacle\\\"") || text.contains("\"reply\""));
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert!(!v["reply"].as_str().unwrap().contains("tentacle"));
 }

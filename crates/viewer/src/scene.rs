@@ -63,6 +63,28 @@ pub struct FrameGeometry {
     pub points: Vec<Vertex>,
 }
 
+impl FrameGeometry {
+    /// Adds a line segment.
+    pub fn line(&mut self, a: Vec3, b: Vec3, colour: [f32; 3]) {
+        for p in [a, b] {
+            self.lines.push(Vertex {
+                pos: p.to_array(),
+                normal: [0.0; 3],
+                colour,
+            });
+        }
+    }
+
+    /// Adds a point.
+    pub fn point(&mut self, p: Vec3, colour: [f32; 3]) {
+        self.points.push(Vertex {
+            pos: p.to_array(),
+            normal: [0.0; 3],
+            colour,
+        });
+    }
+}
+
 /// A contact edge's live distance in the shown frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactReading {
@@ -364,11 +386,7 @@ impl ViewScene {
             }
             if opts.observed {
                 for q in &obj.frames[t].points {
-                    g.points.push(Vertex {
-                        pos: to_display(*q).to_array(),
-                        normal: [0.0; 3],
-                        colour: [0.1, 0.9, 0.2],
-                    });
+                    g.point(to_display(*q), [0.1, 0.9, 0.2]);
                 }
             }
         }
@@ -421,11 +439,7 @@ impl ViewScene {
                 }
                 None => {
                     for (i, p) in pos.iter().enumerate() {
-                        g.points.push(Vertex {
-                            pos: p.to_array(),
-                            normal: [0.0; 3],
-                            colour: colour(i),
-                        });
+                        g.point(*p, colour(i));
                     }
                 }
             }
@@ -479,13 +493,7 @@ impl ViewScene {
                     } else {
                         [1.0, 0.2, 0.8]
                     };
-                    for q in [best.1, best.2] {
-                        g.lines.push(Vertex {
-                            pos: to_display(q).to_array(),
-                            normal: [0.0; 3],
-                            colour,
-                        });
-                    }
+                    g.line(to_display(best.1), to_display(best.2), colour);
                 }
             }
         }
@@ -513,16 +521,7 @@ impl ViewScene {
                     ),
                 ] {
                     if (a.x - c.x).abs() <= half + 1e-3 && (a.z - c.z).abs() <= half + 1e-3 {
-                        g.lines.push(Vertex {
-                            pos: a.to_array(),
-                            normal: [0.0; 3],
-                            colour,
-                        });
-                        g.lines.push(Vertex {
-                            pos: b.to_array(),
-                            normal: [0.0; 3],
-                            colour,
-                        });
+                        g.line(a, b, colour);
                     }
                 }
             }
@@ -541,16 +540,7 @@ impl ViewScene {
             let colour = [0.9, 0.9, 0.95];
             for i in 0..4 {
                 for (a, b) in [(Vec3::ZERO, corners[i]), (corners[i], corners[(i + 1) % 4])] {
-                    g.lines.push(Vertex {
-                        pos: a.to_array(),
-                        normal: [0.0; 3],
-                        colour,
-                    });
-                    g.lines.push(Vertex {
-                        pos: b.to_array(),
-                        normal: [0.0; 3],
-                        colour,
-                    });
+                    g.line(a, b, colour);
                 }
             }
         }

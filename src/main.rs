@@ -38,6 +38,10 @@ enum Command {
         after_help = "Example:\n  HOIPAGE_LLM_API_KEY=... hoipage plan --objects suitcase,umbrella \\\n    --prompt \"a person drags a suitcase and holds an umbrella\" -o pag.json\n  hoipage plan --reply saved_reply.txt -o pag.json"
     )]
     Plan(commands::plan::PlanArgs),
+    /// Lift raw observations (point maps or depth maps, masks) to per-object, per-part and
+    /// per-person point and pixel sets, written into the bundle with a report (docs/lift.md).
+    #[command(after_help = "Example:\n  hoipage lift my_bundle --points 2000")]
+    Lift(commands::lift::LiftArgs),
     /// Fit every object's pose in every frame to a bundle (docs/bundle.md), with restarts.
     ///
     /// Writes a result folder: result.json (settings, loss history, chosen restart, timings)
@@ -105,6 +109,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Pag(cmd) => commands::pag::run(cmd),
         Command::Plan(args) => commands::plan::run(args),
+        Command::Lift(args) => commands::lift::run(args),
         Command::Optimize(args) => commands::optimize::run(args),
         Command::Bench(args) => commands::bench::run(args),
         Command::Synth(args) => commands::synth::run(args),

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod demo;
 pub mod eval;
 pub mod export;
+pub mod lift;
 pub mod optimize;
 pub mod pag;
 pub mod plan;

@@ -66,6 +66,9 @@ pub struct OptimizeArgs {
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
+    /// How raw-only bundles are lifted (as `hoipage lift`).
+    #[command(flatten)]
+    pub lift: crate::commands::lift::LiftFlags,
 }
 
 /// Body side choice of contact edges.
@@ -98,13 +101,36 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         let c = cancel.clone();
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
-    let bundle = LoadedBundle::load(
-        &args.bundle,
-        &LoadOptions {
-            seed: args.seed,
-            ..Default::default()
-        },
-    )?;
+    let options = LoadOptions {
+        seed: args.seed,
+        ..Default::default()
+    };
+    let (dir, manifest_path) = bundle::manifest_location(&args.bundle);
+    let mut manifest = bundle::read_manifest(&manifest_path)?;
+    let mut in_memory = bundle::InMemoryFiles::new();
+    if manifest.observations.has_raw() && manifest.observations.objects.is_empty() {
+        // Raw observations only: lift them here, as `hoipage lift` would, without writing.
+        if !args.quiet {
+            eprintln!(
+                "the bundle has raw observations only; lifting them in memory (`hoipage lift` writes them)"
+            );
+        }
+        let lifted = crate::commands::lift::lift_bundle(
+            &dir,
+            &manifest_path,
+            &manifest,
+            &args.lift.settings()?,
+            args.quiet || args.json,
+        )?;
+        lifted.apply_to(&mut manifest);
+        in_memory = lifted.in_memory();
+    }
+    if manifest.alignment.is_none() && !manifest.observations.humans.is_empty() && !args.quiet {
+        eprintln!(
+            "note: the bundle has observed people but no alignment; `hoipage align` fits one"
+        );
+    }
+    let bundle = LoadedBundle::from_manifest(dir, manifest_path, manifest, &options, &in_memory)?;
     let mut settings = if args.reference {
         ObjectiveSettings::reference()
     } else {

@@ -38,6 +38,13 @@ pub struct SynthArgs {
     /// Probability of a missed detection per object and frame [default: 0.04].
     #[arg(long)]
     pub missing_frames: Option<f64>,
+    /// Point-map rotation drift per frame, degrees [default: 0].
+    #[arg(long)]
+    pub rotation_drift_deg: Option<f64>,
+    /// Write raw observations (a point map and a label mask per frame, people included) for
+    /// `hoipage lift` and `hoipage align`, instead of lifted sets.
+    #[arg(long)]
+    pub raw: bool,
     /// List the scenes and exit.
     #[arg(long)]
     pub list: bool,
@@ -69,6 +76,9 @@ impl SynthArgs {
         if let Some(v) = self.missing_frames {
             n.missing_frames = v;
         }
+        if let Some(v) = self.rotation_drift_deg {
+            n.rotation_drift_deg = v;
+        }
         n
     }
 }
@@ -92,6 +102,7 @@ pub fn run(args: SynthArgs) -> Result<u8> {
         ("--offset-drift", noise.offset_drift),
         ("--part-confusion", noise.part_confusion),
         ("--missing-frames", noise.missing_frames),
+        ("--rotation-drift-deg", noise.rotation_drift_deg),
     ] {
         if !(v.is_finite() && v >= 0.0)
             || (name.ends_with("confusion") || name.ends_with("frames")) && v > 1.0
@@ -101,7 +112,13 @@ pub fn run(args: SynthArgs) -> Result<u8> {
             ));
         }
     }
-    let manifest = synth::synthesize(scene, out, args.seed, &noise).map_err(|e| anyhow!(e))?;
+    let form = if args.raw {
+        synth::ObservationForm::Raw
+    } else {
+        synth::ObservationForm::Lifted
+    };
+    let manifest =
+        synth::synthesize_as(scene, out, args.seed, &noise, form).map_err(|e| anyhow!(e))?;
     eprintln!("wrote {}", manifest.display());
     Ok(crate::exit::OK)
 }

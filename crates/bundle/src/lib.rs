@@ -10,7 +10,10 @@ pub mod refscene;
 pub mod result;
 pub mod write;
 
-pub use load::{BundleError, LoadOptions, LoadedBundle, LoadedHuman, LoadedObject};
+pub use load::{
+    BundleError, HumanObservation, InMemoryFiles, LoadOptions, LoadedBundle, LoadedHuman,
+    LoadedObject, manifest_location, read_lifted_human, read_manifest,
+};
 pub use manifest::Manifest;
 pub use result::{ResultInfo, ResultManifest, read_result, write_result};
 pub use write::AtomicDir;

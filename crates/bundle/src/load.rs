@@ -45,6 +45,29 @@ impl From<NpyError> for BundleError {
     }
 }
 
+/// Files held in memory, by their path relative to the bundle folder.
+pub type InMemoryFiles = std::collections::BTreeMap<String, Vec<u8>>;
+
+/// The manifest folder and `scene.json` path of a bundle given as a folder or a manifest file.
+pub fn manifest_location(path: &Path) -> (PathBuf, PathBuf) {
+    if path.is_dir() {
+        (path.to_path_buf(), path.join("scene.json"))
+    } else {
+        (
+            path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+            path.to_path_buf(),
+        )
+    }
+}
+
+/// Reads and parses `scene.json` (no other checks).
+pub fn read_manifest(manifest_path: &Path) -> Result<Manifest, BundleError> {
+    let text = std::fs::read_to_string(manifest_path)
+        .map_err(|e| BundleError::new(manifest_path, None, format!("cannot read: {e}")))?;
+    serde_json::from_str(&text)
+        .map_err(|e| BundleError::new(manifest_path, None, format!("invalid manifest: {e}")))
+}
+
 /// Choices made while loading.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadOptions {
@@ -180,19 +203,21 @@ fn mat4(m: &[f64]) -> (DMat3, DVec3) {
 impl LoadedBundle {
     /// Loads `dir/scene.json` (or the manifest `dir` itself names) and everything it names.
     pub fn load(path: &Path, options: &LoadOptions) -> Result<LoadedBundle, BundleError> {
-        let (dir, manifest_path) = if path.is_dir() {
-            (path.to_path_buf(), path.join("scene.json"))
-        } else {
-            (
-                path.parent().unwrap_or(Path::new(".")).to_path_buf(),
-                path.to_path_buf(),
-            )
-        };
-        let text = std::fs::read_to_string(&manifest_path)
-            .map_err(|e| BundleError::new(&manifest_path, None, format!("cannot read: {e}")))?;
-        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
-            BundleError::new(&manifest_path, None, format!("invalid manifest: {e}"))
-        })?;
+        let (dir, manifest_path) = manifest_location(path);
+        let manifest = read_manifest(&manifest_path)?;
+        Self::from_manifest(dir, manifest_path, manifest, options, &InMemoryFiles::new())
+    }
+
+    /// Loads a bundle whose manifest is already in memory; files named in `in_memory` are taken
+    /// from there instead of the disk (`hoipage optimize` lifts raw observations this way without
+    /// writing into the user's bundle).
+    pub fn from_manifest(
+        dir: PathBuf,
+        manifest_path: PathBuf,
+        manifest: Manifest,
+        options: &LoadOptions,
+        in_memory: &InMemoryFiles,
+    ) -> Result<LoadedBundle, BundleError> {
         let m = &manifest;
         let mp = manifest_path.as_path();
         if m.hoipage_bundle != BUNDLE_VERSION {
@@ -335,6 +360,7 @@ impl LoadedBundle {
                     &axes,
                     &alignment,
                     options,
+                    in_memory,
                 )
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -536,7 +562,8 @@ impl LoadedBundle {
     }
 }
 
-fn load_cameras(
+/// The camera of every frame, as the manifest declares it (errors name the file and frame).
+pub fn load_cameras(
     dir: &Path,
     mp: &Path,
     m: &Manifest,
@@ -596,6 +623,7 @@ fn load_object(
     axes: &Axes,
     alignment: &[Similarity],
     options: &LoadOptions,
+    in_memory: &InMemoryFiles,
 ) -> Result<LoadedObject, BundleError> {
     let key = |k: &str| Some(format!("objects[{i}].{k}"));
     if !(spec.scale.is_finite() && spec.scale > 0.0) {
@@ -740,7 +768,7 @@ fn load_object(
     let t = m.frame_count;
     let frames = match m.observations.objects.get(&spec.name) {
         None => {
-            if m.observations.point_maps.is_some() || m.observations.depth.is_some() {
+            if m.observations.has_raw() {
                 return Err(BundleError::new(
                     mp,
                     Some("observations".into()),
@@ -759,7 +787,7 @@ fn load_object(
                 t
             ]
         }
-        Some(lifted) => load_lifted(dir, lifted, pag_parts, t, axes, alignment)?,
+        Some(lifted) => load_lifted(dir, lifted, pag_parts, t, axes, alignment, in_memory)?,
     };
     Ok(LoadedObject {
         name: spec.name.clone(),
@@ -781,9 +809,13 @@ fn load_lifted(
     t: usize,
     axes: &Axes,
     alignment: &[Similarity],
+    in_memory: &InMemoryFiles,
 ) -> Result<Vec<ObjectFrame>, BundleError> {
     let path = dir.join(&spec.path);
-    let z = crate::npy::Npz::read(&path)?;
+    let z = match in_memory.get(&spec.path) {
+        Some(bytes) => crate::npy::Npz::from_bytes(&path, bytes)?,
+        None => crate::npy::Npz::read(&path)?,
+    };
     let err = |array: &str, m: String| BundleError::new(&path, Some(array.to_string()), m);
     let (_, pts) = z.f64("points", &[None, Some(3)])?;
     let n = pts.len() / 3;
@@ -1075,6 +1107,65 @@ pub fn read_poses(
                     }
                 })
                 .collect()
+        })
+        .collect())
+}
+
+/// What the video shows of one person in one frame (lifted form, docs/bundle.md §6.2).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HumanObservation {
+    /// Observed 3D points in the **point-map frame** (not aligned), internal axes.
+    pub points: Vec<DVec3>,
+    /// Mask pixels `[column, row]`.
+    pub pixels: Vec<DVec2>,
+}
+
+/// Reads a person's lifted observations (`observations.humans.<name>`), frame by frame; files in
+/// `in_memory` are taken from there.
+pub fn read_lifted_human(
+    dir: &Path,
+    spec: &LiftedHumanSpec,
+    t: usize,
+    axes: &Axes,
+    in_memory: &InMemoryFiles,
+) -> Result<Vec<HumanObservation>, BundleError> {
+    let path = dir.join(&spec.path);
+    let z = match in_memory.get(&spec.path) {
+        Some(bytes) => crate::npy::Npz::from_bytes(&path, bytes)?,
+        None => crate::npy::Npz::read(&path)?,
+    };
+    let err = |array: &str, m: String| BundleError::new(&path, Some(array.to_string()), m);
+    let (_, pts) = z.f64("points", &[None, Some(3)])?;
+    let (_, po) = z.i64("points_offsets", &[Some(t + 1)])?;
+    let (_, pix) = z.f64("pixels", &[None, Some(2)])?;
+    let (_, xo) = z.i64("pixels_offsets", &[Some(t + 1)])?;
+    for (name, off, total) in [
+        ("points_offsets", &po, pts.len() / 3),
+        ("pixels_offsets", &xo, pix.len() / 2),
+    ] {
+        if off[0] != 0 || off[t] as usize != total || off.windows(2).any(|w| w[1] < w[0]) {
+            return Err(err(
+                name,
+                format!("must start at 0, never decrease and end at the row count {total}"),
+            ));
+        }
+    }
+    for (name, v, width) in [("points", &pts, 3), ("pixels", &pix, 2)] {
+        if let Some(i) = v.iter().position(|v| !v.is_finite()) {
+            return Err(err(
+                name,
+                format!("row {} holds a non-finite value", i / width),
+            ));
+        }
+    }
+    Ok((0..t)
+        .map(|f| HumanObservation {
+            points: (po[f] as usize..po[f + 1] as usize)
+                .map(|r| axes.point_in(DVec3::new(pts[r * 3], pts[r * 3 + 1], pts[r * 3 + 2])))
+                .collect(),
+            pixels: (xo[f] as usize..xo[f + 1] as usize)
+                .map(|r| DVec2::new(pix[r * 2], pix[r * 2 + 1]))
+                .collect(),
         })
         .collect())
 }

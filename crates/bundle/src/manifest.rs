@@ -207,16 +207,72 @@ pub struct ObservationsSpec {
     pub humans: BTreeMap<String, LiftedHumanSpec>,
     /// Raw point maps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub point_maps: Option<serde_json::Value>,
+    pub point_maps: Option<PointMapSpec>,
     /// Raw depth maps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub depth: Option<serde_json::Value>,
-    /// Raw masks.
+    pub depth: Option<DepthSpec>,
+    /// Raw masks, one PNG per frame and object, part or person.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub masks: Option<serde_json::Value>,
-    /// Raw label masks.
+    pub masks: Option<MaskSpec>,
+    /// Raw label masks, one PNG per frame.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub label_masks: Option<serde_json::Value>,
+    pub label_masks: Option<LabelMaskSpec>,
+}
+
+impl ObservationsSpec {
+    /// Whether the raw form (point maps or depth, with masks) is given.
+    pub fn has_raw(&self) -> bool {
+        (self.point_maps.is_some() || self.depth.is_some())
+            && (self.masks.is_some() || self.label_masks.is_some())
+    }
+
+    /// Whether the lifted form is given.
+    pub fn has_lifted(&self) -> bool {
+        !self.objects.is_empty() || !self.humans.is_empty()
+    }
+}
+
+/// Per-frame point maps (H,W,3) in the camera's OpenCV axes (MoGe's `points`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointMapSpec {
+    /// Path template with `{frame}` or `{frame:05}`.
+    pub path: String,
+}
+
+/// Per-frame depth maps, back-projected with the camera intrinsics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepthSpec {
+    /// Path template with `{frame}` or `{frame:05}`.
+    pub path: String,
+    /// `"png16_mm"` (16-bit grey PNG, millimetres, 0 invalid) or `"npy_m"` ((H,W) float metres).
+    pub format: String,
+}
+
+/// One mask PNG per frame and per object, part or person (path templates).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaskSpec {
+    /// Object name → template.
+    #[serde(default)]
+    pub objects: BTreeMap<String, String>,
+    /// Object name → part name → template.
+    #[serde(default)]
+    pub parts: BTreeMap<String, BTreeMap<String, String>>,
+    /// Person name → template.
+    #[serde(default)]
+    pub humans: BTreeMap<String, String>,
+}
+
+/// One grey label PNG per frame whose values name objects, `"<object>, <part>"` nodes or people.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelMaskSpec {
+    /// Path template with `{frame}` or `{frame:05}`.
+    pub path: String,
+    /// Pixel value (as a decimal string) → the name it stands for; 0 is background.
+    pub values: BTreeMap<String, String>,
 }
 
 /// Lifted observations of an object.

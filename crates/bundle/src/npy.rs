@@ -481,7 +481,7 @@ pub fn encode_npy<T: NpyElement>(shape: &[usize], data: &[T]) -> Vec<u8> {
 }
 
 /// Builds an `.npz` archive in memory (deflate-compressed members).
-#[derive(Default)]
+#[derive(Debug, Clone, Default)]
 pub struct NpzWriter {
     members: Vec<(String, Vec<u8>)>,
 }

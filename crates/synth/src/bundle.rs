@@ -2,14 +2,15 @@
 //! the object meshes, the ground truth, the PAG, and simulated upstream observations with
 //! realistic errors (`docs/synth.md`).
 
-use crate::NoiseSettings;
 use crate::objects::to_obj;
 use crate::raster::{Frame, Hit};
 use crate::scenes::PosedScene;
+use crate::{NoiseSettings, ObservationForm};
 use bundle::AtomicDir;
 use bundle::npy::NpzWriter;
 use geom::{PinholeCamera, Rng};
 use glam::{DMat3, DQuat, DVec3};
+use image::ImageEncoder;
 use std::path::{Path, PathBuf};
 
 /// Image size of the virtual camera.
@@ -114,6 +115,7 @@ pub fn write_bundle(
     noise: &NoiseSettings,
     seed: u64,
     shipped: &bundle::body::Body,
+    form: ObservationForm,
 ) -> Result<PathBuf, bundle::BundleError> {
     let cam = scene_camera(scene);
     let k = cam.intrinsics;
@@ -206,16 +208,22 @@ pub fn write_bundle(
     out.write_json("pag.json", &pag)?;
 
     // Observations.
-    let observed = simulate_observations(scene, &cam, noise, seed, shipped);
-    let mut obs_map = serde_json::Map::new();
-    for (o, npz) in scene.objects.iter().zip(&observed) {
-        let rel = format!("observed/{}.npz", file_stem(&o.name));
-        out.write_npz(&rel, npz)?;
-        obs_map.insert(
-            o.name.clone(),
-            serde_json::json!({"path": rel, "parts": o.kind.parts()}),
-        );
-    }
+    let observations = match form {
+        ObservationForm::Lifted => {
+            let observed = simulate_observations(scene, &cam, noise, seed, shipped);
+            let mut obs_map = serde_json::Map::new();
+            for (o, npz) in scene.objects.iter().zip(&observed) {
+                let rel = format!("observed/{}.npz", file_stem(&o.name));
+                out.write_npz(&rel, npz)?;
+                obs_map.insert(
+                    o.name.clone(),
+                    serde_json::json!({"path": rel, "parts": o.kind.parts()}),
+                );
+            }
+            serde_json::json!({ "objects": obs_map })
+        }
+        ObservationForm::Raw => write_raw_observations(scene, &cam, noise, seed, shipped, &out)?,
+    };
 
     let manifest = serde_json::json!({
         "hoipage_bundle": 1,
@@ -228,7 +236,7 @@ pub fn write_bundle(
         "camera": {"intrinsics": [[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]]},
         "objects": objects,
         "humans": humans,
-        "observations": {"objects": obs_map},
+        "observations": observations,
         "ground_truth": {"poses": "gt/poses.npy"},
     });
     out.write_json("scene.json", &manifest)?;
@@ -241,6 +249,190 @@ pub fn write_bundle(
     )?;
     let dir = out.commit()?;
     Ok(dir.join("scene.json"))
+}
+
+/// How a frame's point map differs from the true camera frame: `p_map = s·R·p_camera + τ`.
+/// `hoipage align` estimates the inverse from the people.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointMapDrift {
+    /// Scale s.
+    pub scale: f64,
+    /// Rotation R.
+    pub rotation: DMat3,
+    /// Translation τ, metres.
+    pub offset: DVec3,
+}
+
+impl PointMapDrift {
+    /// A camera-frame point in the drifted point map.
+    pub fn apply(&self, p: DVec3) -> DVec3 {
+        self.rotation * p * self.scale + self.offset
+    }
+}
+
+/// Smooth per-frame point-map drift. Scale and offset come from `rng` (in the order earlier
+/// versions drew them, so bundles stay identical); the rotation from its own stream.
+pub fn point_map_drift(
+    rng: &mut Rng,
+    noise: &NoiseSettings,
+    seed: u64,
+    frames: usize,
+) -> Vec<PointMapDrift> {
+    let scale = drift(rng, frames);
+    let off: Vec<Vec<f64>> = (0..3).map(|_| drift(rng, frames)).collect();
+    let rot: Vec<Vec<f64>> = if noise.rotation_drift_deg > 0.0 {
+        let mut r = Rng::new(seed ^ 0x0707_a11e);
+        (0..3).map(|_| drift(&mut r, frames)).collect()
+    } else {
+        vec![vec![0.0; frames]; 3]
+    };
+    (0..frames)
+        .map(|t| PointMapDrift {
+            scale: (noise.scale_drift * scale[t]).exp(),
+            rotation: optim::so3::exp(
+                DVec3::new(rot[0][t], rot[1][t], rot[2][t]) * noise.rotation_drift_deg.to_radians(),
+            ),
+            offset: DVec3::new(off[0][t], off[1][t], off[2][t]) * noise.offset_drift,
+        })
+        .collect()
+}
+
+/// Label values of the raw label masks: people 1.., object `o` at `10 + 16·o` (pixels in no
+/// part) and `10 + 16·o + 1 + p` for part `p`.
+fn object_label(o: usize, part: i16) -> u8 {
+    (10 + 16 * o + if part >= 0 { 1 + part as usize } else { 0 }) as u8
+}
+
+/// One frame of the scene through the virtual camera.
+fn render(
+    scene: &PosedScene,
+    cam: &SceneCamera,
+    meshes: &[geom::TriMesh],
+    shipped: &bundle::body::Body,
+    t: usize,
+) -> Frame {
+    let (w, h) = IMAGE_SIZE;
+    let k = cam.intrinsics;
+    let mut f = Frame::new(w, h);
+    let floor_n = cam.rotation * DVec3::Y;
+    f.floor(&k, floor_n, floor_n.dot(cam.point(DVec3::ZERO)));
+    for (i, p) in scene.people.iter().enumerate() {
+        for tri in &shipped.model.faces {
+            let v = tri.map(|j| cam.point(p.vertices[t][j as usize].as_dvec3()));
+            f.triangle(&k, v, Hit::Person(i as u16));
+        }
+    }
+    for (o, (obj, mesh)) in scene.objects.iter().zip(meshes).enumerate() {
+        let (r, tr) = obj.poses[t];
+        for (tri, g) in mesh.triangles().iter().zip(&mesh.face_groups) {
+            let v = tri.map(|j| cam.point(r * mesh.positions()[j as usize].as_dvec3() + tr));
+            f.triangle(&k, v, Hit::Object(o as u16, *g as i16));
+        }
+    }
+    f
+}
+
+/// Writes raw observations (docs/bundle.md §6.1): per frame a drifting, noisy point map with
+/// flying pixels at depth edges (`frames/pmap_NNNNN.npy`, +inf where nothing was hit) and one
+/// label mask for people, objects and parts (`masks/labels_NNNNN.png`) with the same mask errors
+/// as the lifted form. Returns the manifest's `observations`.
+fn write_raw_observations(
+    scene: &PosedScene,
+    cam: &SceneCamera,
+    noise: &NoiseSettings,
+    seed: u64,
+    shipped: &bundle::body::Body,
+    out: &AtomicDir,
+) -> Result<serde_json::Value, bundle::BundleError> {
+    let frames = scene.people.first().map_or(0, |p| p.vertices.len());
+    let k = cam.intrinsics;
+    let (w, h) = IMAGE_SIZE;
+    let mut rng = Rng::new(seed ^ 0x5eed_0b5e);
+    let pmap = point_map_drift(&mut rng, noise, seed, frames);
+    let meshes: Vec<geom::TriMesh> = scene.objects.iter().map(|o| o.kind.mesh()).collect();
+    for (t, drift) in pmap.iter().enumerate() {
+        let f = render(scene, cam, &meshes, shipped, t);
+        let mut labels = vec![0u8; w * h];
+        for (i, hit) in f.hits.iter().enumerate() {
+            if let Hit::Person(p) = hit {
+                labels[i] = 1 + *p as u8;
+            }
+        }
+        for o in 0..scene.objects.len() {
+            if rng.next_f64() < noise.missing_frames {
+                continue;
+            }
+            let grow = if noise.mask_boundary_px == 0 {
+                0
+            } else {
+                rng.below(2 * noise.mask_boundary_px + 1) as i64 - noise.mask_boundary_px as i64
+            };
+            for (i, l) in object_mask(&f, o as u16, grow, noise.part_confusion, &mut rng)
+                .iter()
+                .enumerate()
+            {
+                if let Some(part) = l {
+                    labels[i] = object_label(o, *part);
+                }
+            }
+        }
+        let mut points = vec![f32::INFINITY; w * h * 3];
+        for i in 0..w * h {
+            let z = f.depth[i];
+            if !z.is_finite() {
+                continue;
+            }
+            let (x, y) = (i % w, i / w);
+            // the neighbour across the largest depth step
+            let mut across = z;
+            for (dx, dy) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
+                let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < h {
+                    let d = f.depth[yy as usize * w + xx as usize];
+                    if d.is_finite() && (d - z).abs() > (across - z).abs() {
+                        across = d;
+                    }
+                }
+            }
+            let mut zn = z;
+            if (across - z).abs() > 0.03 * z
+                && noise.flying_pixels > 0.0
+                && rng.next_f64() < noise.flying_pixels
+            {
+                zn = z + rng.uniform(0.2, 0.8) * (across - z);
+            }
+            zn *= 1.0 + noise.depth_noise * rng.normal();
+            let p = drift.apply(k.back_project(x as f64, y as f64, zn));
+            points[i * 3..i * 3 + 3].copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
+        }
+        out.write_npy(&format!("frames/pmap_{t:05}.npy"), &[h, w, 3], &points)?;
+        let mut png = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut png)
+            .write_image(&labels, w as u32, h as u32, image::ExtendedColorType::L8)
+            .map_err(|e| bundle::BundleError {
+                file: out.path(&format!("masks/labels_{t:05}.png")),
+                key: None,
+                message: format!("cannot encode: {e}"),
+            })?;
+        out.write(&format!("masks/labels_{t:05}.png"), &png)?;
+    }
+    let mut values = serde_json::Map::new();
+    for (i, p) in scene.people.iter().enumerate() {
+        values.insert((1 + i).to_string(), p.name.clone().into());
+    }
+    for (o, obj) in scene.objects.iter().enumerate() {
+        values.insert(object_label(o, -1).to_string(), obj.name.clone().into());
+        for (p, part) in obj.kind.parts().iter().enumerate() {
+            values.insert(
+                object_label(o, p as i16).to_string(),
+                format!("{}, {part}", obj.name).into(),
+            );
+        }
+    }
+    Ok(serde_json::json!({
+        "point_maps": {"path": "frames/pmap_{frame:05}.npy"},
+        "label_masks": {"path": "masks/labels_{frame:05}.png", "values": values},
+    }))
 }
 
 /// A smooth random sequence (AR(1) with unit stationary variance).
@@ -270,38 +462,12 @@ pub fn simulate_observations(
     let k = cam.intrinsics;
     let (w, h) = IMAGE_SIZE;
     let mut rng = Rng::new(seed ^ 0x5eed_0b5e);
-    let scale: Vec<f64> = drift(&mut rng, frames)
-        .iter()
-        .map(|x| (noise.scale_drift * x).exp())
-        .collect();
-    let off: Vec<[f64; 3]> = {
-        let d: Vec<Vec<f64>> = (0..3).map(|_| drift(&mut rng, frames)).collect();
-        (0..frames)
-            .map(|t| [d[0][t], d[1][t], d[2][t]].map(|x| x * noise.offset_drift))
-            .collect()
-    };
+    let pmap = point_map_drift(&mut rng, noise, seed, frames);
     let meshes: Vec<geom::TriMesh> = scene.objects.iter().map(|o| o.kind.mesh()).collect();
-    // floor plane y = 0 in the world, in the camera frame: n·p = d
-    let floor_n = cam.rotation * DVec3::Y;
-    let floor_d = floor_n.dot(cam.point(DVec3::ZERO));
     let n_obj = scene.objects.len();
     let mut acc: Vec<Obs> = (0..n_obj).map(|_| Obs::default()).collect();
-    for t in 0..frames {
-        let mut f = Frame::new(w, h);
-        f.floor(&k, floor_n, floor_d);
-        for (i, p) in scene.people.iter().enumerate() {
-            for tri in &shipped.model.faces {
-                let v = tri.map(|j| cam.point(p.vertices[t][j as usize].as_dvec3()));
-                f.triangle(&k, v, Hit::Person(i as u16));
-            }
-        }
-        for (o, (obj, mesh)) in scene.objects.iter().zip(&meshes).enumerate() {
-            let (r, tr) = obj.poses[t];
-            for (tri, g) in mesh.triangles().iter().zip(&mesh.face_groups) {
-                let v = tri.map(|j| cam.point(r * mesh.positions()[j as usize].as_dvec3() + tr));
-                f.triangle(&k, v, Hit::Object(o as u16, *g as i16));
-            }
-        }
+    for (t, drift) in pmap.iter().enumerate() {
+        let f = render(scene, cam, &meshes, shipped, t);
         for (o, a) in acc.iter_mut().enumerate() {
             let missing = rng.next_f64() < noise.missing_frames;
             if !missing {
@@ -338,7 +504,7 @@ pub fn simulate_observations(
                             z * rng.uniform(0.7, 1.3)
                         };
                         let zn = z * (1.0 + noise.depth_noise * rng.normal());
-                        let p = k.back_project(u, v, zn) * scale[t] + DVec3::from_array(off[t]);
+                        let p = drift.apply(k.back_project(u, v, zn));
                         pts.push((p, part));
                     }
                 }

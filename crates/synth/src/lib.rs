@@ -34,6 +34,11 @@ pub struct NoiseSettings {
     pub outliers: f64,
     /// Lifted 3D points kept per object and frame.
     pub points_per_object: usize,
+    /// Per-frame point-map rotation drift, degrees (smooth, per axis; 0 by default).
+    pub rotation_drift_deg: f64,
+    /// Raw observations only: fraction of depth-edge pixels whose depth is smeared towards the
+    /// neighbour across the edge (MoGe's flying pixels).
+    pub flying_pixels: f64,
 }
 
 impl Default for NoiseSettings {
@@ -47,6 +52,8 @@ impl Default for NoiseSettings {
             missing_frames: 0.04,
             outliers: 0.01,
             points_per_object: 1500,
+            rotation_drift_deg: 0.0,
+            flying_pixels: 0.5,
         }
     }
 }
@@ -62,9 +69,21 @@ impl NoiseSettings {
             part_confusion: 0.0,
             missing_frames: 0.0,
             outliers: 0.0,
+            flying_pixels: 0.0,
             ..NoiseSettings::default()
         }
     }
+}
+
+/// Which form of observations a synthetic bundle carries (docs/bundle.md §6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ObservationForm {
+    /// Lifted point and pixel sets per object, written directly (small and fast).
+    #[default]
+    Lifted,
+    /// What the upstream models write: a point map and a label mask per frame, people included;
+    /// `hoipage lift` and `hoipage align` turn it into the lifted form.
+    Raw,
 }
 
 /// Poses scene `name` and writes its bundle to `dir`; returns the manifest's path.
@@ -74,6 +93,17 @@ pub fn synthesize(
     seed: u64,
     noise: &NoiseSettings,
 ) -> Result<std::path::PathBuf, String> {
+    synthesize_as(name, dir, seed, noise, ObservationForm::Lifted)
+}
+
+/// [`synthesize`] with a choice of observation form.
+pub fn synthesize_as(
+    name: &str,
+    dir: &std::path::Path,
+    seed: u64,
+    noise: &NoiseSettings,
+    form: ObservationForm,
+) -> Result<std::path::PathBuf, String> {
     let spec = scenes::scene(name).ok_or_else(|| {
         format!(
             "unknown scene {name:?}; the scenes are: {}",
@@ -82,5 +112,5 @@ pub fn synthesize(
     })?;
     let body = ::bundle::body::Body::shipped();
     let posed = scenes::pose_scene(&spec, &body.model, &body.part_labels);
-    bundle::write_bundle(dir, &posed, noise, seed, &body).map_err(|e| e.to_string())
+    bundle::write_bundle(dir, &posed, noise, seed, &body, form).map_err(|e| e.to_string())
 }

@@ -1,0 +1,220 @@
+//! Reading one frame's raw inputs: point maps (`.npy`), depth maps (16-bit PNG or `.npy`), masks
+//! and label masks (PNG). Every error names the file and the frame.
+
+use crate::LiftError;
+use bundle::npy::read_npy;
+use geom::PinholeCamera;
+use glam::DVec3;
+use std::path::{Path, PathBuf};
+
+/// The file of frame `frame` for a path template: `{frame}` becomes the number, `{frame:0N}` the
+/// number zero-padded to N digits (docs/bundle.md §1).
+pub fn frame_path(dir: &Path, template: &str, frame: usize) -> PathBuf {
+    let mut out = String::with_capacity(template.len() + 4);
+    let mut rest = template;
+    while let Some(i) = rest.find("{frame") {
+        out.push_str(&rest[..i]);
+        let tail = &rest[i + 6..];
+        if let Some(after) = tail.strip_prefix('}') {
+            out.push_str(&frame.to_string());
+            rest = after;
+        } else if let Some(spec) = tail.strip_prefix(":0")
+            && let Some(end) = spec.find('}')
+            && let Ok(width) = spec[..end].parse::<usize>()
+        {
+            out.push_str(&format!("{frame:0width$}"));
+            rest = &spec[end + 1..];
+        } else {
+            out.push_str("{frame");
+            rest = tail;
+        }
+    }
+    out.push_str(rest);
+    dir.join(out)
+}
+
+/// A frame's 3D geometry: one camera-frame point per pixel (OpenCV axes), `None` where invalid.
+#[derive(Debug, Clone)]
+pub struct FrameGeometry {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Row-major points.
+    pub points: Vec<Option<DVec3>>,
+}
+
+fn check_size(
+    path: &Path,
+    frame: usize,
+    got: [usize; 2],
+    want: [usize; 2],
+) -> Result<(), LiftError> {
+    if got != want {
+        return Err(LiftError::frame(
+            path,
+            frame,
+            format!(
+                "is {}×{} pixels; expected the bundle's image_size {}×{}",
+                got[0], got[1], want[0], want[1]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Reads a MoGe-style (H,W,3) float point map; non-finite entries or z ≤ 0 are invalid.
+pub fn read_point_map(
+    path: &Path,
+    frame: usize,
+    size: [usize; 2],
+) -> Result<FrameGeometry, LiftError> {
+    let a = read_npy(path).map_err(|e| LiftError::frame(path, frame, e.message))?;
+    if a.shape.len() != 3 || a.shape[2] != 3 {
+        return Err(LiftError::frame(
+            path,
+            frame,
+            format!("has shape {:?}; expected (H, W, 3) points", a.shape),
+        ));
+    }
+    if !a.dtype.is_float() {
+        return Err(LiftError::frame(
+            path,
+            frame,
+            format!("has dtype {}; expected float", a.dtype.name()),
+        ));
+    }
+    check_size(path, frame, [a.shape[1], a.shape[0]], size)?;
+    let v = a.to_f64();
+    let points = v
+        .chunks_exact(3)
+        .map(|p| {
+            let q = DVec3::new(p[0], p[1], p[2]);
+            (q.is_finite() && q.z > 0.0).then_some(q)
+        })
+        .collect();
+    Ok(FrameGeometry {
+        width: size[0],
+        height: size[1],
+        points,
+    })
+}
+
+/// Reads a depth map (`png16_mm` or `npy_m`) and back-projects it with the frame's camera.
+pub fn read_depth(
+    path: &Path,
+    frame: usize,
+    format: &str,
+    size: [usize; 2],
+    camera: &PinholeCamera,
+) -> Result<FrameGeometry, LiftError> {
+    let (w, h) = (size[0], size[1]);
+    let depth: Vec<f64> = match format {
+        "png16_mm" => {
+            let img = image::open(path)
+                .map_err(|e| LiftError::frame(path, frame, format!("cannot read: {e}")))?;
+            let image::DynamicImage::ImageLuma16(g) = img else {
+                return Err(LiftError::frame(
+                    path,
+                    frame,
+                    format!(
+                        "is {:?}; expected a 16-bit grey PNG (millimetres)",
+                        img.color()
+                    ),
+                ));
+            };
+            check_size(path, frame, [g.width() as usize, g.height() as usize], size)?;
+            g.into_raw()
+                .iter()
+                .map(|&d| if d == 0 { f64::NAN } else { d as f64 * 1e-3 })
+                .collect()
+        }
+        "npy_m" => {
+            let a = read_npy(path).map_err(|e| LiftError::frame(path, frame, e.message))?;
+            if a.shape.len() != 2 || !a.dtype.is_float() {
+                return Err(LiftError::frame(
+                    path,
+                    frame,
+                    format!(
+                        "has shape {:?} and dtype {}; expected (H, W) float metres",
+                        a.shape,
+                        a.dtype.name()
+                    ),
+                ));
+            }
+            check_size(path, frame, [a.shape[1], a.shape[0]], size)?;
+            a.to_f64()
+        }
+        other => {
+            return Err(LiftError::frame(
+                path,
+                frame,
+                format!("depth format {other:?}; expected \"png16_mm\" or \"npy_m\""),
+            ));
+        }
+    };
+    let points = depth
+        .iter()
+        .enumerate()
+        .map(|(i, &z)| {
+            (z.is_finite() && z > 0.0)
+                .then(|| camera.back_project((i % w) as f64, (i / w) as f64, z))
+        })
+        .collect();
+    Ok(FrameGeometry {
+        width: w,
+        height: h,
+        points,
+    })
+}
+
+/// A PNG of `size` as per-pixel values: the grey value, or for colour images the largest colour
+/// channel (alpha is ignored). `grey_only` refuses colour images (label masks must be grey).
+/// `Ok(None)` when the file does not exist (no detection in this frame).
+pub fn read_values(
+    path: &Path,
+    frame: usize,
+    size: [usize; 2],
+    grey_only: bool,
+) -> Result<Option<Vec<u16>>, LiftError> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let img = image::open(path)
+        .map_err(|e| LiftError::frame(path, frame, format!("cannot read: {e}")))?;
+    check_size(
+        path,
+        frame,
+        [img.width() as usize, img.height() as usize],
+        size,
+    )?;
+    let values = match img {
+        image::DynamicImage::ImageLuma8(g) => g.into_raw().into_iter().map(u16::from).collect(),
+        image::DynamicImage::ImageLuma16(g) => g.into_raw(),
+        other if grey_only => {
+            return Err(LiftError::frame(
+                path,
+                frame,
+                format!(
+                    "is {:?}; expected an 8- or 16-bit grey label PNG",
+                    other.color()
+                ),
+            ));
+        }
+        other => other
+            .to_rgba16()
+            .pixels()
+            .map(|p| p.0[0].max(p.0[1]).max(p.0[2]))
+            .collect(),
+    };
+    Ok(Some(values))
+}
+
+/// A binary mask: non-zero pixels. `Ok(None)` when the file is missing.
+pub fn read_mask(
+    path: &Path,
+    frame: usize,
+    size: [usize; 2],
+) -> Result<Option<Vec<bool>>, LiftError> {
+    Ok(read_values(path, frame, size, false)?.map(|v| v.into_iter().map(|x| x != 0).collect()))
+}

@@ -42,6 +42,10 @@ enum Command {
     /// per-person point and pixel sets, written into the bundle with a report (docs/lift.md).
     #[command(after_help = "Example:\n  hoipage lift my_bundle --points 2000")]
     Lift(commands::lift::LiftArgs),
+    /// Fit per-frame point-map alignments (scale, rotation, translation) to the people's fixed
+    /// meshes: a Geman–McClure 3D term and a 2D mask term, as the paper (docs/align.md).
+    #[command(after_help = "Example:\n  hoipage lift my_bundle && hoipage align my_bundle")]
+    Align(commands::align::AlignArgs),
     /// Fit every object's pose in every frame to a bundle (docs/bundle.md), with restarts.
     ///
     /// Writes a result folder: result.json (settings, loss history, chosen restart, timings)
@@ -110,6 +114,7 @@ fn main() -> ExitCode {
         Command::Pag(cmd) => commands::pag::run(cmd),
         Command::Plan(args) => commands::plan::run(args),
         Command::Lift(args) => commands::lift::run(args),
+        Command::Align(args) => commands::align::run(args),
         Command::Optimize(args) => commands::optimize::run(args),
         Command::Bench(args) => commands::bench::run(args),
         Command::Synth(args) => commands::synth::run(args),

@@ -1,5 +1,6 @@
 //! One module per subcommand; each turns flags into library calls and results into text.
 
+pub mod align;
 pub mod bench;
 pub mod demo;
 pub mod eval;

@@ -12,7 +12,7 @@ pub mod write;
 
 pub use load::{
     BundleError, HumanObservation, InMemoryFiles, LoadOptions, LoadedBundle, LoadedHuman,
-    LoadedObject, manifest_location, read_lifted_human, read_manifest,
+    LoadedObject, manifest_location, read_lifted_human, read_manifest, read_similarities,
 };
 pub use manifest::Manifest;
 pub use result::{ResultInfo, ResultManifest, read_result, write_result};

@@ -322,22 +322,7 @@ impl LoadedBundle {
         // Alignment.
         let alignment = match &m.alignment {
             None => vec![Similarity::IDENTITY; t],
-            Some(rel) => {
-                let (p, a) = read_array(&dir, rel)?;
-                shaped(&p, &a, &[Some(t), Some(4), Some(4)])?;
-                let v = a.to_f64();
-                finite(&p, &v)?;
-                (0..t)
-                    .map(|f| {
-                        let (sr, tr) = mat4(&v[f * 16..f * 16 + 16]);
-                        let s = sr.determinant().cbrt();
-                        if s.is_nan() || s <= 0.0 {
-                            return Err(BundleError::new(&p, None, format!("frame {f}: the transform is not a similarity with positive scale")));
-                        }
-                        Ok(Similarity { scale: s, rotation: sr * (1.0 / s), translation: tr })
-                    })
-                    .collect::<Result<Vec<_>, _>>()?
-            }
+            Some(rel) => read_similarities(&dir, rel, t)?,
         };
 
         let objects = m
@@ -1168,4 +1153,32 @@ pub fn read_lifted_human(
                 .collect(),
         })
         .collect())
+}
+
+/// Reads a (T,4,4) file of similarity transforms (`alignment`, docs/bundle.md §7), as given (in
+/// the bundle's axes); errors name the file and the frame.
+pub fn read_similarities(dir: &Path, rel: &str, t: usize) -> Result<Vec<Similarity>, BundleError> {
+    let (p, a) = read_array(dir, rel)?;
+    shaped(&p, &a, &[Some(t), Some(4), Some(4)])?;
+    let v = a.to_f64();
+    finite(&p, &v)?;
+    (0..t)
+        .map(|f| {
+            let (sr, tr) = mat4(&v[f * 16..f * 16 + 16]);
+            let s = sr.determinant().cbrt();
+            let r = sr * (1.0 / s);
+            let orthogonal = (r.transpose() * r - DMat3::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .all(|e| e.abs() < 1e-4);
+            if s.is_nan() || s <= 0.0 || !orthogonal {
+                return Err(BundleError::new(
+                    &p,
+                    None,
+                    format!("frame {f}: the transform is not a similarity (s·R with R a rotation, s > 0)"),
+                ));
+            }
+            Ok(Similarity { scale: s, rotation: r, translation: tr })
+        })
+        .collect()
 }

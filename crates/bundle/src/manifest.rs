@@ -322,4 +322,8 @@ pub enum YawSpec {
 pub struct GroundTruthSpec {
     /// (O,T,4,4) float file.
     pub poses: String,
+    /// (T,4,4) float file: the true point-map alignment (synthetic scenes), to grade `hoipage
+    /// align`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alignment: Option<String>,
 }

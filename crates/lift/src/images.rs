@@ -218,3 +218,33 @@ pub fn read_mask(
 ) -> Result<Option<Vec<bool>>, LiftError> {
     Ok(read_values(path, frame, size, false)?.map(|v| v.into_iter().map(|x| x != 0).collect()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_templates_take_plain_and_zero_padded_numbers() {
+        let d = Path::new("b");
+        assert_eq!(
+            frame_path(d, "f/pmap_{frame:05}.npy", 7),
+            Path::new("b/f/pmap_00007.npy")
+        );
+        assert_eq!(
+            frame_path(d, "m_{frame}.png", 123),
+            Path::new("b/m_123.png")
+        );
+        assert_eq!(
+            frame_path(d, "{frame:03}/{frame}.png", 4),
+            Path::new("b/004/4.png")
+        );
+        assert_eq!(
+            frame_path(d, "no_number.png", 4),
+            Path::new("b/no_number.png")
+        );
+        assert_eq!(
+            frame_path(d, "odd_{frame:x}.png", 4),
+            Path::new("b/odd_{frame:x}.png")
+        );
+    }
+}

@@ -207,6 +207,15 @@ pub fn write_bundle(
     });
     out.write_json("pag.json", &pag)?;
 
+    // The true alignment: the inverse of each frame's point-map drift.
+    let drift_only = point_map_drift(&mut Rng::new(seed ^ 0x5eed_0b5e), noise, seed, frames, form);
+    let mut gt_alignment = Vec::with_capacity(frames * 16);
+    for d in &drift_only {
+        let r = d.rotation.transpose() * (1.0 / d.scale);
+        gt_alignment.extend_from_slice(&pose_rows(r, -(r * d.offset)));
+    }
+    out.write_npy("gt/alignment.npy", &[frames, 4, 4], &gt_alignment)?;
+
     // Observations.
     let observations = match form {
         ObservationForm::Lifted => {
@@ -237,7 +246,7 @@ pub fn write_bundle(
         "objects": objects,
         "humans": humans,
         "observations": observations,
-        "ground_truth": {"poses": "gt/poses.npy"},
+        "ground_truth": {"poses": "gt/poses.npy", "alignment": "gt/alignment.npy"},
     });
     out.write_json("scene.json", &manifest)?;
     out.write_json(
@@ -272,12 +281,25 @@ impl PointMapDrift {
 
 /// Smooth per-frame point-map drift. Scale and offset come from `rng` (in the order earlier
 /// versions drew them, so bundles stay identical); the rotation from its own stream.
+///
+/// Raw point maps keep only the scale: a point map must still project onto its own pixels
+/// (MoGe's points do, through its intrinsics), which a scale about the camera centre keeps and
+/// an offset or a rotation would break.
 pub fn point_map_drift(
     rng: &mut Rng,
     noise: &NoiseSettings,
     seed: u64,
     frames: usize,
+    form: ObservationForm,
 ) -> Vec<PointMapDrift> {
+    let noise = &match form {
+        ObservationForm::Lifted => *noise,
+        ObservationForm::Raw => NoiseSettings {
+            offset_drift: 0.0,
+            rotation_drift_deg: 0.0,
+            ..*noise
+        },
+    };
     let scale = drift(rng, frames);
     let off: Vec<Vec<f64>> = (0..3).map(|_| drift(rng, frames)).collect();
     let rot: Vec<Vec<f64>> = if noise.rotation_drift_deg > 0.0 {
@@ -348,7 +370,7 @@ fn write_raw_observations(
     let k = cam.intrinsics;
     let (w, h) = IMAGE_SIZE;
     let mut rng = Rng::new(seed ^ 0x5eed_0b5e);
-    let pmap = point_map_drift(&mut rng, noise, seed, frames);
+    let pmap = point_map_drift(&mut rng, noise, seed, frames, ObservationForm::Raw);
     let meshes: Vec<geom::TriMesh> = scene.objects.iter().map(|o| o.kind.mesh()).collect();
     for (t, drift) in pmap.iter().enumerate() {
         let f = render(scene, cam, &meshes, shipped, t);
@@ -383,9 +405,19 @@ fn write_raw_observations(
                 continue;
             }
             let (x, y) = (i % w, i / w);
-            // the neighbour across the largest depth step
+            // the neighbour across the largest depth step within 2 pixels: monocular depth
+            // smears over a band of about that width
             let mut across = z;
-            for (dx, dy) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
+            for (dx, dy) in [
+                (0i64, 1i64),
+                (0, -1),
+                (1, 0),
+                (-1, 0),
+                (0, 2),
+                (0, -2),
+                (2, 0),
+                (-2, 0),
+            ] {
                 let (xx, yy) = (x as i64 + dx, y as i64 + dy);
                 if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < h {
                     let d = f.depth[yy as usize * w + xx as usize];
@@ -399,7 +431,7 @@ fn write_raw_observations(
                 && noise.flying_pixels > 0.0
                 && rng.next_f64() < noise.flying_pixels
             {
-                zn = z + rng.uniform(0.2, 0.8) * (across - z);
+                zn = z + rng.uniform(0.1, 0.5) * (across - z);
             }
             zn *= 1.0 + noise.depth_noise * rng.normal();
             let p = drift.apply(k.back_project(x as f64, y as f64, zn));
@@ -462,7 +494,7 @@ pub fn simulate_observations(
     let k = cam.intrinsics;
     let (w, h) = IMAGE_SIZE;
     let mut rng = Rng::new(seed ^ 0x5eed_0b5e);
-    let pmap = point_map_drift(&mut rng, noise, seed, frames);
+    let pmap = point_map_drift(&mut rng, noise, seed, frames, ObservationForm::Lifted);
     let meshes: Vec<geom::TriMesh> = scene.objects.iter().map(|o| o.kind.mesh()).collect();
     let n_obj = scene.objects.len();
     let mut acc: Vec<Obs> = (0..n_obj).map(|_| Obs::default()).collect();

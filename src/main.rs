@@ -46,6 +46,12 @@ enum Command {
     /// meshes: a Geman–McClure 3D term and a 2D mask term, as the paper (docs/align.md).
     #[command(after_help = "Example:\n  hoipage lift my_bundle && hoipage align my_bundle")]
     Align(commands::align::AlignArgs),
+    /// Ground PAG part names on an object mesh: render 8 views for a part detector, vote its
+    /// masks onto sampled surface points, or read named parts from the mesh (docs/segment.md).
+    #[command(
+        after_help = "Example:\n  hoipage segment suitcase.obj --parts handle,wheels --render views/\n  hoipage segment suitcase.obj --parts handle,wheels --masks views/ -o labels/\n  hoipage segment suitcase.obj --parts handle,wheels --from-names --bundle b --object suitcase"
+    )]
+    Segment(commands::segment::SegmentArgs),
     /// Fit every object's pose in every frame to a bundle (docs/bundle.md), with restarts.
     ///
     /// Writes a result folder: result.json (settings, loss history, chosen restart, timings)
@@ -115,6 +121,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => commands::plan::run(args),
         Command::Lift(args) => commands::lift::run(args),
         Command::Align(args) => commands::align::run(args),
+        Command::Segment(args) => commands::segment::run(args),
         Command::Optimize(args) => commands::optimize::run(args),
         Command::Bench(args) => commands::bench::run(args),
         Command::Synth(args) => commands::synth::run(args),

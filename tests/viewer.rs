@@ -1,28 +1,11 @@
 //! The viewer: a golden image of a fixed scene rendered headless (lavapipe or any GPU), and the
 //! window starting under Xvfb, drawing frames, taking a screenshot and closing by itself.
 
+mod common;
+
+use common::hoipage;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn hoipage(args: &[&str]) -> (String, String, i32) {
-    let runtime = std::env::temp_dir().join("hoipage-xdg");
-    let _ = std::fs::create_dir_all(&runtime);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let _ = std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700));
-    }
-    let out = Command::new(env!("CARGO_BIN_EXE_hoipage"))
-        .args(args)
-        .env("XDG_RUNTIME_DIR", &runtime)
-        .output()
-        .expect("hoipage runs");
-    (
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-        out.status.code().unwrap_or(-1),
-    )
-}
 
 /// A small fixed scene: the stool scene's ground truth, clean observations.
 fn scene(dir: &Path) -> PathBuf {

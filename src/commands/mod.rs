@@ -10,5 +10,6 @@ pub mod optimize;
 pub mod pag;
 pub mod plan;
 pub mod render;
+pub mod segment;
 pub mod synth;
 pub mod view;

@@ -187,8 +187,17 @@ pub fn write_scene(dir: &Path, o: &SceneOptions) -> PathBuf {
 
 /// Runs the built `hoipage` binary: (stdout, stderr, exit code).
 pub fn hoipage(args: &[&str]) -> (String, String, i32) {
+    // Rendering (wgpu on lavapipe) wants a private runtime folder; CI sets one, a shell may not.
+    let runtime = std::env::temp_dir().join("hoipage-xdg");
+    let _ = std::fs::create_dir_all(&runtime);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700));
+    }
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_hoipage"))
         .args(args)
+        .env("XDG_RUNTIME_DIR", &runtime)
         .output()
         .expect("hoipage runs");
     (

@@ -125,6 +125,66 @@ impl<const D: usize> KdTree<D> {
         }
     }
 
+    /// The `k` nearest points to `q` as (input index, squared distance), nearest first (ties in
+    /// input order). Fewer when the tree holds fewer points.
+    pub fn k_nearest(&self, q: &[f64; D], k: usize) -> Vec<(usize, f64)> {
+        let mut best: Vec<(f64, u32)> = Vec::with_capacity(k + 1);
+        if k > 0 && !self.points.is_empty() {
+            self.search_k(0, q, k, &mut best);
+        }
+        let mut out: Vec<(usize, f64)> = best
+            .into_iter()
+            .map(|(d, s)| (self.index[s as usize] as usize, d))
+            .collect();
+        out.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        out
+    }
+
+    /// `best` is kept sorted by distance, at most `k` long.
+    fn search_k(&self, n: usize, q: &[f64; D], k: usize, best: &mut Vec<(f64, u32)>) {
+        let worst = |best: &Vec<(f64, u32)>| {
+            if best.len() < k {
+                f64::INFINITY
+            } else {
+                best[best.len() - 1].0
+            }
+        };
+        match self.nodes[n] {
+            Node::Leaf { start, end } => {
+                for s in start..end {
+                    let p = &self.points[s as usize];
+                    let mut d = 0.0;
+                    for a in 0..D {
+                        let t = p[a] - q[a];
+                        d += t * t;
+                    }
+                    if d <= worst(best) {
+                        let at = best.partition_point(|e| e.0 <= d);
+                        best.insert(at, (d, s));
+                        best.truncate(k);
+                    }
+                }
+            }
+            Node::Split {
+                axis,
+                value,
+                left,
+                right,
+            } => {
+                let diff = q[axis as usize] - value;
+                let (near, far) = if diff <= 0.0 {
+                    (left, right)
+                } else {
+                    (right, left)
+                };
+                self.search_k(near as usize, q, k, best);
+                if diff * diff <= worst(best) {
+                    self.search_k(far as usize, q, k, best);
+                }
+            }
+        }
+    }
+
     /// Nearest neighbours of many queries, in parallel.
     pub fn nearest_many(&self, queries: &[[f64; D]]) -> Vec<Option<(usize, f64)>> {
         queries.par_iter().map(|q| self.nearest(q)).collect()
@@ -234,6 +294,28 @@ mod tests {
             for q in &qs {
                 prop_assert_eq!(tree.nearest(q).unwrap().1, brute(&pts, q));
             }
+        }
+
+        #[test]
+        fn k_nearest_matches_brute_force(pts in prop::collection::vec(prop::array::uniform3(-3i32..3), 1..200),
+                                         q in prop::array::uniform3(-4.0f64..4.0), k in 0usize..20) {
+            // integer coordinates: many equal distances, so ties are exercised
+            let pts: Vec<[f64; 3]> = pts.iter().map(|p| p.map(|c| c as f64)).collect();
+            let tree = KdTree::new(&pts);
+            let got = tree.k_nearest(&q, k);
+            let mut all: Vec<(usize, f64)> = pts.iter().enumerate().map(|(i, p)| (i, brute(&[*p], &q))).collect();
+            all.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            all.truncate(k);
+            prop_assert_eq!(got.len(), all.len());
+            // the same distances; indices may differ only among equal distances
+            for (g, b) in got.iter().zip(&all) {
+                prop_assert_eq!(g.1, b.1);
+                prop_assert_eq!(brute(&pts[g.0..g.0 + 1], &q), g.1);
+            }
+            let mut ids: Vec<usize> = got.iter().map(|g| g.0).collect();
+            ids.sort_unstable();
+            ids.dedup();
+            prop_assert_eq!(ids.len(), got.len(), "no point twice");
         }
     }
 

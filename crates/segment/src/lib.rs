@@ -1,0 +1,15 @@
+//! Grounding PAG part names on a 3D object (seed §3.2; reference §4): the object is seen from 8
+//! views ([`views`]); a detector + SAM2 give one mask per part and view; the masks vote onto the
+//! object's sampled surface points ([`vote`]). Meshes that already carry named parts skip the
+//! detector ([`names`]).
+
+pub mod names;
+pub mod views;
+pub mod vote;
+
+pub use names::{NameMatch, labels_from_names};
+pub use views::{ObjectView, reference_views, visible_points};
+pub use vote::{VoteReport, nn_threshold, vote};
+
+/// Label of points that belong to no part.
+pub const UNLABELED: i32 = -1;

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Runs the Python helpers' tests (tools/test_*.py; numpy only: when the system Python has none,
-# a virtual environment with a pinned numpy is made under target/py-tools), then validates the
-# glTF files that `cargo test` exported with the Khronos glTF Validator (npm, pinned).
+# Runs the Python helpers' tests (tools/test_*.py, with pytest; numpy only: when the system Python
+# has none, a virtual environment with pinned numpy and pytest is made under target/py-tools),
+# then validates the glTF files that `cargo test` exported with the Khronos glTF Validator (npm,
+# pinned).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=python3
@@ -9,11 +10,20 @@ if ! python3 -c 'import numpy' 2>/dev/null; then
   venv=target/py-tools
   if [ ! -x "$venv/bin/python3" ]; then
     python3 -m venv "$venv"
-    "$venv/bin/pip" install --quiet numpy==2.2.6
+    "$venv/bin/pip" install --quiet numpy==2.2.6 pytest==8.3.5
   fi
   py="$venv/bin/python3"
 fi
-"$py" -m unittest discover -s tools -p 'test_*.py' "$@"
+# The importer's test also loads, aligns and optimises its bundle with the hoipage that
+# `cargo test` built.
+if [ -x target/debug/hoipage ]; then
+  export HOIPAGE_BIN="$PWD/target/debug/hoipage"
+fi
+if "$py" -c 'import pytest' 2>/dev/null; then
+  "$py" -m pytest -q tools "$@"
+else
+  "$py" -m unittest discover -s tools -p 'test_*.py' "$@"
+fi
 
 # glTF files exported by `cargo test` (tests/export.rs) through the Khronos glTF Validator.
 shopt -s nullglob

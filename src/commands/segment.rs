@@ -23,7 +23,7 @@ pub struct SegmentArgs {
     /// sampled point of every pixel (view_NNN_points.npy) and the camera (view_NNN_camera.json).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["masks", "from_names"])]
     pub render: Option<PathBuf>,
-    /// Vote the part masks in DIR/masks/<part>/view_NNN.png onto the points of a folder that
+    /// Vote the part masks in DIR/masks/PART/view_NNN.png onto the points of a folder that
     /// --render wrote.
     #[arg(long, value_name = "DIR", conflicts_with = "from_names")]
     pub masks: Option<PathBuf>,

@@ -1,7 +1,7 @@
 //! Grounding PAG part names on a 3D object (seed §3.2; reference §4): the object is seen from 8
-//! views ([`views`]); a detector + SAM2 give one mask per part and view; the masks vote onto the
-//! object's sampled surface points ([`vote`]). Meshes that already carry named parts skip the
-//! detector ([`names`]).
+//! views ([`mod@views`]); a detector + SAM2 give one mask per part and view; the masks vote onto the
+//! object's sampled surface points ([`mod@vote`]). Meshes that already carry named parts skip the
+//! detector ([`mod@names`]).
 
 pub mod names;
 pub mod views;

@@ -178,9 +178,7 @@ mod tests {
             .collect();
         // view 0 sees every point twice (2 pixels each); view 1 sees points 0..30 only
         let map0: Vec<i32> = (0..80).map(|i| i / 2).collect();
-        let map1: Vec<i32> = (0..80)
-            .map(|i| if i < 30 { i } else { -1 })
-            .collect();
+        let map1: Vec<i32> = (0..80).map(|i| if i < 30 { i } else { -1 }).collect();
         // part 0 masks points 0..20 in both views, part 1 masks points 20..40 in view 0
         let m0: Vec<bool> = (0..80).map(|i| i < 40).collect();
         let m1v1: Vec<bool> = (0..80).map(|i| i < 20).collect();

@@ -25,6 +25,9 @@ pub struct AlignArgs {
     /// Weight of the temporal smoothness term; 0 aligns every frame on its own (the reference).
     #[arg(long, default_value_t = AlignSettings::default().smoothness)]
     pub smoothness: f64,
+    /// Start from the identity, as the reference, instead of the best scale of a sweep.
+    #[arg(long)]
+    pub no_scale_sweep: bool,
     /// Mask pixels per person and frame in the 2D term (even subsampling); 0 uses all.
     #[arg(long, default_value_t = 2000)]
     pub pixels: usize,
@@ -72,6 +75,7 @@ pub fn run(args: AlignArgs) -> Result<u8> {
         steps: args.steps,
         learning_rate: args.learning_rate,
         smoothness: args.smoothness,
+        scale_sweep: !args.no_scale_sweep,
         ..AlignSettings::default()
     };
     let problem = align_problem(&loaded, &dir, args.pixels)?;

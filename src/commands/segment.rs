@@ -392,10 +392,7 @@ fn write_into_bundle(
                 manifest_path.display()
             )
         })?;
-    let stem: String = name
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
+    let stem = bundle::write::file_stem(name);
     let (pos_rel, lab_rel) = (
         format!("objects/{stem}_points.npy"),
         format!("objects/{stem}_point_labels.npy"),

@@ -63,6 +63,9 @@ pub struct AlignSettings {
     pub rho: f64,
     /// Weight of the temporal smoothness term (0: every frame on its own, as the reference).
     pub smoothness: f64,
+    /// Start each frame from the best scale about the camera centre (a sweep over 0.6–1.6×)
+    /// instead of the identity (the reference); see [`initial_scales`].
+    pub scale_sweep: bool,
 }
 
 impl Default for AlignSettings {
@@ -74,6 +77,7 @@ impl Default for AlignSettings {
             weight_2d: 1e-3,
             rho: 0.2,
             smoothness: 0.0,
+            scale_sweep: true,
         }
     }
 }
@@ -111,6 +115,45 @@ pub struct Alignment {
     pub loss_history: Vec<f64>,
     /// Whether the run was interrupted.
     pub interrupted: bool,
+}
+
+/// Scales tried by [`initial_scales`]: 41 steps, evenly in log, from 0.6 to 1.6.
+const SWEEP: (f64, f64, usize) = (0.6, 1.6, 41);
+
+/// Per frame, the scale about the camera centre that brings the people's points closest to their
+/// meshes (mean squared distance), from a sweep over 0.6–1.6×; 1 for frames without points.
+///
+/// A monocular point map's error is mostly its scale, and a scale about the camera centre leaves
+/// the projection (the 2D term) unchanged; starting there keeps the nearest-neighbour matching of
+/// the 3D term out of the local minima that a start 10 % or more off in scale falls into (the
+/// reference starts from the identity).
+fn initial_scales(problem: &AlignProblem, trees: &[Vec<Option<KdTree<3>>>]) -> Vec<f64> {
+    let (lo, hi, n) = SWEEP;
+    problem
+        .frames
+        .par_iter()
+        .zip(trees.par_iter())
+        .map(|(f, trees)| {
+            let mut best = (f64::INFINITY, 1.0);
+            for k in 0..n {
+                let s = (lo.ln() + (hi.ln() - lo.ln()) * k as f64 / (n - 1) as f64).exp();
+                let (mut sum, mut count) = (0.0, 0usize);
+                for (p, tree) in f.people.iter().zip(trees) {
+                    let Some(tree) = tree else { continue };
+                    for x in &p.points {
+                        if let Some((_, d2)) = tree.nearest(&(*x * s).to_array()) {
+                            sum += d2;
+                            count += 1;
+                        }
+                    }
+                }
+                if count > 0 && sum / (count as f64) < best.0 {
+                    best = (sum / count as f64, s);
+                }
+            }
+            best.1
+        })
+        .collect()
 }
 
 /// Per person and frame, the nearest-neighbour structure of the fixed vertices.
@@ -177,6 +220,14 @@ pub fn align(
         .collect();
 
     let mut params = vec![FrameParams::IDENTITY; t];
+    if settings.scale_sweep {
+        for (p, s) in params
+            .iter_mut()
+            .zip(initial_scales(problem, &indexed.trees))
+        {
+            p.log_scale = s.ln();
+        }
+    }
     let mut adam = Adam::new(
         7 * t,
         AdamSettings {
@@ -264,5 +315,69 @@ pub fn align(
         frames,
         loss_history,
         interrupted,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geom::Rng;
+
+    /// A person as a blob of vertices at 3 m and a point map that sees part of it at 1/1.3 of its
+    /// scale (about the camera centre): far outside what 300 steps from the identity recover.
+    fn drifted(scale: f64) -> AlignProblem {
+        let mut rng = Rng::new(11);
+        let vertices: Vec<DVec3> = (0..2000)
+            .map(|_| {
+                DVec3::new(
+                    rng.uniform(-0.25, 0.25),
+                    rng.uniform(-0.9, 0.9),
+                    3.0 + rng.uniform(-0.15, 0.15),
+                )
+            })
+            .collect();
+        let points = vertices.iter().step_by(3).map(|v| *v / scale).collect();
+        let camera = geom::PinholeCamera {
+            fx: 600.0,
+            fy: 600.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let pixels = vertices
+            .iter()
+            .step_by(5)
+            .filter_map(|v| camera.project(*v))
+            .map(|p| DVec2::new(p.x.round(), p.y.round()))
+            .collect();
+        AlignProblem {
+            frames: vec![AlignFrame {
+                camera,
+                people: vec![PersonFrame {
+                    points,
+                    pixels,
+                    vertices,
+                }],
+            }],
+        }
+    }
+
+    #[test]
+    fn the_scale_sweep_finds_the_drift_and_the_fit_recovers_it() {
+        let problem = drifted(1.3);
+        let trees = vec![vec![Some(KdTree::new(
+            &problem.frames[0].people[0]
+                .vertices
+                .iter()
+                .map(|v| v.to_array())
+                .collect::<Vec<_>>(),
+        ))]];
+        let s = initial_scales(&problem, &trees)[0];
+        assert!((s / 1.3 - 1.0).abs() < 0.025, "sweep found {s}");
+        let fit = align(&problem, &AlignSettings::default(), &|_, _| true);
+        let x = fit.transforms[0];
+        assert!((x.scale / 1.3 - 1.0).abs() < 0.01, "scale {}", x.scale);
+        assert!(fit.frames[0].rms_3d[1] < 0.5 * fit.frames[0].rms_3d[0]);
+        let loss = &fit.loss_history;
+        assert!(loss[loss.len() - 1] < loss[0], "the loss goes down");
     }
 }

@@ -138,3 +138,17 @@ mod tests {
         assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
     }
 }
+
+/// A file-name-safe form of an object or person name for files inside a bundle (`person 1` →
+/// `person_1`): ASCII letters, digits and `-` stay, everything else becomes `_`.
+pub fn file_stem(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}

@@ -339,7 +339,7 @@ pub fn lift(
         report.targets.push(target);
         humans_out.push(LiftedFile {
             name: name.clone(),
-            path: format!("observed/{}.npz", file_stem(name)),
+            path: format!("observed/{}.npz", bundle::write::file_stem(name)),
             parts: Vec::new(),
             npz: rows.into_npz(false),
         });
@@ -434,7 +434,7 @@ pub fn lift(
         report.targets.push(target);
         objects_out.push(LiftedFile {
             name: name.clone(),
-            path: format!("observed/{}.npz", file_stem(name)),
+            path: format!("observed/{}.npz", bundle::write::file_stem(name)),
             parts: parts.clone(),
             npz: rows.into_npz(true),
         });
@@ -449,19 +449,6 @@ pub fn lift(
 enum Geometry {
     PointMaps(String),
     Depth(String, String),
-}
-
-/// A file-name-safe form of a name (`person 1` → `person_1`).
-fn file_stem(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 /// The value of the nearest index (ties: the earlier frame) that has one.

@@ -84,18 +84,6 @@ pub fn scene_camera(scene: &PosedScene) -> SceneCamera {
     SceneCamera::looking_at(target, facing, distance, azimuth)
 }
 
-fn file_stem(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_lowercase()
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
 fn pose_rows(r: DMat3, t: DVec3) -> [f64; 16] {
     [
         r.x_axis.x, r.y_axis.x, r.z_axis.x, t.x, r.x_axis.y, r.y_axis.y, r.z_axis.y, t.y,
@@ -126,7 +114,7 @@ pub fn write_bundle(
     // People: the shipped body and their motion in the camera frame.
     let mut humans = Vec::new();
     for p in &scene.people {
-        let rel = format!("humans/{}_motion.npz", file_stem(&p.name));
+        let rel = format!("humans/{}_motion.npz", bundle::write::file_stem(&p.name));
         out.write(
             &rel,
             &bundle::body::encode_motion(&p.motion.transformed(
@@ -147,7 +135,7 @@ pub fn write_bundle(
     let mut gt = Vec::new();
     let mut states = Vec::new();
     for o in &scene.objects {
-        let rel = format!("objects/{}.obj", file_stem(&o.name));
+        let rel = format!("objects/{}.obj", bundle::write::file_stem(&o.name));
         out.write(&rel, to_obj(&o.kind.mesh()).as_bytes())?;
         objects.push(serde_json::json!({
             "name": o.name, "mesh": rel, "up": "+y", "parts": {"from": "names"}
@@ -222,7 +210,7 @@ pub fn write_bundle(
             let observed = simulate_observations(scene, &cam, noise, seed, shipped);
             let mut obs_map = serde_json::Map::new();
             for (o, npz) in scene.objects.iter().zip(&observed) {
-                let rel = format!("observed/{}.npz", file_stem(&o.name));
+                let rel = format!("observed/{}.npz", bundle::write::file_stem(&o.name));
                 out.write_npz(&rel, npz)?;
                 obs_map.insert(
                     o.name.clone(),

@@ -109,6 +109,20 @@ impl AtomicDir {
     }
 }
 
+/// A file-name-safe form of an object or person name for files inside a bundle (`person 1` →
+/// `person_1`): ASCII letters, digits and `-` stay, everything else becomes `_`.
+pub fn file_stem(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -137,18 +151,4 @@ mod tests {
         assert!(target.join("y.txt").exists() && !target.join("x.npy").exists());
         assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
     }
-}
-
-/// A file-name-safe form of an object or person name for files inside a bundle (`person 1` →
-/// `person_1`): ASCII letters, digits and `-` stay, everything else becomes `_`.
-pub fn file_stem(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }

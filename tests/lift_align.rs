@@ -179,31 +179,64 @@ fn alignment_recovers_point_map_scale_drift_and_optimize_uses_it() {
 }
 
 #[test]
-fn optimize_lifts_raw_only_bundles_in_memory_without_writing_into_them() {
+fn optimize_lifts_and_aligns_raw_only_bundles_in_memory_without_writing_into_them() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().join("raw");
-    run(&["synth", "suitcase-carry", "-o", s(&d), "--raw", "--clean"]);
-    let before = std::fs::read(d.join("scene.json")).unwrap();
-    let res = tmp.path().join("res");
-    let (_, err, code) = hoipage(&[
-        "optimize",
-        s(&d),
+    run(&[
+        "synth",
+        "suitcase-carry",
         "-o",
-        s(&res),
-        "--steps",
-        "40",
-        "--yaw",
-        "0",
-        "-q",
+        s(&d),
+        "--raw",
+        "--clean",
+        "--scale-drift",
+        "0.1",
     ]);
-    assert_eq!(code, 0, "{err}");
-    assert!(res.join("poses.npy").exists());
+    let before = std::fs::read(d.join("scene.json")).unwrap();
+    let median_translation_error = |res: &Path| {
+        let out = run(&["eval", s(res), "--json"]);
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["results"][0]["metrics"]["pose_errors"][0]["translation_median_cm"]
+            .as_f64()
+            .unwrap()
+    };
+    let mut errors = Vec::new();
+    for align in [false, true] {
+        let res = tmp.path().join(format!("res_{align}"));
+        let mut args = vec![
+            "optimize",
+            s(&d),
+            "-o",
+            s(&res),
+            "--steps",
+            "120",
+            "--yaw",
+            "0",
+            "-q",
+        ];
+        if align {
+            args.push("--align");
+        }
+        run(&args);
+        let info: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(res.join("result.json")).unwrap())
+                .unwrap();
+        assert_eq!(info["settings"]["lifted_in_memory"], true);
+        assert_eq!(info["settings"]["aligned_in_memory"], align);
+        errors.push(median_translation_error(&res));
+    }
     assert_eq!(
         std::fs::read(d.join("scene.json")).unwrap(),
         before,
         "the bundle is unchanged"
     );
     assert!(!d.join("observed").exists());
+    assert!(
+        errors[1] < 0.7 * errors[0],
+        "median translation error: aligned {} cm, unaligned {} cm",
+        errors[1],
+        errors[0]
+    );
 }
 
 /// A 8×6, 2-frame bundle: a box with a lid in the middle, a person on the left, a flat wall

@@ -78,7 +78,7 @@ pub fn run(args: AlignArgs) -> Result<u8> {
         scale_sweep: !args.no_scale_sweep,
         ..AlignSettings::default()
     };
-    let problem = align_problem(&loaded, &dir, args.pixels)?;
+    let problem = align_problem(&loaded, &dir, args.pixels, &bundle::InMemoryFiles::new())?;
     let bar = ProgressBar::with_draw_target(
         Some(args.steps as u64),
         if args.quiet || args.json {
@@ -103,21 +103,7 @@ pub fn run(args: AlignArgs) -> Result<u8> {
     if result.interrupted {
         bail!("interrupted; nothing written");
     }
-    // Internal (OpenCV) frame → the bundle's axes: M_b = A·M·Aᵀ with A = internal → declared.
-    let a = DMat3::from_cols(
-        loaded.axes.point_out(DVec3::X),
-        loaded.axes.point_out(DVec3::Y),
-        loaded.axes.point_out(DVec3::Z),
-    );
-    let declared: Vec<Similarity> = result
-        .transforms
-        .iter()
-        .map(|x| Similarity {
-            scale: x.scale,
-            rotation: a * x.rotation * a.transpose(),
-            translation: a * x.translation,
-        })
-        .collect();
+    let declared = in_bundle_axes(&result.transforms, &loaded.axes);
     let mut rows = Vec::with_capacity(t * 16);
     for x in &declared {
         let m = x.rotation * x.scale;
@@ -204,11 +190,31 @@ pub fn run(args: AlignArgs) -> Result<u8> {
     Ok(crate::exit::OK)
 }
 
-/// The alignment problem of a loaded bundle: its people's lifted observations and meshes.
+/// Transforms of the internal (OpenCV) frame in the bundle's axes: `M_b = A·M·Aᵀ`, with `A` the
+/// internal → declared change of axes.
+pub fn in_bundle_axes(transforms: &[Similarity], axes: &bundle::axes::Axes) -> Vec<Similarity> {
+    let a = DMat3::from_cols(
+        axes.point_out(DVec3::X),
+        axes.point_out(DVec3::Y),
+        axes.point_out(DVec3::Z),
+    );
+    transforms
+        .iter()
+        .map(|x| Similarity {
+            scale: x.scale,
+            rotation: a * x.rotation * a.transpose(),
+            translation: a * x.translation,
+        })
+        .collect()
+}
+
+/// The alignment problem of a loaded bundle: its people's lifted observations (from the disk, or
+/// from `in_memory`) and meshes.
 pub fn align_problem(
     loaded: &LoadedBundle,
     dir: &std::path::Path,
     pixels: usize,
+    in_memory: &bundle::InMemoryFiles,
 ) -> Result<AlignProblem> {
     let m = &loaded.manifest;
     let t = m.frame_count;
@@ -220,7 +226,7 @@ pub fn align_problem(
                 spec,
                 t,
                 &loaded.axes,
-                &bundle::InMemoryFiles::new(),
+                in_memory,
             )?),
             None => None,
         });

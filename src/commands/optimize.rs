@@ -66,6 +66,10 @@ pub struct OptimizeArgs {
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Fit the point-map alignment to the observed people first, in memory (as `hoipage align`
+    /// with its defaults), replacing the bundle's alignment for this run.
+    #[arg(long)]
+    pub align: bool,
     /// How raw-only bundles are lifted (as `hoipage lift`).
     #[command(flatten)]
     pub lift: crate::commands::lift::LiftFlags,
@@ -108,7 +112,9 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     let (dir, manifest_path) = bundle::manifest_location(&args.bundle);
     let mut manifest = bundle::read_manifest(&manifest_path)?;
     let mut in_memory = bundle::InMemoryFiles::new();
-    if manifest.observations.has_raw() && manifest.observations.objects.is_empty() {
+    let lifted_in_memory =
+        manifest.observations.has_raw() && manifest.observations.objects.is_empty();
+    if lifted_in_memory {
         // Raw observations only: lift them here, as `hoipage lift` would, without writing.
         if !args.quiet {
             eprintln!(
@@ -125,12 +131,34 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         lifted.apply_to(&mut manifest);
         in_memory = lifted.in_memory();
     }
-    if manifest.alignment.is_none() && !manifest.observations.humans.is_empty() && !args.quiet {
+    if manifest.alignment.is_none()
+        && !manifest.observations.humans.is_empty()
+        && !args.align
+        && !args.quiet
+    {
         eprintln!(
-            "note: the bundle has observed people but no alignment; `hoipage align` fits one"
+            "note: the bundle has observed people but no alignment; --align (or `hoipage align`) fits one"
         );
     }
-    let bundle = LoadedBundle::from_manifest(dir, manifest_path, manifest, &options, &in_memory)?;
+    let mut bundle =
+        LoadedBundle::from_manifest(dir.clone(), manifest_path, manifest, &options, &in_memory)?;
+    if args.align {
+        // Point-map alignment in memory, with `hoipage align`'s defaults.
+        let problem = crate::commands::align::align_problem(&bundle, &dir, 2000, &in_memory)?;
+        if !args.quiet {
+            eprintln!(
+                "aligning the point maps to the people in memory (`hoipage align` writes them)"
+            );
+        }
+        let fit = align::align(&problem, &align::AlignSettings::default(), &|_, _| {
+            !cancel.load(Ordering::Relaxed)
+        });
+        if fit.interrupted {
+            bail!("interrupted while aligning; nothing written");
+        }
+        let declared = crate::commands::align::in_bundle_axes(&fit.transforms, &bundle.axes);
+        bundle.set_alignment(declared);
+    }
     let mut settings = if args.reference {
         ObjectiveSettings::reference()
     } else {
@@ -296,6 +324,8 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         "terms": objective.terms.iter().map(|(t, w)| (t.name().to_string(), serde_json::json!({"start": w.start, "end": w.end}))).collect::<serde_json::Map<_, _>>(),
         "ablation": args.ablation.map(|a| format!("{a:?}").to_lowercase()),
         "sdf": bundle.objects.iter().map(|o| (o.name.clone(), serde_json::Value::String(o.sdf_source.clone()))).collect::<serde_json::Map<_, _>>(),
+        "lifted_in_memory": lifted_in_memory,
+        "aligned_in_memory": args.align,
     });
     let info = ResultInfo {
         chosen,

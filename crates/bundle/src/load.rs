@@ -372,6 +372,25 @@ impl LoadedBundle {
         })
     }
 
+    /// Replaces the point-map alignment (one similarity per frame, in the bundle's axes, as the
+    /// `alignment` file holds it) and carries every observed object point over to it.
+    pub fn set_alignment(&mut self, alignment: Vec<Similarity>) {
+        let axes = self.axes;
+        for o in &mut self.objects {
+            for (f, frame) in o.frames.iter_mut().enumerate() {
+                let (old, new) = (&self.alignment[f], &alignment[f]);
+                let remap = |y: &mut DVec3| {
+                    let b = axes.point_out(*y);
+                    let pmap = old.rotation.transpose() * (b - old.translation) / old.scale;
+                    *y = axes.point_in(new.apply(pmap));
+                };
+                frame.points.iter_mut().for_each(remap);
+                frame.part_points.iter_mut().flatten().for_each(remap);
+            }
+        }
+        self.alignment = alignment;
+    }
+
     /// The optimisation problem.
     pub fn problem(&self, index: IndexSettings) -> Result<Problem, BundleError> {
         let mp = self.dir.join("scene.json");
@@ -752,17 +771,9 @@ fn load_object(
     // Observations (lifted form).
     let t = m.frame_count;
     let frames = match m.observations.objects.get(&spec.name) {
+        // No lifted sets (or raw ones only, which `hoipage optimize` lifts before loading, and
+        // which evaluation and viewing do not need): no observations.
         None => {
-            if m.observations.has_raw() {
-                return Err(BundleError::new(
-                    mp,
-                    Some("observations".into()),
-                    format!(
-                        "object {:?} has only raw observations; run `hoipage lift` first",
-                        spec.name
-                    ),
-                ));
-            }
             vec![
                 ObjectFrame {
                     part_points: vec![Vec::new(); pag_parts.len()],

@@ -98,9 +98,10 @@ pub struct FrameReport {
     pub rotation_deg: f64,
     /// Translation, metres.
     pub translation: [f64; 3],
-    /// Root-mean-square 3D distance from the aligned points to the meshes, before and after (m).
+    /// Root-mean-square 3D distance from the points to the meshes, untransformed and aligned (m).
     pub rms_3d: [f64; 2],
-    /// Root-mean-square pixel distance from mask pixels to projected vertices, before and after.
+    /// Root-mean-square pixel distance from mask pixels to projected vertices, untransformed and
+    /// aligned.
     pub rms_2d: [f64; 2],
 }
 
@@ -256,7 +257,8 @@ pub fn align(
         }
         (loss, grad, per_frame)
     };
-    let (_, _, before) = evaluate(&params);
+    // "Before" is the point map as it came (the identity), whatever the start.
+    let (_, _, before) = evaluate(&vec![FrameParams::IDENTITY; t]);
     let mut loss_history = Vec::with_capacity(settings.steps);
     let mut step = vec![0.0; 7 * t];
     let mut interrupted = false;

@@ -120,6 +120,8 @@ pub struct Alignment {
 
 /// Scales tried by [`initial_scales`]: 41 steps, evenly in log, from 0.6 to 1.6.
 const SWEEP: (f64, f64, usize) = (0.6, 1.6, 41);
+/// Points per person and frame the sweep uses (evenly strided).
+const SWEEP_POINTS: usize = 250;
 
 /// Per frame, the scale about the camera centre that brings the people's points closest to their
 /// meshes (mean squared distance), from a sweep over 0.6–1.6×; 1 for frames without points.
@@ -141,7 +143,10 @@ fn initial_scales(problem: &AlignProblem, trees: &[Vec<Option<KdTree<3>>>]) -> V
                 let (mut sum, mut count) = (0.0, 0usize);
                 for (p, tree) in f.people.iter().zip(trees) {
                     let Some(tree) = tree else { continue };
-                    for x in &p.points {
+                    // a few hundred points place the scale to well within one sweep step;
+                    // queries far from the mesh are the slow ones, so this matters
+                    let stride = p.points.len().div_ceil(SWEEP_POINTS).max(1);
+                    for x in p.points.iter().step_by(stride) {
                         if let Some((_, d2)) = tree.nearest(&(*x * s).to_array()) {
                             sum += d2;
                             count += 1;

@@ -64,7 +64,7 @@ pub struct AlignSettings {
     /// Weight of the temporal smoothness term (0: every frame on its own, as the reference).
     pub smoothness: f64,
     /// Start each frame from the best scale about the camera centre (a sweep over 0.6–1.6×)
-    /// instead of the identity (the reference); see [`initial_scales`].
+    /// instead of the identity (the reference); docs/align.md has the measurements.
     pub scale_sweep: bool,
 }
 

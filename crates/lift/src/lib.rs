@@ -370,27 +370,12 @@ pub fn lift(
                         .collect()
                 })
                 .collect();
-            // Object rows carry the first part whose selection holds the same pixel; part-only
-            // rows (flag 0) carry the rest, so each set is exactly its own selection.
-            let label_of = |sel: &[Vec<(usize, DVec3)>], pixel: usize| {
-                sel.iter()
-                    .position(|s| s.binary_search_by_key(&pixel, |q| q.0).is_ok())
-            };
-            for &(px, p) in &obj_sel {
+            for (px, in_object, part) in merged_rows(&obj_sel, &part_sel) {
                 rows.point(
-                    axes.point_out(p),
-                    1,
-                    label_of(&part_sel, px).map_or(-1, |i| i as i64),
+                    axes.point_out(point_at(&obj_sel, &part_sel, px)),
+                    in_object,
+                    part,
                 );
-            }
-            for (pi, sel) in part_sel.iter().enumerate() {
-                for &(px, p) in sel {
-                    let labelled_in_object = obj_sel.binary_search_by_key(&px, |q| q.0).is_ok()
-                        && label_of(&part_sel, px) == Some(pi);
-                    if !labelled_in_object {
-                        rows.point(axes.point_out(p), 0, pi as i64);
-                    }
-                }
             }
             let obj_pix: Vec<usize> = even_subset(c.pixels.len(), settings.pixel_budget)
                 .into_iter()
@@ -405,16 +390,10 @@ pub fn lift(
                         .collect()
                 })
                 .collect();
-            let pix_label = |px: usize| part_pix.iter().position(|s| s.binary_search(&px).is_ok());
-            for &px in &obj_pix {
-                rows.pixel(px, size[0], 1, pix_label(px).map_or(-1, |i| i as i64));
-            }
-            for (pi, sel) in part_pix.iter().enumerate() {
-                for &px in sel {
-                    if !(obj_pix.binary_search(&px).is_ok() && pix_label(px) == Some(pi)) {
-                        rows.pixel(px, size[0], 0, pi as i64);
-                    }
-                }
+            let keyed = |v: &[usize]| v.iter().map(|&px| (px, ())).collect::<Vec<_>>();
+            let part_pix: Vec<Vec<(usize, ())>> = part_pix.iter().map(|v| keyed(v)).collect();
+            for (px, in_object, part) in merged_rows(&keyed(&obj_pix), &part_pix) {
+                rows.pixel(px, size[0], in_object, part);
             }
             rows.end_frame();
             target.record(
@@ -449,6 +428,37 @@ pub fn lift(
 enum Geometry {
     PointMaps(String),
     Depth(String, String),
+}
+
+/// Rows of one frame from an object-level selection and per-part selections, each sorted by pixel
+/// index, as `(pixel, in_object flag, part or -1)`: object rows carry the first part whose own
+/// selection holds the same pixel; part rows not covered that way follow with flag 0, so that the
+/// object set and every part set are exactly their selections.
+fn merged_rows<T>(object: &[(usize, T)], parts: &[Vec<(usize, T)>]) -> Vec<(usize, i64, i64)> {
+    let in_part = |p: usize, px: usize| parts[p].binary_search_by_key(&px, |q| q.0).is_ok();
+    let label_of = |px: usize| (0..parts.len()).find(|&p| in_part(p, px));
+    let mut rows: Vec<(usize, i64, i64)> = object
+        .iter()
+        .map(|&(px, _)| (px, 1, label_of(px).map_or(-1, |p| p as i64)))
+        .collect();
+    for (p, sel) in parts.iter().enumerate() {
+        for &(px, _) in sel {
+            let covered =
+                object.binary_search_by_key(&px, |q| q.0).is_ok() && label_of(px) == Some(p);
+            if !covered {
+                rows.push((px, 0, p as i64));
+            }
+        }
+    }
+    rows
+}
+
+/// The point of pixel `px` in whichever selection holds it.
+fn point_at(object: &[(usize, DVec3)], parts: &[Vec<(usize, DVec3)>], px: usize) -> DVec3 {
+    std::iter::once(object)
+        .chain(parts.iter().map(Vec::as_slice))
+        .find_map(|s| s.binary_search_by_key(&px, |q| q.0).ok().map(|i| s[i].1))
+        .expect("the pixel comes from one of the selections")
 }
 
 /// The value of the nearest index (ties: the earlier frame) that has one.
@@ -764,5 +774,35 @@ fn lift_frame(g: &FrameGeometry, masks: &FrameMasks, settings: &LiftSettings) ->
         objects,
         parts,
         invalid_fraction,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merged_rows_keep_every_set_exactly_its_selection() {
+        let key = |v: &[usize]| v.iter().map(|&p| (p, ())).collect::<Vec<_>>();
+        let object = key(&[1, 3, 5]);
+        let parts = vec![key(&[3, 7]), key(&[3, 5])];
+        let rows = merged_rows(&object, &parts);
+        assert_eq!(rows, vec![(1, 1, -1), (3, 1, 0), (5, 1, 1), (7, 0, 0), (3, 0, 1)]);
+        let set = |f: &dyn Fn(&(usize, i64, i64)) -> bool| {
+            let mut v: Vec<usize> = rows.iter().filter(|r| f(r)).map(|r| r.0).collect();
+            v.sort_unstable();
+            v
+        };
+        assert_eq!(set(&|r| r.1 == 1), [1, 3, 5]);
+        assert_eq!(set(&|r| r.2 == 0), [3, 7]);
+        assert_eq!(set(&|r| r.2 == 1), [3, 5]);
+    }
+
+    #[test]
+    fn the_nearest_frame_with_a_value_wins_and_ties_go_to_the_earlier() {
+        let v = [None, Some(1), None, None, Some(4), None];
+        let got: Vec<Option<i32>> = (0..6).map(|f| nearest_some(&v, f)).collect();
+        assert_eq!(got, [Some(1), Some(1), Some(1), Some(4), Some(4), Some(4)]);
+        assert_eq!(nearest_some::<i32>(&[None, None], 1), None);
     }
 }

@@ -248,3 +248,86 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod png_tests {
+    use super::*;
+    use image::ImageEncoder;
+    use proptest::prelude::*;
+
+    fn write_png(path: &Path, bytes: &[u8], w: u32, h: u32, colour: image::ExtendedColorType) {
+        let mut out = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut out)
+            .write_image(bytes, w, h, colour)
+            .unwrap();
+        std::fs::write(path, out).unwrap();
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// Masks read back as written, whatever their bit depth and colour type: a pixel is in
+        /// the mask when any colour channel is non-zero (alpha is ignored).
+        #[test]
+        fn masks_read_back_in_every_png_flavour(w in 1u32..9, h in 1u32..7, bits in proptest::collection::vec(any::<bool>(), 63), kind in 0usize..4) {
+            let n = (w * h) as usize;
+            let bits = &bits[..n];
+            let dir = tempfile::tempdir().unwrap();
+            let p = dir.path().join("m.png");
+            let on = |b: bool, v: u8| if b { v } else { 0 };
+            match kind {
+                0 => write_png(&p, &bits.iter().map(|&b| on(b, 255)).collect::<Vec<_>>(), w, h, image::ExtendedColorType::L8),
+                1 => {
+                    let v: Vec<u8> = bits.iter().flat_map(|&b| (if b { 1u16 } else { 0 }).to_ne_bytes()).collect();
+                    write_png(&p, &v, w, h, image::ExtendedColorType::L16)
+                }
+                2 => write_png(&p, &bits.iter().flat_map(|&b| [0, on(b, 7), 0]).collect::<Vec<_>>(), w, h, image::ExtendedColorType::Rgb8),
+                _ => write_png(&p, &bits.iter().flat_map(|&b| [on(b, 200), 0, 0, 255]).collect::<Vec<_>>(), w, h, image::ExtendedColorType::Rgba8),
+            }
+            let got = read_mask(&p, 3, [w as usize, h as usize]).unwrap().unwrap();
+            prop_assert_eq!(&got[..], bits);
+            // any other size is an error naming the file and the frame
+            let e = read_mask(&p, 3, [w as usize + 1, h as usize]).unwrap_err();
+            prop_assert_eq!(e.frame, Some(3));
+            prop_assert!(e.message.contains("image_size"));
+        }
+
+        /// 16-bit millimetre depth back-projects to the camera ray at the stored depth; 0 is
+        /// invalid.
+        #[test]
+        fn millimetre_depth_round_trips(depths in proptest::collection::vec(0u16..10_000, 12)) {
+            let dir = tempfile::tempdir().unwrap();
+            let p = dir.path().join("d.png");
+            let bytes: Vec<u8> = depths.iter().flat_map(|d| d.to_ne_bytes()).collect();
+            write_png(&p, &bytes, 4, 3, image::ExtendedColorType::L16);
+            let cam = PinholeCamera { fx: 50.0, fy: 40.0, cx: 1.5, cy: 1.0 };
+            let g = read_depth(&p, 0, "png16_mm", [4, 3], &cam).unwrap();
+            for (i, (d, pt)) in depths.iter().zip(&g.points).enumerate() {
+                match pt {
+                    None => prop_assert_eq!(*d, 0),
+                    Some(q) => {
+                        prop_assert!((q.z - *d as f64 / 1000.0).abs() < 1e-12);
+                        let uv = cam.project(*q).unwrap();
+                        prop_assert!((uv.x - (i % 4) as f64).abs() < 1e-9 && (uv.y - (i / 4) as f64).abs() < 1e-9);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_missing_mask_file_is_no_detection_and_label_masks_must_be_grey() {
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(
+            read_mask(&dir.path().join("none.png"), 0, [2, 2]).unwrap(),
+            None
+        );
+        let p = dir.path().join("rgb.png");
+        write_png(&p, &[0u8; 12], 2, 2, image::ExtendedColorType::Rgb8);
+        let e = read_values(&p, 5, [2, 2], true).unwrap_err();
+        assert!(
+            e.message.contains("grey label PNG") && e.frame == Some(5),
+            "{e}"
+        );
+    }
+}

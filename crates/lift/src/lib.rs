@@ -787,7 +787,10 @@ mod tests {
         let object = key(&[1, 3, 5]);
         let parts = vec![key(&[3, 7]), key(&[3, 5])];
         let rows = merged_rows(&object, &parts);
-        assert_eq!(rows, vec![(1, 1, -1), (3, 1, 0), (5, 1, 1), (7, 0, 0), (3, 0, 1)]);
+        assert_eq!(
+            rows,
+            vec![(1, 1, -1), (3, 1, 0), (5, 1, 1), (7, 0, 0), (3, 0, 1)]
+        );
         let set = |f: &dyn Fn(&(usize, i64, i64)) -> bool| {
             let mut v: Vec<usize> = rows.iter().filter(|r| f(r)).map(|r| r.0).collect();
             v.sort_unstable();

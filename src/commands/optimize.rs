@@ -54,6 +54,10 @@ pub struct OptimizeArgs {
     /// reference's rule, robust to left/right swaps in the video or the motion capture).
     #[arg(long, value_enum)]
     pub contact_side: Option<ContactSideArg>,
+    /// Hand and foot contacts use the mean distance of this fraction of the part's vertices
+    /// closest to the object part (1: all, the reference; e.g. 0.2 for flat palms on surfaces).
+    #[arg(long)]
+    pub contact_fraction: Option<f64>,
     /// Leave out one of the paper's constraints (its ablations).
     #[arg(long, value_enum)]
     pub ablation: Option<AblationArg>,
@@ -178,6 +182,12 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
             ContactSideArg::Named => optim::settings::ContactSide::Named,
             ContactSideArg::Closer => optim::settings::ContactSide::Closer,
         };
+    }
+    if let Some(f) = args.contact_fraction {
+        if !(f > 0.0 && f <= 1.0) {
+            bail!("--contact-fraction {f}: expected a fraction in (0, 1]");
+        }
+        settings.contact_fraction = f;
     }
     let problem = bundle.problem(index)?;
     let load_s = start.elapsed().as_secs_f64();
@@ -320,6 +330,7 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         "ignore_motion_flags": objective.settings.ignore_motion_flags,
         "max_2d_pixels": objective.settings.max_2d_pixels,
         "robust_rho": objective.settings.robust_rho,
+        "contact_fraction": objective.settings.contact_fraction,
         "index": {"distance_grid_nodes": index.distance_grid_nodes, "distance_grid_margin": index.distance_grid_margin, "max_projected_points": index.max_projected_points},
         "terms": objective.terms.iter().map(|(t, w)| (t.name().to_string(), serde_json::json!({"start": w.start, "end": w.end}))).collect::<serde_json::Map<_, _>>(),
         "ablation": args.ablation.map(|a| format!("{a:?}").to_lowercase()),

@@ -90,6 +90,10 @@ pub struct ObjectiveSettings {
     /// At most this many mask pixels per frame (and part) enter the 2D terms, taken evenly;
     /// 0 uses all (the reference).
     pub max_2d_pixels: usize,
+    /// Hand and foot contacts: the frame's distance is the mean over this fraction of the part's
+    /// vertices closest to the object part (1: all of them, the reference). Below 1 a flat palm
+    /// on a surface is not pulled into it by the knuckles and the back of the hand.
+    pub contact_fraction: f64,
 }
 
 impl Default for ObjectiveSettings {
@@ -105,6 +109,7 @@ impl Default for ObjectiveSettings {
             sdf_outside: Outside::Extend,
             ignore_motion_flags: false,
             max_2d_pixels: 500,
+            contact_fraction: 1.0,
         }
     }
 }
@@ -123,6 +128,7 @@ impl ObjectiveSettings {
             sdf_outside: Outside::Clamp,
             ignore_motion_flags: false,
             max_2d_pixels: 0,
+            contact_fraction: 1.0,
         }
     }
 }

@@ -179,6 +179,33 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
             if vertices.is_empty() {
                 return out;
             }
+            let fraction = ctx.settings.contact_fraction;
+            if *mean && fraction < 1.0 {
+                // The mean over the closest ⌈f·n⌉ vertices (the selection is piecewise constant,
+                // like the nearest neighbour, so its gradient is the selected ones').
+                let mut all: Vec<(f64, DVec3, DVec3)> = vertices
+                    .iter()
+                    .map(|&v| {
+                        let q = pose.apply_inverse(verts[v as usize]);
+                        let (d, grad) =
+                            squared_distance(problem, ctx.settings, g.object, Some(g.part), q)
+                                .expect("edge parts have points");
+                        (d, q, grad)
+                    })
+                    .collect();
+                let k = ((fraction.max(0.0) * all.len() as f64).ceil() as usize).clamp(1, all.len());
+                all.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+                let (mut sum_g, mut sum_gq) = (DVec3::ZERO, DVec3::ZERO);
+                for (d, q, grad) in &all[..k] {
+                    out.value += d / k as f64;
+                    sum_g += *grad / k as f64;
+                    sum_gq += grad.cross(*q) / k as f64;
+                }
+                if want_grad {
+                    out.canonical = Some((g.object, sum_g, sum_gq));
+                }
+                return out;
+            }
             let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO);
             let (mut sum_g, mut sum_gq) = (DVec3::ZERO, DVec3::ZERO);
             let n = vertices.len() as f64;

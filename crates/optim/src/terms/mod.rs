@@ -132,6 +132,18 @@ mod tests {
     }
 
     #[test]
+    fn every_term_matches_finite_differences_with_closest_fraction_hand_contact() {
+        check(
+            ObjectiveSettings {
+                contact_fraction: 0.25,
+                distance: crate::settings::DistanceBackend::Exact,
+                ..ObjectiveSettings::default()
+            },
+            IndexSettings::exact(),
+        );
+    }
+
+    #[test]
     fn the_total_matches_finite_differences() {
         let (problem, poses) = random_problem(9, 2, 5, IndexSettings::default());
         let objective = Objective::standard(ObjectiveSettings::default());

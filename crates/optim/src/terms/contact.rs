@@ -193,7 +193,8 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
                         (d, q, grad)
                     })
                     .collect();
-                let k = ((fraction.max(0.0) * all.len() as f64).ceil() as usize).clamp(1, all.len());
+                let k =
+                    ((fraction.max(0.0) * all.len() as f64).ceil() as usize).clamp(1, all.len());
                 all.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
                 let (mut sum_g, mut sum_gq) = (DVec3::ZERO, DVec3::ZERO);
                 for (d, q, grad) in &all[..k] {

@@ -4,19 +4,9 @@
 mod common;
 
 use bundle::npy::encode_npy;
-use common::hoipage;
+use common::{arg, hoipage, run};
 use image::ImageEncoder;
 use std::path::Path;
-
-fn run(args: &[&str]) -> String {
-    let (out, err, code) = hoipage(args);
-    assert_eq!(code, 0, "hoipage {args:?}: {err}");
-    out
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Distance of every object point of a loaded bundle to its mesh at the true pose, sorted.
 fn point_errors(b: &bundle::LoadedBundle) -> Vec<f64> {
@@ -40,7 +30,7 @@ fn point_errors(b: &bundle::LoadedBundle) -> Vec<f64> {
 fn clean_raw_observations_lift_onto_the_true_surfaces_and_flying_pixels_are_cut() {
     let tmp = tempfile::tempdir().unwrap();
     let clean = tmp.path().join("clean");
-    run(&["synth", "box-lift", "-o", s(&clean), "--raw", "--clean"]);
+    run(&["synth", "box-lift", "-o", arg(&clean), "--raw", "--clean"]);
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(clean.join("scene.json")).unwrap()).unwrap();
     assert!(
@@ -48,7 +38,7 @@ fn clean_raw_observations_lift_onto_the_true_surfaces_and_flying_pixels_are_cut(
             .as_object()
             .is_none_or(|o| o.is_empty())
     );
-    run(&["lift", s(&clean), "-q"]);
+    run(&["lift", arg(&clean), "-q"]);
     let b = bundle::LoadedBundle::load(&clean, &bundle::LoadOptions::default()).unwrap();
     let errs = point_errors(&b);
     assert!(errs.len() > 20_000, "{} points", errs.len());
@@ -81,7 +71,7 @@ fn clean_raw_observations_lift_onto_the_true_surfaces_and_flying_pixels_are_cut(
         "synth",
         "box-lift",
         "-o",
-        s(&flying),
+        arg(&flying),
         "--raw",
         "--depth-noise",
         "0",
@@ -97,11 +87,11 @@ fn clean_raw_observations_lift_onto_the_true_surfaces_and_flying_pixels_are_cut(
         "0",
     ]);
     let far = |errs: &[f64]| errs.iter().filter(|&&e| e > 0.03).count() as f64 / errs.len() as f64;
-    run(&["lift", s(&flying), "-q", "--edge-rtol", "1000"]);
+    run(&["lift", arg(&flying), "-q", "--edge-rtol", "1000"]);
     let off = far(&point_errors(
         &bundle::LoadedBundle::load(&flying, &bundle::LoadOptions::default()).unwrap(),
     ));
-    run(&["lift", s(&flying), "-q"]);
+    run(&["lift", arg(&flying), "-q"]);
     let on = far(&point_errors(
         &bundle::LoadedBundle::load(&flying, &bundle::LoadOptions::default()).unwrap(),
     ));
@@ -120,13 +110,13 @@ fn alignment_recovers_point_map_scale_drift_and_optimize_uses_it() {
         "synth",
         "suitcase-carry",
         "-o",
-        s(&d),
+        arg(&d),
         "--raw",
         "--scale-drift",
         "0.1",
     ]);
-    run(&["lift", s(&d), "-q"]);
-    let out = run(&["align", s(&d), "-q", "--json"]);
+    run(&["lift", arg(&d), "-q"]);
+    let out = run(&["align", arg(&d), "-q", "--json"]);
     let report: serde_json::Value = serde_json::from_str(&out).unwrap();
     let g = &report["against_ground_truth"];
     let (scale, point) = (
@@ -186,7 +176,7 @@ fn optimize_lifts_and_aligns_raw_only_bundles_in_memory_without_writing_into_the
         "synth",
         "suitcase-carry",
         "-o",
-        s(&d),
+        arg(&d),
         "--raw",
         "--clean",
         "--scale-drift",
@@ -194,7 +184,7 @@ fn optimize_lifts_and_aligns_raw_only_bundles_in_memory_without_writing_into_the
     ]);
     let before = std::fs::read(d.join("scene.json")).unwrap();
     let median_translation_error = |res: &Path| {
-        let out = run(&["eval", s(res), "--json"]);
+        let out = run(&["eval", arg(res), "--json"]);
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         v["results"][0]["metrics"]["pose_errors"][0]["translation_median_cm"]
             .as_f64()
@@ -205,9 +195,9 @@ fn optimize_lifts_and_aligns_raw_only_bundles_in_memory_without_writing_into_the
         let res = tmp.path().join(format!("res_{align}"));
         let mut args = vec![
             "optimize",
-            s(&d),
+            arg(&d),
             "-o",
-            s(&res),
+            arg(&res),
             "--steps",
             "120",
             "--yaw",
@@ -349,7 +339,15 @@ fn a_hand_written_bundle_lifts_from_point_maps_and_from_depth_to_the_same_sets()
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().join("tiny");
     tiny_bundle(&d);
-    run(&["lift", s(&d), "-q", "--depth-window", "0", "--points", "0"]);
+    run(&[
+        "lift",
+        arg(&d),
+        "-q",
+        "--depth-window",
+        "0",
+        "--points",
+        "0",
+    ]);
     let a = lifted(&d, "box");
     let pts = a.f64("points", &[None, Some(3)]).unwrap().1;
     let part = a.i64("points_part", &[None]).unwrap().1;
@@ -385,7 +383,7 @@ fn a_hand_written_bundle_lifts_from_point_maps_and_from_depth_to_the_same_sets()
     // row is labelled, and point maps and 16-bit millimetre depth give the same points.
     run(&[
         "lift",
-        s(&d),
+        arg(&d),
         "-q",
         "--depth-window",
         "0",
@@ -422,7 +420,7 @@ fn a_hand_written_bundle_lifts_from_point_maps_and_from_depth_to_the_same_sets()
     });
     run(&[
         "lift",
-        s(&d),
+        arg(&d),
         "-q",
         "--depth-window",
         "0",
@@ -449,7 +447,7 @@ fn a_hand_written_bundle_lifts_from_point_maps_and_from_depth_to_the_same_sets()
 fn bad_raw_input_names_the_file_and_the_frame() {
     let tmp = tempfile::tempdir().unwrap();
     let fail = |d: &Path| -> String {
-        let (_, err, code) = hoipage(&["lift", s(d), "-q"]);
+        let (_, err, code) = hoipage(&["lift", arg(d), "-q"]);
         assert_ne!(code, 0, "lift should fail");
         assert!(!d.join("observed").exists(), "nothing written: {err}");
         err

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::hoipage;
+use common::{arg, hoipage, run};
 use geom::query::ray::MeshRayCaster;
 use geom::{MeshBvh, TriMesh};
 use glam::DVec3;
@@ -11,16 +11,6 @@ use image::ImageEncoder;
 use std::path::Path;
 
 const PARTS: &str = "handle,main compartment,wheels";
-
-fn run(args: &[&str]) -> String {
-    let (out, err, code) = hoipage(args);
-    assert_eq!(code, 0, "hoipage {args:?}: {err}");
-    out
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// The procedural suitcase of the synthetic scenes, as an OBJ with named groups.
 fn suitcase(dir: &Path) -> std::path::PathBuf {
@@ -146,11 +136,11 @@ fn votes_from_exact_masks_recover_the_parts_and_noisy_masks_degrade_gracefully()
     let render = tmp.path().join("views");
     run(&[
         "segment",
-        s(&obj),
+        arg(&obj),
         "--parts",
         PARTS,
         "--render",
-        s(&render),
+        arg(&render),
         "--size",
         "360x240",
         "--samples",
@@ -194,13 +184,13 @@ fn votes_from_exact_masks_recover_the_parts_and_noisy_masks_degrade_gracefully()
     let exact = tmp.path().join("exact");
     run(&[
         "segment",
-        s(&obj),
+        arg(&obj),
         "--parts",
         PARTS,
         "--masks",
-        s(&render),
+        arg(&render),
         "-o",
-        s(&exact),
+        arg(&exact),
     ]);
     let labels = read_labels(&exact.join("labels.npy"));
     assert_eq!(read_points(&exact.join("points.npy")), points);
@@ -225,13 +215,13 @@ fn votes_from_exact_masks_recover_the_parts_and_noisy_masks_degrade_gracefully()
         let noisy = tmp.path().join(format!("noisy{i}"));
         run(&[
             "segment",
-            s(&obj),
+            arg(&obj),
             "--parts",
             PARTS,
             "--masks",
-            s(&render),
+            arg(&render),
             "-o",
-            s(&noisy),
+            arg(&noisy),
         ]);
         accs.push(accuracy(&read_labels(&noisy.join("labels.npy")), &truth));
     }
@@ -258,19 +248,19 @@ fn votes_from_exact_masks_recover_the_parts_and_noisy_masks_degrade_gracefully()
 fn named_parts_label_points_directly_and_go_into_a_bundle() {
     let tmp = tempfile::tempdir().unwrap();
     let b = tmp.path().join("b");
-    run(&["synth", "suitcase-carry", "-o", s(&b), "--clean"]);
+    run(&["synth", "suitcase-carry", "-o", arg(&b), "--clean"]);
     let obj = b.join("objects/suitcase.obj");
     let out = tmp.path().join("named");
     run(&[
         "segment",
-        s(&obj),
+        arg(&obj),
         "--parts",
         PARTS,
         "--from-names",
         "-o",
-        s(&out),
+        arg(&out),
         "--bundle",
-        s(&b),
+        arg(&b),
         "--object",
         "suitcase",
     ]);
@@ -307,11 +297,11 @@ fn bad_segment_input_is_named() {
     let render = tmp.path().join("views");
     run(&[
         "segment",
-        s(&obj),
+        arg(&obj),
         "--parts",
         PARTS,
         "--render",
-        s(&render),
+        arg(&render),
         "--size",
         "120x80",
         "--samples",
@@ -321,13 +311,13 @@ fn bad_segment_input_is_named() {
     std::fs::create_dir_all(render.join("masks/lid")).unwrap();
     let (_, err, code) = hoipage(&[
         "segment",
-        s(&obj),
+        arg(&obj),
         "--parts",
         PARTS,
         "--masks",
-        s(&render),
+        arg(&render),
         "-o",
-        s(&tmp.path().join("o1")),
+        arg(&tmp.path().join("o1")),
     ]);
     assert_ne!(code, 0);
     assert!(
@@ -343,13 +333,13 @@ fn bad_segment_input_is_named() {
     std::fs::write(render.join("masks/handle/view_002.png"), bytes).unwrap();
     let (_, err, code) = hoipage(&[
         "segment",
-        s(&obj),
+        arg(&obj),
         "--parts",
         PARTS,
         "--masks",
-        s(&render),
+        arg(&render),
         "-o",
-        s(&tmp.path().join("o2")),
+        arg(&tmp.path().join("o2")),
     ]);
     assert_ne!(code, 0);
     assert!(
@@ -362,15 +352,15 @@ fn bad_segment_input_is_named() {
     assert!(!tmp.path().join("o2").exists());
     // a part the bundle's PAG does not have
     let b = tmp.path().join("b");
-    run(&["synth", "suitcase-carry", "-o", s(&b), "--clean"]);
+    run(&["synth", "suitcase-carry", "-o", arg(&b), "--clean"]);
     let (_, err, code) = hoipage(&[
         "segment",
-        s(&obj),
+        arg(&obj),
         "--parts",
         "handle,lid",
         "--from-names",
         "--bundle",
-        s(&b),
+        arg(&b),
         "--object",
         "suitcase",
     ]);

@@ -206,3 +206,15 @@ pub fn hoipage(args: &[&str]) -> (String, String, i32) {
         out.status.code().unwrap_or(-1),
     )
 }
+
+/// Runs `hoipage` with `args`, asserts that it succeeded, and returns its standard output.
+pub fn run(args: &[&str]) -> String {
+    let (out, err, code) = hoipage(args);
+    assert_eq!(code, 0, "hoipage {args:?}: {err}");
+    out
+}
+
+/// A path as a command-line argument.
+pub fn arg(p: &Path) -> &str {
+    p.to_str().expect("test paths are UTF-8")
+}

@@ -798,6 +798,62 @@ fn load_object(
     })
 }
 
+/// The ragged point and pixel sets every lifted file holds (docs/bundle.md §6.2), read from
+/// `in_memory` or the disk, with their offsets and values checked.
+struct LiftedSets {
+    path: PathBuf,
+    npz: crate::npy::Npz,
+    points: Vec<f64>,
+    points_offsets: Vec<i64>,
+    pixels: Vec<f64>,
+    pixels_offsets: Vec<i64>,
+}
+
+fn read_lifted_sets(
+    dir: &Path,
+    rel: &str,
+    t: usize,
+    in_memory: &InMemoryFiles,
+) -> Result<LiftedSets, BundleError> {
+    let path = dir.join(rel);
+    let npz = match in_memory.get(rel) {
+        Some(bytes) => crate::npy::Npz::from_bytes(&path, bytes)?,
+        None => crate::npy::Npz::read(&path)?,
+    };
+    let err = |array: &str, m: String| BundleError::new(&path, Some(array.to_string()), m);
+    let (_, points) = npz.f64("points", &[None, Some(3)])?;
+    let (_, points_offsets) = npz.i64("points_offsets", &[Some(t + 1)])?;
+    let (_, pixels) = npz.f64("pixels", &[None, Some(2)])?;
+    let (_, pixels_offsets) = npz.i64("pixels_offsets", &[Some(t + 1)])?;
+    for (name, off, total) in [
+        ("points_offsets", &points_offsets, points.len() / 3),
+        ("pixels_offsets", &pixels_offsets, pixels.len() / 2),
+    ] {
+        if off[0] != 0 || off[t] as usize != total || off.windows(2).any(|w| w[1] < w[0]) {
+            return Err(err(
+                name,
+                format!("must start at 0, never decrease and end at the row count {total}"),
+            ));
+        }
+    }
+    for (name, v, width) in [("points", &points, 3), ("pixels", &pixels, 2)] {
+        if let Some(i) = v.iter().position(|v| !v.is_finite()) {
+            return Err(err(
+                name,
+                format!("row {} holds a non-finite value", i / width),
+            ));
+        }
+    }
+    Ok(LiftedSets {
+        path,
+        npz,
+        points,
+        points_offsets,
+        pixels,
+        pixels_offsets,
+    })
+}
+
 fn load_lifted(
     dir: &Path,
     spec: &LiftedObjectSpec,
@@ -807,26 +863,16 @@ fn load_lifted(
     alignment: &[Similarity],
     in_memory: &InMemoryFiles,
 ) -> Result<Vec<ObjectFrame>, BundleError> {
-    let path = dir.join(&spec.path);
-    let z = match in_memory.get(&spec.path) {
-        Some(bytes) => crate::npy::Npz::from_bytes(&path, bytes)?,
-        None => crate::npy::Npz::read(&path)?,
-    };
+    let LiftedSets {
+        path,
+        npz: z,
+        points: pts,
+        points_offsets: po,
+        pixels: pix,
+        pixels_offsets: xo,
+    } = read_lifted_sets(dir, &spec.path, t, in_memory)?;
     let err = |array: &str, m: String| BundleError::new(&path, Some(array.to_string()), m);
-    let (_, pts) = z.f64("points", &[None, Some(3)])?;
-    let n = pts.len() / 3;
-    let (_, po) = z.i64("points_offsets", &[Some(t + 1)])?;
-    let (_, pix) = z.f64("pixels", &[None, Some(2)])?;
-    let mpx = pix.len() / 2;
-    let (_, xo) = z.i64("pixels_offsets", &[Some(t + 1)])?;
-    for (name, off, total) in [("points_offsets", &po, n), ("pixels_offsets", &xo, mpx)] {
-        if off[0] != 0 || off[t] as usize != total || off.windows(2).any(|w| w[1] < w[0]) {
-            return Err(err(
-                name,
-                format!("must start at 0, never decrease and end at the row count {total}"),
-            ));
-        }
-    }
+    let (n, mpx) = (pts.len() / 3, pix.len() / 2);
     let map: Vec<i32> = spec
         .parts
         .iter()
@@ -886,18 +932,6 @@ fn load_lifted(
         flags("points_in_object", n)?,
         flags("pixels_in_object", mpx)?,
     );
-    if let Some(i) = pts.iter().position(|v| !v.is_finite()) {
-        return Err(err(
-            "points",
-            format!("row {} holds a non-finite value", i / 3),
-        ));
-    }
-    if let Some(i) = pix.iter().position(|v| !v.is_finite()) {
-        return Err(err(
-            "pixels",
-            format!("row {} holds a non-finite value", i / 2),
-        ));
-    }
     Ok((0..t)
         .map(|f| {
             let mut frame = ObjectFrame {
@@ -1125,35 +1159,13 @@ pub fn read_lifted_human(
     axes: &Axes,
     in_memory: &InMemoryFiles,
 ) -> Result<Vec<HumanObservation>, BundleError> {
-    let path = dir.join(&spec.path);
-    let z = match in_memory.get(&spec.path) {
-        Some(bytes) => crate::npy::Npz::from_bytes(&path, bytes)?,
-        None => crate::npy::Npz::read(&path)?,
-    };
-    let err = |array: &str, m: String| BundleError::new(&path, Some(array.to_string()), m);
-    let (_, pts) = z.f64("points", &[None, Some(3)])?;
-    let (_, po) = z.i64("points_offsets", &[Some(t + 1)])?;
-    let (_, pix) = z.f64("pixels", &[None, Some(2)])?;
-    let (_, xo) = z.i64("pixels_offsets", &[Some(t + 1)])?;
-    for (name, off, total) in [
-        ("points_offsets", &po, pts.len() / 3),
-        ("pixels_offsets", &xo, pix.len() / 2),
-    ] {
-        if off[0] != 0 || off[t] as usize != total || off.windows(2).any(|w| w[1] < w[0]) {
-            return Err(err(
-                name,
-                format!("must start at 0, never decrease and end at the row count {total}"),
-            ));
-        }
-    }
-    for (name, v, width) in [("points", &pts, 3), ("pixels", &pix, 2)] {
-        if let Some(i) = v.iter().position(|v| !v.is_finite()) {
-            return Err(err(
-                name,
-                format!("row {} holds a non-finite value", i / width),
-            ));
-        }
-    }
+    let LiftedSets {
+        points: pts,
+        points_offsets: po,
+        pixels: pix,
+        pixels_offsets: xo,
+        ..
+    } = read_lifted_sets(dir, &spec.path, t, in_memory)?;
     Ok((0..t)
         .map(|f| HumanObservation {
             points: (po[f] as usize..po[f + 1] as usize)

@@ -9,6 +9,17 @@ use rayon::prelude::*;
 
 const LEAF_SIZE: usize = 8;
 
+/// Squared Euclidean distance.
+#[inline]
+fn squared<const D: usize>(p: &[f64; D], q: &[f64; D]) -> f64 {
+    let mut d = 0.0;
+    for k in 0..D {
+        let t = p[k] - q[k];
+        d += t * t;
+    }
+    d
+}
+
 #[derive(Debug, Clone, Copy)]
 enum Node {
     Leaf {
@@ -94,12 +105,7 @@ impl<const D: usize> KdTree<D> {
         match self.nodes[n] {
             Node::Leaf { start, end } => {
                 for s in start..end {
-                    let p = &self.points[s as usize];
-                    let mut d = 0.0;
-                    for k in 0..D {
-                        let t = p[k] - q[k];
-                        d += t * t;
-                    }
+                    let d = squared(&self.points[s as usize], q);
                     if d < best.1 {
                         *best = (s, d);
                     }
@@ -152,12 +158,7 @@ impl<const D: usize> KdTree<D> {
         match self.nodes[n] {
             Node::Leaf { start, end } => {
                 for s in start..end {
-                    let p = &self.points[s as usize];
-                    let mut d = 0.0;
-                    for a in 0..D {
-                        let t = p[a] - q[a];
-                        d += t * t;
-                    }
+                    let d = squared(&self.points[s as usize], q);
                     if d <= worst(best) {
                         let at = best.partition_point(|e| e.0 <= d);
                         best.insert(at, (d, s));

@@ -4,8 +4,7 @@
 mod common;
 
 use bundle::npy::encode_npy;
-use common::{arg, hoipage, run};
-use image::ImageEncoder;
+use common::{arg, hoipage, run, write_png};
 use std::path::Path;
 
 /// Distance of every object point of a loaded bundle to its mesh at the true pose, sorted.
@@ -257,13 +256,7 @@ fn tiny_bundle(dir: &Path) {
             3.0
         }
     };
-    let png = |path: &Path, v: &[u8]| {
-        let mut bytes = Vec::new();
-        image::codecs::png::PngEncoder::new(&mut bytes)
-            .write_image(v, w as u32, h as u32, image::ExtendedColorType::L8)
-            .unwrap();
-        std::fs::write(path, bytes).unwrap();
-    };
+    let png = |path: &Path, v: &[u8]| write_png(path, v, w, h, image::ExtendedColorType::L8);
     for f in 0..2 {
         let mut pm = Vec::new();
         let mut depth16 = Vec::new();
@@ -279,12 +272,14 @@ fn tiny_bundle(dir: &Path) {
             encode_npy(&[h, w, 3], &pm),
         )
         .unwrap();
-        let mut bytes = Vec::new();
         let raw: Vec<u8> = depth16.iter().flat_map(|d| d.to_ne_bytes()).collect();
-        image::codecs::png::PngEncoder::new(&mut bytes)
-            .write_image(&raw, w as u32, h as u32, image::ExtendedColorType::L16)
-            .unwrap();
-        std::fs::write(dir.join(format!("frames/depth_{f:05}.png")), bytes).unwrap();
+        write_png(
+            &dir.join(format!("frames/depth_{f:05}.png")),
+            &raw,
+            w,
+            h,
+            image::ExtendedColorType::L16,
+        );
         let mask = |pred: &dyn Fn(usize, usize) -> bool| -> Vec<u8> {
             (0..w * h)
                 .map(|i| if pred(i % w, i / w) { 255 } else { 0 })
@@ -328,6 +323,15 @@ fn edit(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
         serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
     f(&mut v);
     std::fs::write(p, v.to_string()).unwrap();
+}
+
+/// Swaps a manifest's point maps for 16-bit millimetre depth PNGs at `template`.
+fn use_depth(obs: &mut serde_json::Map<String, serde_json::Value>, template: &str) {
+    obs.remove("point_maps");
+    obs.insert(
+        "depth".into(),
+        serde_json::json!({"path": template, "format": "png16_mm"}),
+    );
 }
 
 fn lifted(dir: &Path, name: &str) -> bundle::npy::Npz {
@@ -410,13 +414,9 @@ fn a_hand_written_bundle_lifts_from_point_maps_and_from_depth_to_the_same_sets()
     );
     edit(&d, |m| {
         let obs = m["observations"].as_object_mut().unwrap();
-        obs.remove("point_maps");
         obs.remove("objects");
         obs.remove("humans");
-        obs.insert(
-            "depth".into(),
-            serde_json::json!({"path": "frames/depth_{frame:05}.png", "format": "png16_mm"}),
-        );
+        use_depth(obs, "frames/depth_{frame:05}.png");
     });
     run(&[
         "lift",
@@ -455,11 +455,13 @@ fn bad_raw_input_names_the_file_and_the_frame() {
     // A mask of the wrong size.
     let d = tmp.path().join("size");
     tiny_bundle(&d);
-    let mut bytes = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut bytes)
-        .write_image(&[0u8; 20], 5, 4, image::ExtendedColorType::L8)
-        .unwrap();
-    std::fs::write(d.join("masks/lid_00001.png"), bytes).unwrap();
+    write_png(
+        &d.join("masks/lid_00001.png"),
+        &[0u8; 20],
+        5,
+        4,
+        image::ExtendedColorType::L8,
+    );
     let err = fail(&d);
     assert!(
         err.contains("lid_00001.png")
@@ -486,11 +488,7 @@ fn bad_raw_input_names_the_file_and_the_frame() {
     tiny_bundle(&d);
     edit(&d, |m| {
         let obs = m["observations"].as_object_mut().unwrap();
-        obs.remove("point_maps");
-        obs.insert(
-            "depth".into(),
-            serde_json::json!({"path": "frames/depth_{frame:05}.png", "format": "png16_mm"}),
-        );
+        use_depth(obs, "frames/depth_{frame:05}.png");
         m["camera"] = serde_json::json!({"intrinsics": "camera/k.npy"});
     });
     let err = fail(&d);
@@ -527,11 +525,7 @@ fn bad_raw_input_names_the_file_and_the_frame() {
     tiny_bundle(&d);
     edit(&d, |m| {
         let obs = m["observations"].as_object_mut().unwrap();
-        obs.remove("point_maps");
-        obs.insert(
-            "depth".into(),
-            serde_json::json!({"path": "masks/box_{frame:05}.png", "format": "png16_mm"}),
-        );
+        use_depth(obs, "masks/box_{frame:05}.png");
     });
     let err = fail(&d);
     assert!(

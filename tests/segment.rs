@@ -3,11 +3,10 @@
 
 mod common;
 
-use common::{arg, hoipage, run};
+use common::{arg, hoipage, run, write_png};
 use geom::query::ray::MeshRayCaster;
 use geom::{MeshBvh, TriMesh};
 use glam::DVec3;
-use image::ImageEncoder;
 use std::path::Path;
 
 const PARTS: &str = "handle,main compartment,wheels";
@@ -115,11 +114,13 @@ fn write_masks(mesh: &TriMesh, render: &Path, grow: i64, flip: f64, seed: u64) {
             }
             let dir = render.join("masks").join(name);
             std::fs::create_dir_all(&dir).unwrap();
-            let mut bytes = Vec::new();
-            image::codecs::png::PngEncoder::new(&mut bytes)
-                .write_image(&mask, w as u32, h as u32, image::ExtendedColorType::L8)
-                .unwrap();
-            std::fs::write(dir.join(format!("view_{v:03}.png")), bytes).unwrap();
+            write_png(
+                &dir.join(format!("view_{v:03}.png")),
+                &mask,
+                w,
+                h,
+                image::ExtendedColorType::L8,
+            );
         }
     }
 }
@@ -309,39 +310,35 @@ fn bad_segment_input_is_named() {
     ]);
     // a part folder that is not a part
     std::fs::create_dir_all(render.join("masks/lid")).unwrap();
-    let (_, err, code) = hoipage(&[
-        "segment",
-        arg(&obj),
-        "--parts",
-        PARTS,
-        "--masks",
-        arg(&render),
-        "-o",
-        arg(&tmp.path().join("o1")),
-    ]);
-    assert_ne!(code, 0);
+    let vote_fails = |out: &str| {
+        let (_, err, code) = hoipage(&[
+            "segment",
+            arg(&obj),
+            "--parts",
+            PARTS,
+            "--masks",
+            arg(&render),
+            "-o",
+            arg(&tmp.path().join(out)),
+        ]);
+        assert_ne!(code, 0, "segment --masks should fail");
+        err
+    };
+    let err = vote_fails("o1");
     assert!(
         err.contains("masks/lid") && err.contains("not one of the parts"),
         "{err}"
     );
     std::fs::remove_dir_all(render.join("masks/lid")).unwrap();
     // a mask of the wrong size
-    let mut bytes = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut bytes)
-        .write_image(&[255u8; 12], 4, 3, image::ExtendedColorType::L8)
-        .unwrap();
-    std::fs::write(render.join("masks/handle/view_002.png"), bytes).unwrap();
-    let (_, err, code) = hoipage(&[
-        "segment",
-        arg(&obj),
-        "--parts",
-        PARTS,
-        "--masks",
-        arg(&render),
-        "-o",
-        arg(&tmp.path().join("o2")),
-    ]);
-    assert_ne!(code, 0);
+    write_png(
+        &render.join("masks/handle/view_002.png"),
+        &[255u8; 12],
+        4,
+        3,
+        image::ExtendedColorType::L8,
+    );
+    let err = vote_fails("o2");
     assert!(
         err.contains("handle/view_002.png")
             && err.contains("view 2")

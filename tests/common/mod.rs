@@ -218,3 +218,14 @@ pub fn run(args: &[&str]) -> String {
 pub fn arg(p: &Path) -> &str {
     p.to_str().expect("test paths are UTF-8")
 }
+
+/// Writes a PNG of `w × h` pixels: 8-bit grey bytes, or 16-bit grey values as native-endian
+/// byte pairs with `colour` `L16`.
+pub fn write_png(path: &Path, bytes: &[u8], w: usize, h: usize, colour: image::ExtendedColorType) {
+    use image::ImageEncoder;
+    let mut out = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(bytes, w as u32, h as u32, colour)
+        .expect("encodable");
+    std::fs::write(path, out).expect("writable");
+}

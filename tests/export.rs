@@ -186,7 +186,10 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
     // OBJ sequence: 49 files, each with every object's and person's vertices.
     let objs = tmp.path().join("frames");
     run(&["export", r, "--format", "obj", "-o", objs.to_str().unwrap()]);
-    let files: Vec<_> = std::fs::read_dir(&objs).unwrap().collect();
+    let files: Vec<_> = std::fs::read_dir(&objs)
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name() != ".hoipage-output.json")
+        .collect();
     assert_eq!(files.len(), 49);
     let expect = bundle.objects[0].mesh.positions().len()
         + bundle.humans.iter().map(|h| h.vertex_count).sum::<usize>();

@@ -362,6 +362,54 @@ fn a_body_that_is_not_json_and_a_refused_key_fail_plainly_and_at_once() {
 }
 
 #[test]
+fn an_echoed_api_key_is_redacted_from_messages_and_the_cache() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A 401 that quotes the key whole, and one that quotes a part of it.
+    for body in [
+        format!("{{\"error\": {{\"message\": \"Incorrect API key provided: {KEY}\"}}}}"),
+        format!("{{\"error\": \"bad key {}...\"}}", &KEY[..14]),
+    ] {
+        let s = serve(vec![Answer::Raw(401, vec![], body)]);
+        let (_, err, code) = plan(&s, tmp.path(), &["--no-video-prompt"]);
+        assert_eq!(code, 2);
+        assert!(err.contains("[redacted]"), "{err}");
+        assert!(!err.contains(&KEY[..14]), "{err}");
+    }
+    // A server error that echoes it, retried until the end: the final message is clean too.
+    let s = serve(vec![Answer::Raw(500, vec![], format!("oops {KEY}"))]);
+    let (_, err, _) = plan(&s, tmp.path(), &["--no-video-prompt", "--retries", "0"]);
+    assert!(err.contains("[redacted]") && !err.contains(KEY), "{err}");
+    // A valid reply that echoes it: the cache holds no key.
+    let reply = format!("your key was {KEY}\n```json\n{}\n```", valid_pag());
+    let s = serve(vec![Answer::Chat(reply)]);
+    let (_, err, code) = plan(&s, tmp.path(), &["--no-video-prompt"]);
+    assert_eq!(code, 0, "{err}");
+    for entry in std::fs::read_dir(tmp.path().join("cache")).unwrap() {
+        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        assert!(!text.contains(KEY) && !text.contains(&KEY[..12]), "{text}");
+    }
+}
+
+#[test]
+fn huge_timeouts_and_backoffs_are_usage_errors_not_panics() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = serve(vec![]);
+    for extra in [
+        ["--timeout", "1e300"],
+        ["--backoff", "1e300"],
+        ["--timeout=-1", ""],
+        ["--backoff", "NaN"],
+    ] {
+        let extra: Vec<&str> = extra.into_iter().filter(|a| !a.is_empty()).collect();
+        let (_, err, code) = plan(&s, tmp.path(), &extra);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        let flag = extra[0].split('=').next().unwrap();
+        assert!(err.contains(flag) && !err.contains("panicked"), "{err}");
+    }
+    assert_eq!(s.received.lock().unwrap().len(), 0, "nothing was sent");
+}
+
+#[test]
 fn a_saved_reply_is_validated_offline() {
     let tmp = tempfile::tempdir().unwrap();
     let good = tmp.path().join("good.txt");

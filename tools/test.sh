@@ -1,10 +1,16 @@
 #!/usr/bin/env bash
-# Runs the Python helpers' tests (tools/test_*.py, with pytest; numpy only: when the system Python
+# The whole test suite on a fresh machine: installs (or names) the system packages the tests
+# need (tools/setup.sh), runs `cargo test`, then the Python helpers' tests (tools/test_*.py, with pytest; numpy only: when the system Python
 # has none, a virtual environment with pinned numpy and pytest is made under target/py-tools),
 # then validates the glTF files that `cargo test` exported with the Khronos glTF Validator (npm,
 # pinned).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+tools/setup.sh
+# Mesa wants a private runtime folder; without one it only warns.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/hoipage-xdg-$(id -u)}"
+mkdir -p -m 700 "$XDG_RUNTIME_DIR"
+cargo test --workspace --locked
 py=python3
 if ! python3 -c 'import numpy' 2>/dev/null; then
   venv=target/py-tools

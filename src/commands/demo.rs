@@ -9,9 +9,14 @@ use std::time::Instant;
 /// Flags of `hoipage demo`.
 #[derive(Args, Debug)]
 pub struct DemoArgs {
-    /// Where to write the bundle and the result.
+    /// Where to write the bundle and the result: a new or empty folder, or an earlier demo folder
+    /// with --force (docs/outputs.md).
     #[arg(short, long, value_name = "DIR", default_value = "out/demo")]
     pub output: PathBuf,
+    /// Replace an earlier demo folder at the output (only one hoipage wrote, holding nothing
+    /// else).
+    #[arg(long)]
+    pub force: bool,
     /// The scene (see `hoipage synth --list`).
     #[arg(long, default_value = "suitcase-carry")]
     pub scene: String,
@@ -23,13 +28,10 @@ pub struct DemoArgs {
 /// Runs the command: each stage is the same code as its own subcommand.
 pub fn run(args: DemoArgs) -> Result<u8> {
     let start = Instant::now();
-    let bundle_dir = args.output.join("bundle");
-    let result_dir = args.output.join("result");
-    for d in [&bundle_dir, &result_dir] {
-        if d.exists() {
-            std::fs::remove_dir_all(d)?;
-        }
-    }
+    // The whole folder is written beside its target and moved into place at the end.
+    let out = crate::fsutil::open_output(&args.output, bundle::OutputKind::Demo, args.force, &[])?;
+    let bundle_dir = out.path("bundle");
+    let result_dir = out.path("result");
     eprintln!(
         "1/3 synthesizing scene {:?} (seed {})",
         args.scene, args.seed
@@ -55,6 +57,9 @@ pub fn run(args: DemoArgs) -> Result<u8> {
     }
     eprintln!("3/3 evaluating");
     let (e, _) = super::eval::evaluate_result(&result_dir, None)?;
+    let dir = out.commit()?;
+    let bundle_dir = dir.join("bundle");
+    let result_dir = dir.join("result");
     println!(
         "scene {} (known ground truth), {:.1} s in all:",
         args.scene,

@@ -1,7 +1,7 @@
 //! `hoipage export`: a result into glTF, an OBJ sequence or npz (docs/export.md).
 
 use crate::fsutil::write_atomic;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use bundle::npy::NpzWriter;
 use bundle::{LoadOptions, LoadedBundle, read_result};
 use clap::{Args, ValueEnum};
@@ -27,9 +27,14 @@ pub struct ExportArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "glb")]
     pub format: Format,
-    /// Output file (glb, npz) or folder (obj).
+    /// Output file (glb, npz) or folder (obj). An existing file is replaced; an existing folder
+    /// only with --force when hoipage wrote it (docs/outputs.md).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Replace an earlier OBJ sequence folder that hoipage wrote at the output (holding nothing
+    /// else).
+    #[arg(long)]
+    pub force: bool,
     /// Colour vertices by object part and body part (glb).
     #[arg(long)]
     pub part_colours: bool,
@@ -53,6 +58,19 @@ fn load(result: &Path) -> Result<(LoadedBundle, optim::Poses)> {
 /// Runs the command.
 pub fn run(args: ExportArgs) -> Result<u8> {
     let start = Instant::now();
+    let inputs = [args.result.clone()];
+    // The output is checked before the work; the folder of an OBJ sequence is claimed too.
+    let obj_out = if args.format == Format::Obj {
+        Some(crate::fsutil::open_output(
+            &args.output,
+            bundle::OutputKind::ObjSequence,
+            args.force,
+            &inputs,
+        )?)
+    } else {
+        crate::fsutil::check_output_file(&args.output, &inputs)?;
+        None
+    };
     let (bundle, poses) = load(&args.result)?;
     let size = match args.format {
         Format::Glb => {
@@ -67,10 +85,7 @@ pub fn run(args: ExportArgs) -> Result<u8> {
             bytes.len()
         }
         Format::Obj => {
-            if args.output.exists() {
-                bail!("{} exists; give a new folder", args.output.display());
-            }
-            let out = bundle::AtomicDir::new(&args.output)?;
+            let out = obj_out.context("the OBJ folder was opened above")?;
             let mut total = 0;
             for (name, text) in export::obj_sequence(&bundle, &poses) {
                 total += text.len();
@@ -127,6 +142,7 @@ pub fn run(args: ExportArgs) -> Result<u8> {
                     h.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
                 );
                 let pb = pw.finish();
+                crate::fsutil::check_output_file(Path::new(&name), &inputs)?;
                 write_atomic(Path::new(&name), &pb)?;
                 bytes.extend_from_slice(&pb);
             }

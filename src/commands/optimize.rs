@@ -22,9 +22,14 @@ use std::time::Instant;
 pub struct OptimizeArgs {
     /// The bundle folder (or its scene.json).
     pub bundle: PathBuf,
-    /// Where to write the result folder [default: BUNDLE/result].
+    /// Where to write the result folder [default: BUNDLE/result]. It must be new or empty, or an
+    /// earlier result with --force; never the bundle or a folder holding it (docs/outputs.md).
     #[arg(short, long, value_name = "DIR")]
     pub output: Option<PathBuf>,
+    /// Replace an earlier result folder at the output (only one hoipage wrote, holding nothing
+    /// else).
+    #[arg(long)]
+    pub force: bool,
     /// Adam steps per restart.
     #[arg(long, default_value_t = 600)]
     pub steps: usize,
@@ -115,6 +120,15 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     };
     let (dir, manifest_path) = bundle::manifest_location(&args.bundle);
     let mut manifest = bundle::read_manifest(&manifest_path)?;
+    // The output is checked and claimed before any work: a forbidden or unwritable location
+    // fails now, not after the optimisation.
+    let out = args.output.clone().unwrap_or_else(|| dir.join("result"));
+    let out = crate::fsutil::open_output(
+        &out,
+        bundle::OutputKind::Result,
+        args.force,
+        &[dir.clone(), manifest_path.clone()],
+    )?;
     let mut in_memory = bundle::InMemoryFiles::new();
     let lifted_in_memory =
         manifest.observations.has_raw() && manifest.observations.objects.is_empty();
@@ -282,10 +296,6 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     let interrupted = cancel.load(Ordering::Relaxed);
     let chosen = best_restart(&results).context("every restart diverged (non-finite loss)")?;
 
-    let out = args
-        .output
-        .clone()
-        .unwrap_or_else(|| bundle.dir.join("result"));
     let yaws = match bundle
         .manifest
         .init
@@ -345,7 +355,7 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         timings: timings.clone(),
         interrupted,
     };
-    let written = write_result(&out, &bundle, &results, &info)?;
+    let written = write_result(out, &bundle, &results, &info)?;
     let best = &results[chosen];
     if args.json {
         let summary = serde_json::json!({

@@ -35,7 +35,8 @@ pub struct CheckArgs {
     /// Print the report as JSON instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Write the (repaired) PAG here in the paper's schema; only when it is valid.
+    /// Write the (repaired) PAG here in the paper's schema; only when it is valid. Never the
+    /// checked file itself.
     #[arg(short, long, value_name = "PAG_JSON")]
     pub output: Option<PathBuf>,
 }
@@ -48,7 +49,10 @@ pub fn run(cmd: PagCommand) -> Result<u8> {
 }
 
 fn check(args: CheckArgs) -> Result<u8> {
-    let bytes = std::fs::read(&args.file)
+    if let Some(out) = &args.output {
+        crate::fsutil::check_output_file(out, std::slice::from_ref(&args.file))?;
+    }
+    let bytes = geom::file::read(&args.file)
         .with_context(|| format!("cannot read {}", args.file.display()))?;
     let text = String::from_utf8(bytes)
         .with_context(|| format!("{} is not UTF-8 text", args.file.display()))?;
@@ -85,8 +89,12 @@ pub fn text_report(name: &str, outcome: &CheckOutcome) -> String {
     for r in &outcome.repairs {
         let _ = writeln!(s, "{r}");
     }
-    for d in &outcome.diagnostics {
+    let (shown, omitted) = pag::report::capped(&outcome.diagnostics, pag::report::SHOWN_PER_CODE);
+    for d in shown {
         let _ = writeln!(s, "{d}");
+    }
+    for (code, n) in omitted {
+        let _ = writeln!(s, "{}", pag::report::omitted_line(code, n));
     }
     if let Some(pag) = &outcome.pag {
         let objects: Vec<String> = pag
@@ -150,7 +158,8 @@ pub fn json_report(name: &str, outcome: &CheckOutcome) -> String {
         "valid": outcome.is_valid(),
         "errors": outcome.errors(),
         "warnings": outcome.diagnostics.iter().filter(|d| d.severity == Severity::Warning).count(),
-        "diagnostics": outcome.diagnostics,
+        "diagnostics": pag::report::capped(&outcome.diagnostics, pag::report::SHOWN_PER_CODE).0,
+        "omitted": pag::report::capped(&outcome.diagnostics, pag::report::SHOWN_PER_CODE).1.iter().map(|(c, n)| serde_json::json!({"code": c, "count": n})).collect::<Vec<_>>(),
         "repairs": outcome.repairs,
     });
     serde_json::to_string_pretty(&value).expect("a report always serialises")

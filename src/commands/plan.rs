@@ -79,8 +79,18 @@ fn default_cache() -> Option<PathBuf> {
 /// Runs the command.
 pub fn run(args: PlanArgs) -> Result<u8> {
     let repair = !args.no_repair;
+    let video_path = args
+        .video_prompt
+        .clone()
+        .unwrap_or_else(|| args.output.with_extension("video.txt"));
+    // Checked before any request is sent.
+    let inputs: Vec<PathBuf> = args.reply.iter().cloned().collect();
+    crate::fsutil::check_output_file(&args.output, &inputs)?;
+    if args.reply.is_none() && !args.no_video_prompt {
+        crate::fsutil::check_output_file(&video_path, &inputs)?;
+    }
     if let Some(file) = &args.reply {
-        let text = std::fs::read_to_string(file)
+        let text = geom::file::read_to_string(file)
             .with_context(|| format!("cannot read {}", file.display()))?;
         return match plan::check_reply(&text, repair) {
             Ok(doc) => {
@@ -123,10 +133,12 @@ pub fn run(args: PlanArgs) -> Result<u8> {
         Some(t) => t,
         None => parse_f64("HOIPAGE_LLM_TIMEOUT")?.unwrap_or(300.0),
     };
-    let valid =
-        timeout.is_finite() && timeout > 0.0 && args.backoff.is_finite() && args.backoff >= 0.0;
-    if !valid {
-        bail!("--timeout must be positive and --backoff non-negative");
+    // Checked before Duration sees them (it panics on values it cannot hold).
+    if !(timeout.is_finite() && timeout > 0.0 && timeout <= 86_400.0) {
+        bail!("--timeout {timeout}: expected seconds above 0, at most 86400 (a day)");
+    }
+    if !(args.backoff.is_finite() && args.backoff >= 0.0 && args.backoff <= 600.0) {
+        bail!("--backoff {}: expected seconds from 0 to 600", args.backoff);
     }
     let settings = PlanSettings {
         chat: ChatSettings {
@@ -165,10 +177,7 @@ pub fn run(args: PlanArgs) -> Result<u8> {
     )?;
     eprintln!("wrote {}", args.output.display());
     if let Some(v) = &outcome.video_prompt {
-        let path = args
-            .video_prompt
-            .clone()
-            .unwrap_or_else(|| args.output.with_extension("video.txt"));
+        let path = video_path;
         write_atomic(&path, format!("{v}\n").as_bytes())?;
         eprintln!("wrote {}", path.display());
     }

@@ -13,9 +13,13 @@ use viewer::scene::{ViewOptions, ViewScene};
 pub struct RenderArgs {
     /// A result folder, or a bundle with ground truth.
     pub path: PathBuf,
-    /// Output folder.
+    /// Output folder: new or empty, or an earlier render with --force (docs/outputs.md).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Replace an earlier render folder at the output (only one hoipage wrote, holding nothing
+    /// else).
+    #[arg(long)]
+    pub force: bool,
     /// Fixed views (view 0 from the video camera's side, the others evenly around).
     #[arg(long, default_value_t = 1)]
     pub views: usize,
@@ -52,6 +56,12 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
 pub fn run(args: RenderArgs) -> Result<u8> {
     let start = Instant::now();
     let size = parse_size(&args.size)?;
+    let out = crate::fsutil::open_output(
+        &args.output,
+        bundle::OutputKind::Render,
+        args.force,
+        std::slice::from_ref(&args.path),
+    )?;
     let scene = ViewScene::load(std::slice::from_ref(&args.path)).map_err(|e| anyhow!(e))?;
     let sequence = if args.ground_truth {
         scene
@@ -80,10 +90,9 @@ pub fn run(args: RenderArgs) -> Result<u8> {
             ..Default::default()
         },
     };
-    let tmp = crate::fsutil::temp_dir_beside(&args.output)?;
     let files =
-        render_to_dir(&scene, &mut renderer, tmp.path(), &settings).map_err(|e| anyhow!(e))?;
-    crate::fsutil::replace_dir(tmp, &args.output)?;
+        render_to_dir(&scene, &mut renderer, out.root(), &settings).map_err(|e| anyhow!(e))?;
+    out.commit()?;
     eprintln!(
         "rendered {} files to {} in {:.1} s on {}",
         files.len(),

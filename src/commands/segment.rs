@@ -1,7 +1,7 @@
 //! `hoipage segment`: ground PAG part names on an object mesh, from multi-view part masks or from
 //! the mesh's own group names (docs/segment.md).
 
-use crate::fsutil::{replace_dir, temp_dir_beside, write_atomic};
+use crate::fsutil::{open_output, write_atomic};
 use anyhow::{Context, Result, anyhow, bail};
 use bundle::npy::{encode_npy, read_npy};
 use clap::Args;
@@ -19,8 +19,9 @@ pub struct SegmentArgs {
     /// The PAG's part names of this object, comma-separated ("handle,wheels,main compartment").
     #[arg(long, value_delimiter = ',')]
     pub parts: Vec<String>,
-    /// Write the 8 views for a part detector into this new folder: view_NNN.png, the visible
-    /// sampled point of every pixel (view_NNN_points.npy) and the camera (view_NNN_camera.json).
+    /// Write the 8 views for a part detector into this new (or empty) folder: view_NNN.png, the
+    /// visible sampled point of every pixel (view_NNN_points.npy) and the camera
+    /// (view_NNN_camera.json).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["masks", "from_names"])]
     pub render: Option<PathBuf>,
     /// Vote the part masks in DIR/masks/PART/view_NNN.png onto the points of a folder that
@@ -30,9 +31,13 @@ pub struct SegmentArgs {
     /// Label parts by the mesh's OBJ group or glTF node names instead of masks.
     #[arg(long)]
     pub from_names: bool,
-    /// Write points.npy, labels.npy, labels.json and labels.ply into this new folder.
+    /// Write points.npy, labels.npy, labels.json and labels.ply into this new (or empty) folder.
     #[arg(short, long, value_name = "DIR")]
     pub output: Option<PathBuf>,
+    /// Replace an earlier views or labels folder that hoipage segment wrote at --render or -o
+    /// (only when it holds nothing else: masks added to a views folder keep it; docs/outputs.md).
+    #[arg(long)]
+    pub force: bool,
     /// Also write the labelled points into this bundle's object entry (needs --object).
     #[arg(long, value_name = "BUNDLE", requires = "object")]
     pub bundle: Option<PathBuf>,
@@ -91,12 +96,33 @@ pub fn run(args: SegmentArgs) -> Result<u8> {
     if args.render.is_none() && args.output.is_none() && args.bundle.is_none() {
         bail!("give -o DIR and/or --bundle BUNDLE --object NAME for the labels");
     }
+    let mut inputs = vec![args.mesh.clone()];
+    inputs.extend(args.masks.iter().cloned());
+    inputs.extend(args.bundle.iter().cloned());
+    let render_out = match &args.render {
+        Some(dir) => Some(open_output(
+            dir,
+            bundle::OutputKind::SegmentViews,
+            args.force,
+            &inputs,
+        )?),
+        None => None,
+    };
+    let labels_out = match &args.output {
+        Some(dir) => Some(open_output(
+            dir,
+            bundle::OutputKind::SegmentLabels,
+            args.force,
+            &inputs,
+        )?),
+        None => None,
+    };
     let mesh = TriMesh::load(&args.mesh)?;
-    if let Some(dir) = &args.render {
+    if let Some(out) = render_out {
         if parts.is_empty() {
             bail!("--render needs --parts (the masks folder gets one subfolder per part)");
         }
-        return render_views(&args, &mesh, &parts, dir);
+        return render_views(&args, &mesh, &parts, out);
     }
     let (points, labels, parts, details) = if let Some(dir) = &args.masks {
         let (points, labels, parts, report) = vote_masks(dir, &parts)?;
@@ -139,25 +165,24 @@ pub fn run(args: SegmentArgs) -> Result<u8> {
     });
     let positions: Vec<f32> = points.iter().flat_map(|p| p.as_vec3().to_array()).collect();
     let labels64: Vec<i64> = labels.iter().map(|&l| l as i64).collect();
-    if let Some(out) = &args.output {
-        let tmp = temp_dir_beside(out)?;
+    if let Some(tmp) = labels_out {
         std::fs::write(
-            tmp.path().join("points.npy"),
+            tmp.root().join("points.npy"),
             encode_npy(&[points.len(), 3], &positions),
         )?;
         std::fs::write(
-            tmp.path().join("labels.npy"),
+            tmp.root().join("labels.npy"),
             encode_npy(&[labels.len()], &labels64),
         )?;
         std::fs::write(
-            tmp.path().join("labels.json"),
+            tmp.root().join("labels.json"),
             serde_json::to_string_pretty(&summary)? + "\n",
         )?;
         std::fs::write(
-            tmp.path().join("labels.ply"),
+            tmp.root().join("labels.ply"),
             coloured_ply(&points, &labels),
         )?;
-        replace_dir(tmp, out)?;
+        let out = tmp.commit()?;
         eprintln!("wrote {}", out.display());
     }
     if let (Some(b), Some(name)) = (&args.bundle, &args.object) {
@@ -170,7 +195,12 @@ pub fn run(args: SegmentArgs) -> Result<u8> {
     Ok(crate::exit::OK)
 }
 
-fn render_views(args: &SegmentArgs, mesh: &TriMesh, parts: &[String], dir: &Path) -> Result<u8> {
+fn render_views(
+    args: &SegmentArgs,
+    mesh: &TriMesh,
+    parts: &[String],
+    tmp: bundle::AtomicDir,
+) -> Result<u8> {
     let (w, h) = crate::commands::render::parse_size(&args.size)?;
     let (w, h) = (w as usize, h as usize);
     let up = bundle::axes::parse_up(&args.up)
@@ -193,7 +223,6 @@ fn render_views(args: &SegmentArgs, mesh: &TriMesh, parts: &[String], dir: &Path
             colour: [0.72, 0.72, 0.70],
         });
     }
-    let tmp = temp_dir_beside(dir)?;
     let radius = views[0].distance / 4.0;
     for (v, view) in views.iter().enumerate() {
         let near = (view.distance - 2.0 * radius).max(view.distance * 0.01);
@@ -204,25 +233,25 @@ fn render_views(args: &SegmentArgs, mesh: &TriMesh, parts: &[String], dir: &Path
         );
         let img = renderer.read_image().map_err(|e| anyhow!(e))?;
         let name = view_name(v);
-        img.save(tmp.path().join(format!("{name}.png")))
+        img.save(tmp.root().join(format!("{name}.png")))
             .with_context(|| format!("cannot write {name}.png"))?;
         let map = segment::visible_points(&caster, &tree, view, threshold);
         std::fs::write(
-            tmp.path().join(format!("{name}_points.npy")),
+            tmp.root().join(format!("{name}_points.npy")),
             encode_npy(&[h, w], &map),
         )?;
         std::fs::write(
-            tmp.path().join(format!("{name}_camera.json")),
+            tmp.root().join(format!("{name}_camera.json")),
             serde_json::to_string_pretty(&camera_json(view))? + "\n",
         )?;
     }
     let positions: Vec<f32> = points.iter().flat_map(|p| p.as_vec3().to_array()).collect();
     std::fs::write(
-        tmp.path().join("points.npy"),
+        tmp.root().join("points.npy"),
         encode_npy(&[points.len(), 3], &positions),
     )?;
     for p in parts {
-        std::fs::create_dir_all(tmp.path().join("masks").join(p))?;
+        std::fs::create_dir_all(tmp.root().join("masks").join(p))?;
     }
     let index = RenderIndex {
         mesh: args.mesh.display().to_string(),
@@ -235,10 +264,10 @@ fn render_views(args: &SegmentArgs, mesh: &TriMesh, parts: &[String], dir: &Path
         masks: "masks/<part>/view_NNN.png: one binary PNG per part and view, non-zero = part; a missing file = no detection".into(),
     };
     std::fs::write(
-        tmp.path().join("segment.json"),
+        tmp.root().join("segment.json"),
         serde_json::to_string_pretty(&index)? + "\n",
     )?;
-    replace_dir(tmp, dir)?;
+    let dir = tmp.commit()?;
     eprintln!(
         "wrote {} views of {} sampled points to {} on {}; put the detector's masks in {}/masks/<part>/view_NNN.png and run with --masks",
         views.len(),
@@ -267,7 +296,7 @@ type Voted = (Vec<DVec3>, Vec<i32>, Vec<String>, segment::VoteReport);
 fn vote_masks(dir: &Path, parts_flag: &[String]) -> Result<Voted> {
     let index_path = dir.join("segment.json");
     let index: RenderIndex =
-        serde_json::from_str(&std::fs::read_to_string(&index_path).with_context(|| {
+        serde_json::from_str(&geom::file::read_to_string(&index_path).with_context(|| {
             format!(
                 "cannot read {} (write the folder with --render first)",
                 index_path.display()
@@ -360,7 +389,7 @@ fn write_into_bundle(
     let mut manifest = bundle::read_manifest(&manifest_path)?;
     let pag_path = dir.join(&manifest.pag);
     let pag = pag::from_json_str(
-        &std::fs::read_to_string(&pag_path)
+        &geom::file::read_to_string(&pag_path)
             .with_context(|| format!("cannot read {}", pag_path.display()))?,
     )
     .map_err(|_| anyhow!("{}: invalid PAG", pag_path.display()))?;

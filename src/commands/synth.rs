@@ -11,9 +11,13 @@ pub struct SynthArgs {
     /// The scene (see --list).
     #[arg(required_unless_present = "list")]
     pub scene: Option<String>,
-    /// Where to write the bundle folder.
+    /// Where to write the bundle folder: new or empty, or an earlier synthetic bundle with
+    /// --force (docs/outputs.md).
     #[arg(short, long, value_name = "DIR", required_unless_present = "list")]
     pub output: Option<PathBuf>,
+    /// Replace an earlier bundle that hoipage synth wrote at the output (holding nothing else).
+    #[arg(long)]
+    pub force: bool,
     /// Seed of the simulated observation errors.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -117,6 +121,13 @@ pub fn run(args: SynthArgs) -> Result<u8> {
     } else {
         synth::ObservationForm::Lifted
     };
+    if synth::scenes::scene(scene).is_none() {
+        return Err(anyhow!(
+            "unknown scene {scene:?}; the scenes are: {}",
+            synth::scenes::SUITE.join(", ")
+        ));
+    }
+    let out = crate::fsutil::open_output(out, bundle::OutputKind::Bundle, args.force, &[])?;
     let manifest =
         synth::synthesize_as(scene, out, args.seed, &noise, form).map_err(|e| anyhow!(e))?;
     eprintln!("wrote {}", manifest.display());

@@ -171,7 +171,7 @@ pub fn write_scene(dir: &Path, o: &SceneOptions) -> PathBuf {
         "observations": {"objects": {"suitcase": {"path": "observed/suitcase.npz", "parts": ["body", "handle"]}}},
         "ground_truth": {"poses": "gt/poses.npy"}
     });
-    let out = AtomicDir::new(dir).unwrap();
+    let out = AtomicDir::new(dir, bundle::OutputKind::Bundle).unwrap();
     out.write("objects/suitcase.obj", obj.as_bytes()).unwrap();
     out.write_npz("observed/suitcase.npz", &npz).unwrap();
     out.write_npy("humans/person_1_vertices.npy", &[t, v, 3], &verts)

@@ -3,9 +3,11 @@
 
 pub mod axes;
 pub mod body;
+pub mod check;
 pub mod load;
 pub mod manifest;
 pub mod npy;
+pub mod output;
 pub mod refscene;
 pub mod result;
 pub mod write;
@@ -15,5 +17,6 @@ pub use load::{
     LoadedObject, manifest_location, read_lifted_human, read_manifest, read_similarities,
 };
 pub use manifest::Manifest;
+pub use output::{OutputKind, OutputRules};
 pub use result::{ResultInfo, ResultManifest, read_result, write_result};
 pub use write::AtomicDir;

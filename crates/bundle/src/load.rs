@@ -60,12 +60,15 @@ pub fn manifest_location(path: &Path) -> (PathBuf, PathBuf) {
     }
 }
 
-/// Reads and parses `scene.json` (no other checks).
+/// Reads and parses `scene.json`, with the checks that need no other file
+/// ([`crate::check::check_manifest`]).
 pub fn read_manifest(manifest_path: &Path) -> Result<Manifest, BundleError> {
-    let text = std::fs::read_to_string(manifest_path)
+    let text = geom::file::read_to_string(manifest_path)
         .map_err(|e| BundleError::new(manifest_path, None, format!("cannot read: {e}")))?;
-    serde_json::from_str(&text)
-        .map_err(|e| BundleError::new(manifest_path, None, format!("invalid manifest: {e}")))
+    let m: Manifest = serde_json::from_str(&text)
+        .map_err(|e| BundleError::new(manifest_path, None, format!("invalid manifest: {e}")))?;
+    crate::check::check_manifest(manifest_path, &m)?;
+    Ok(m)
 }
 
 /// Choices made while loading.
@@ -174,6 +177,33 @@ fn finite(path: &Path, v: &[f64]) -> Result<(), BundleError> {
     }
 }
 
+/// The values of a float array (an integer array where floats are expected is an error:
+/// vertices in millimetres or indices by mistake), all finite.
+fn floats(path: &Path, a: &NpyArray) -> Result<Vec<f64>, BundleError> {
+    if !a.dtype.is_float() {
+        return Err(BundleError::new(
+            path,
+            None,
+            format!(
+                "has dtype {}; expected floats (float32 or float64)",
+                a.dtype.name()
+            ),
+        ));
+    }
+    let v = a.to_f64();
+    finite(path, &v)?;
+    Ok(v)
+}
+
+/// How far from orthonormal a stored rotation may be: float32 files carry ~1e-7 rounding.
+fn rotation_tolerance(a: &NpyArray) -> f64 {
+    if a.dtype == crate::npy::DType::F32 {
+        1e-5
+    } else {
+        1e-6
+    }
+}
+
 fn ints(path: &Path, a: &NpyArray) -> Result<Vec<i64>, BundleError> {
     a.to_i64().ok_or_else(|| {
         BundleError::new(
@@ -220,44 +250,14 @@ impl LoadedBundle {
     ) -> Result<LoadedBundle, BundleError> {
         let m = &manifest;
         let mp = manifest_path.as_path();
-        if m.hoipage_bundle != BUNDLE_VERSION {
-            return Err(BundleError::new(
-                mp,
-                Some("hoipage_bundle".into()),
-                format!(
-                    "version {} is not one this build reads (expected {BUNDLE_VERSION})",
-                    m.hoipage_bundle
-                ),
-            ));
-        }
-        if m.frame_count == 0 {
-            return Err(BundleError::new(
-                mp,
-                Some("frame_count".into()),
-                "is 0; expected at least 1 frame",
-            ));
-        }
-        if !(m.fps.is_finite() && m.fps > 0.0) {
-            return Err(BundleError::new(
-                mp,
-                Some("fps".into()),
-                format!("is {}; expected a positive number", m.fps),
-            ));
-        }
-        if m.image_size.contains(&0) {
-            return Err(BundleError::new(
-                mp,
-                Some("image_size".into()),
-                "expected [width, height] above 0",
-            ));
-        }
+        crate::check::check_manifest(mp, m)?;
         let axes =
             Axes::from_spec(&m.axes).map_err(|e| BundleError::new(mp, Some("axes".into()), e))?;
         let t = m.frame_count;
 
         // PAG, and the one-to-one match of its objects and people with the entries.
         let pag_path = dir.join(&m.pag);
-        let pag_text = std::fs::read_to_string(&pag_path)
+        let pag_text = geom::file::read_to_string(&pag_path)
             .map_err(|e| BundleError::new(&pag_path, None, format!("cannot read: {e}")))?;
         let pag = pag::from_json_str(&pag_text).map_err(|d| {
             BundleError::new(
@@ -316,6 +316,8 @@ impl LoadedBundle {
                 format!("the PAG person {missing:?} has no entry"),
             ));
         }
+
+        crate::check::check_names(mp, m)?;
 
         // Camera.
         let cameras = load_cameras(&dir, mp, m, t)?;
@@ -500,9 +502,23 @@ impl LoadedBundle {
             }) => {
                 let (p, a) = read_array(&self.dir, rel)?;
                 shaped(&p, &a, &[None, Some(self.objects.len()), Some(3), Some(3)])?;
-                let v = a.to_f64();
-                finite(&p, &v)?;
+                let v = floats(&p, &a)?;
                 let k = a.shape[0];
+                if k == 0 {
+                    return Err(BundleError::new(
+                        &p,
+                        None,
+                        "holds 0 candidates (K = 0); expected at least one (K,O,3,3) rotation set",
+                    ));
+                }
+                for c in 0..k {
+                    for o in 0..self.objects.len() {
+                        let m = &v[(c * self.objects.len() + o) * 9..][..9];
+                        crate::check::check_rotation(m, rotation_tolerance(&a)).map_err(|e| {
+                            BundleError::new(&p, Some(format!("candidate {c}, object {o}")), e)
+                        })?;
+                    }
+                }
                 let rotations = (0..k)
                     .map(|c| {
                         (0..self.objects.len())
@@ -598,7 +614,7 @@ pub fn load_cameras(
         Intrinsics::File(rel) => {
             let (p, a) = read_array(dir, rel)?;
             shaped(&p, &a, &[Some(t), Some(3), Some(3)])?;
-            let v = a.to_f64();
+            let v = floats(&p, &a)?;
             (0..t)
                 .map(|f| {
                     make(
@@ -645,8 +661,8 @@ fn load_object(
         )
     })?;
     let mesh_path = dir.join(&spec.mesh);
-    let mut mesh =
-        TriMesh::load(&mesh_path).map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
+    let mut mesh = TriMesh::load_with(&mesh_path, m.allow_outside_paths)
+        .map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
     mesh.scale(spec.scale as f32);
     let part_index = |name: &str| {
         pag_parts
@@ -685,8 +701,7 @@ fn load_object(
         Some(ps) => {
             let (p, a) = read_array(dir, &ps.positions)?;
             shaped(&p, &a, &[None, Some(3)])?;
-            let v = a.to_f64();
-            finite(&p, &v)?;
+            let v = floats(&p, &a)?;
             let pts: Vec<DVec3> = rows3(&v).into_iter().map(|x| x * spec.scale).collect();
             if pts.is_empty() {
                 return Err(BundleError::new(&p, None, "holds no points"));
@@ -994,8 +1009,7 @@ fn load_human(
     })?;
     let (p, a) = read_array(dir, rel)?;
     shaped(&p, &a, &[Some(t), None, Some(3)])?;
-    let v = a.to_f64();
-    finite(&p, &v)?;
+    let v = floats(&p, &a)?;
     let vertex_count = a.shape[1];
     if vertex_count == 0 {
         return Err(BundleError::new(&p, None, "holds no vertices"));
@@ -1124,8 +1138,26 @@ pub fn read_poses(
 ) -> Result<Poses, BundleError> {
     let (p, a) = read_array(dir, rel)?;
     shaped(&p, &a, &[Some(objects), Some(t), Some(4), Some(4)])?;
-    let v = a.to_f64();
-    finite(&p, &v)?;
+    let v = floats(&p, &a)?;
+    for o in 0..objects {
+        for f in 0..t {
+            let m = &v[(o * t + f) * 16..][..16];
+            let at = || Some(format!("object {o}, frame {f}"));
+            if m[12..16] != [0.0, 0.0, 0.0, 1.0] {
+                return Err(BundleError::new(
+                    &p,
+                    at(),
+                    format!(
+                        "bottom row is {:?}; expected [0, 0, 0, 1] (a rigid 4×4 pose)",
+                        &m[12..16]
+                    ),
+                ));
+            }
+            let r = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
+            crate::check::check_rotation(&r, rotation_tolerance(&a))
+                .map_err(|e| BundleError::new(&p, at(), format!("rotation {e}")))?;
+        }
+    }
     Ok((0..objects)
         .map(|o| {
             (0..t)
@@ -1183,8 +1215,7 @@ pub fn read_lifted_human(
 pub fn read_similarities(dir: &Path, rel: &str, t: usize) -> Result<Vec<Similarity>, BundleError> {
     let (p, a) = read_array(dir, rel)?;
     shaped(&p, &a, &[Some(t), Some(4), Some(4)])?;
-    let v = a.to_f64();
-    finite(&p, &v)?;
+    let v = floats(&p, &a)?;
     (0..t)
         .map(|f| {
             let (sr, tr) = mat4(&v[f * 16..f * 16 + 16]);

@@ -46,6 +46,10 @@ pub struct Manifest {
     /// Ground-truth poses.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_truth: Option<GroundTruthSpec>,
+    /// Follow paths that are absolute or leave the bundle folder (meshes kept in a shared
+    /// library, say); refused by default (docs/bundle.md §2).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_outside_paths: bool,
 }
 
 /// Camera intrinsics.

@@ -34,12 +34,14 @@ pub enum DType {
 
 impl DType {
     fn parse(descr: &str) -> Option<(DType, bool)> {
-        let (order, code) = descr.split_at(1.min(descr.len()));
-        let big = match order {
-            "<" | "|" | "=" => false,
-            ">" => true,
+        // By characters, not bytes: a header is text, and not always ASCII.
+        let mut chars = descr.chars();
+        let big = match chars.next()? {
+            '<' | '|' | '=' => false,
+            '>' => true,
             _ => return None,
         };
+        let code = chars.as_str();
         let t = match code {
             "b1" => DType::Bool,
             "i1" => DType::I8,
@@ -268,9 +270,13 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     Some(rest)
 }
 
+/// The largest `.npz` member hoipage decompresses (4 GiB), so that a small archive claiming a
+/// huge member fails at once instead of exhausting memory.
+pub const MAX_MEMBER_BYTES: u64 = 4 << 30;
+
 /// Reads a `.npy` file.
 pub fn read_npy(path: &Path) -> Result<NpyArray, NpyError> {
-    let bytes = std::fs::read(path).map_err(|e| NpyError {
+    let bytes = geom::file::read(path).map_err(|e| NpyError {
         path: path.into(),
         array: None,
         message: format!("cannot read: {e}"),
@@ -297,7 +303,7 @@ pub struct Npz {
 impl Npz {
     /// Reads every array of an `.npz` file.
     pub fn read(path: &Path) -> Result<Npz, NpyError> {
-        let file = std::fs::File::open(path).map_err(|e| NpyError {
+        let (file, _) = geom::file::open_regular(path).map_err(|e| NpyError {
             path: path.into(),
             array: None,
             message: format!("cannot read: {e}"),
@@ -331,8 +337,19 @@ impl Npz {
                 .map_err(|e| err(None, format!("bad member name in entry {i}: {e}")))?
                 .trim_end_matches(".npy")
                 .to_string();
-            let mut bytes = Vec::with_capacity(entry.size().min(1 << 30) as usize);
-            entry
+            // The declared size bounds the read (a member cannot inflate past it).
+            let declared = entry.size();
+            if declared > MAX_MEMBER_BYTES {
+                return Err(err(
+                    Some(name),
+                    format!(
+                        "declares {declared} bytes uncompressed; hoipage reads members up to {MAX_MEMBER_BYTES}"
+                    ),
+                ));
+            }
+            let mut bytes = Vec::with_capacity(declared.min(1 << 26) as usize);
+            (&mut entry)
+                .take(declared)
                 .read_to_end(&mut bytes)
                 .map_err(|e| err(Some(name.clone()), format!("cannot decompress: {e}")))?;
             match parse_npy(&bytes) {

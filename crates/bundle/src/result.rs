@@ -109,14 +109,16 @@ fn pose_array(bundle: &LoadedBundle, poses: &Poses) -> (Vec<usize>, Vec<f64>) {
     (vec![poses.len(), t, 4, 4], out)
 }
 
-/// Writes a result folder atomically.
+/// Writes a result folder into `dir` (opened with [`crate::OutputKind::Result`] before the
+/// optimisation, so that a forbidden or unwritable location fails before the work) and moves
+/// it into place.
 pub fn write_result(
-    out: &Path,
+    dir: AtomicDir,
     bundle: &LoadedBundle,
     restarts: &[RestartResult],
     info: &ResultInfo,
 ) -> Result<PathBuf, BundleError> {
-    let dir = AtomicDir::new(out)?;
+    let out = dir.target().to_path_buf();
     let chosen = &restarts[restarts
         .iter()
         .position(|r| r.index == info.chosen)
@@ -159,7 +161,7 @@ pub fn write_result(
                 .collect(),
         });
     }
-    let abs_out = std::path::absolute(out).unwrap_or_else(|_| out.to_path_buf());
+    let abs_out = std::path::absolute(&out).unwrap_or_else(|_| out.clone());
     let abs_bundle = std::path::absolute(bundle.dir.join("scene.json"))
         .unwrap_or_else(|_| bundle.dir.join("scene.json"));
     let manifest = ResultManifest {
@@ -206,7 +208,7 @@ pub fn read_result(dir: &Path) -> Result<(ResultManifest, PathBuf), BundleError>
     } else {
         dir.to_path_buf()
     };
-    let text = std::fs::read_to_string(&path).map_err(|e| BundleError {
+    let text = geom::file::read_to_string(&path).map_err(|e| BundleError {
         file: path.clone(),
         key: None,
         message: format!("cannot read: {e}"),

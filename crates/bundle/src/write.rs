@@ -3,13 +3,26 @@
 //! result behind.
 
 use crate::npy::{NpyElement, NpzWriter, encode_npy};
+use crate::output::{
+    Existing, MARKER_FILE, Marker, OutputKind, OutputLock, OutputRules, check_target,
+    files_for_marker, parent_and_name, remove_stale, resolve,
+};
 use std::path::{Path, PathBuf};
 
-/// A folder being written; nothing appears at `target` until [`AtomicDir::commit`].
+/// A folder being written; nothing appears at its target until [`AtomicDir::commit`].
+///
+/// Opening one checks the output policy ([`crate::output`]), claims the target against
+/// concurrent runs, removes stale partial folders of earlier interrupted runs, and proves the
+/// location writable, all before the caller's long work starts.
 #[derive(Debug)]
 pub struct AtomicDir {
     target: PathBuf,
+    shown: PathBuf,
+    kind: OutputKind,
     temp: Option<tempfile::TempDir>,
+    replace: Existing,
+    removed_stale: Vec<PathBuf>,
+    _lock: OutputLock,
 }
 
 fn io(path: &Path, e: std::io::Error) -> crate::BundleError {
@@ -21,30 +34,78 @@ fn io(path: &Path, e: std::io::Error) -> crate::BundleError {
 }
 
 impl AtomicDir {
-    /// Starts writing the folder `target` (its parent must exist or be creatable).
-    pub fn new(target: &Path) -> Result<AtomicDir, crate::BundleError> {
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
+    /// Starts writing a `kind` folder at `target` under `rules` (its parent is created when
+    /// missing). Fails, writing nothing, when the policy forbids the target.
+    pub fn create(
+        target: &Path,
+        kind: OutputKind,
+        rules: &OutputRules,
+    ) -> Result<AtomicDir, crate::BundleError> {
+        let resolved = resolve(target).map_err(|e| io(target, e))?;
+        check_target(target, &resolved, kind, rules)?;
+        let (parent, name) = parent_and_name(&resolved);
         std::fs::create_dir_all(&parent).map_err(|e| io(&parent, e))?;
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().to_string())
-            .unwrap_or_else(|| "out".into());
+        let lock = OutputLock::acquire(&resolved, target)?;
+        // Checked again under the claim: another run may have finished in between.
+        let replace = check_target(target, &resolved, kind, rules)?;
+        let removed_stale = remove_stale(&resolved);
         let temp = tempfile::Builder::new()
             .prefix(&format!(".{name}.partial-"))
             .tempdir_in(&parent)
             .map_err(|e| io(&parent, e))?;
-        Ok(AtomicDir {
-            target: target.to_path_buf(),
+        let dir = AtomicDir {
+            target: resolved,
+            shown: target.to_path_buf(),
+            kind,
             temp: Some(temp),
-        })
+            replace,
+            removed_stale,
+            _lock: lock,
+        };
+        // The marker goes in first: it proves the location writable, and it lets a later run
+        // recognise this folder as ours if the process dies before the commit.
+        dir.write_marker(&[])?;
+        Ok(dir)
+    }
+
+    /// Starts writing a new `kind` folder at `target`, which must not hold anything yet (no
+    /// `--force`, no inputs to protect).
+    pub fn new(target: &Path, kind: OutputKind) -> Result<AtomicDir, crate::BundleError> {
+        AtomicDir::create(target, kind, &OutputRules::default())
+    }
+
+    /// The folder as the user named it.
+    pub fn target(&self) -> &Path {
+        &self.shown
+    }
+
+    /// Stale partial folders of earlier interrupted runs that opening this one removed.
+    pub fn removed_stale(&self) -> &[PathBuf] {
+        &self.removed_stale
+    }
+
+    /// Whether the commit replaces an earlier output of the same kind.
+    pub fn replaces_earlier(&self) -> bool {
+        self.replace == Existing::Earlier
+    }
+
+    /// The temporary folder being filled (for writers that take a folder).
+    pub fn root(&self) -> &Path {
+        self.temp.as_ref().expect("not committed").path()
     }
 
     /// Where a relative path lands while writing.
     pub fn path(&self, rel: &str) -> PathBuf {
-        self.temp.as_ref().expect("not committed").path().join(rel)
+        self.root().join(rel)
+    }
+
+    fn write_marker(&self, files: &[String]) -> Result<(), crate::BundleError> {
+        let marker = Marker {
+            hoipage_output: self.kind.name().to_string(),
+            hoipage_version: env!("CARGO_PKG_VERSION").to_string(),
+            files: files.to_vec(),
+        };
+        self.write_json(MARKER_FILE, &marker)
     }
 
     fn prepare(&self, rel: &str) -> Result<PathBuf, crate::BundleError> {
@@ -58,7 +119,7 @@ impl AtomicDir {
     /// Writes bytes.
     pub fn write(&self, rel: &str, bytes: &[u8]) -> Result<(), crate::BundleError> {
         let p = self.prepare(rel)?;
-        std::fs::write(&p, bytes).map_err(|e| io(&self.target.join(rel), e))
+        std::fs::write(&p, bytes).map_err(|e| io(&self.shown.join(rel), e))
     }
 
     /// Writes an `.npy` array.
@@ -87,25 +148,51 @@ impl AtomicDir {
         self.write(rel, s.as_bytes())
     }
 
-    /// Moves the folder into place, replacing an earlier one at the target.
+    /// Moves the folder into place (replacing the earlier output the policy allowed) and
+    /// returns the target as the user named it.
     pub fn commit(mut self) -> Result<PathBuf, crate::BundleError> {
+        let files = files_for_marker(self.root()).map_err(|e| io(&self.shown, e))?;
+        self.write_marker(&files)?;
         let temp = self.temp.take().expect("committed once").keep();
-        if self.target.exists() {
-            let old = self.target.with_file_name(format!(
-                ".{}.old-{}",
-                self.target
-                    .file_name()
-                    .map(|n| n.to_string_lossy().to_string())
-                    .unwrap_or_default(),
-                std::process::id()
-            ));
-            std::fs::rename(&self.target, &old).map_err(|e| io(&self.target, e))?;
-            std::fs::rename(&temp, &self.target).map_err(|e| io(&self.target, e))?;
-            let _ = std::fs::remove_dir_all(&old);
-        } else {
-            std::fs::rename(&temp, &self.target).map_err(|e| io(&self.target, e))?;
+        let kept = |e: std::io::Error| crate::BundleError {
+            file: self.shown.clone(),
+            key: None,
+            message: format!(
+                "cannot move the output into place ({e}); it is kept in {} until the next run into the same folder",
+                temp.display()
+            ),
+        };
+        match self.replace {
+            Existing::Nothing => std::fs::rename(&temp, &self.target).map_err(kept)?,
+            Existing::EmptyFolder => {
+                // Fails if something appeared in it meanwhile: then nothing is replaced.
+                std::fs::remove_dir(&self.target).map_err(kept)?;
+                std::fs::rename(&temp, &self.target).map_err(kept)?;
+            }
+            Existing::Earlier => {
+                // Files may have been added to the earlier output while this one was written.
+                let rules = OutputRules::new(true, []);
+                if let Err(e) = check_target(&self.shown, &self.target, self.kind, &rules) {
+                    return Err(crate::BundleError {
+                        message: format!(
+                            "{}; the new output is kept in {} until the next run into the same folder",
+                            e.message,
+                            temp.display()
+                        ),
+                        ..e
+                    });
+                }
+                let (parent, name) = parent_and_name(&self.target);
+                let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+                std::fs::rename(&self.target, &old).map_err(kept)?;
+                if let Err(e) = std::fs::rename(&temp, &self.target) {
+                    let _ = std::fs::rename(&old, &self.target);
+                    return Err(kept(e));
+                }
+                let _ = std::fs::remove_dir_all(&old);
+            }
         }
-        Ok(self.target.clone())
+        Ok(self.shown.clone())
     }
 }
 
@@ -127,28 +214,192 @@ pub fn file_stem(name: &str) -> String {
 mod tests {
     use super::*;
 
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        v.sort();
+        v
+    }
+
+    fn force() -> OutputRules {
+        OutputRules::new(true, [])
+    }
+
     #[test]
     fn nothing_appears_until_commit_and_dropping_cleans_up() {
         let root = tempfile::tempdir().unwrap();
         let target = root.path().join("out");
-        let w = AtomicDir::new(&target).unwrap();
+        let w = AtomicDir::new(&target, OutputKind::Result).unwrap();
         w.write("a/b.txt", b"hi").unwrap();
         assert!(!target.exists());
         drop(w);
-        assert_eq!(
-            std::fs::read_dir(root.path()).unwrap().count(),
-            0,
+        assert!(
+            names(root.path()).is_empty(),
             "a dropped write leaves nothing"
         );
-        let w = AtomicDir::new(&target).unwrap();
+        let w = AtomicDir::new(&target, OutputKind::Result).unwrap();
         w.write_npy("x.npy", &[2], &[1.0f64, 2.0]).unwrap();
         w.commit().unwrap();
         assert!(target.join("x.npy").exists());
-        // Replacing keeps only the new folder.
-        let w = AtomicDir::new(&target).unwrap();
+        let marker = crate::output::read_marker(&target).unwrap();
+        assert_eq!(marker.hoipage_output, "result");
+        assert_eq!(marker.files, vec!["x.npy".to_string()]);
+        // Replacing with force keeps only the new folder, and no lock file.
+        let w = AtomicDir::create(&target, OutputKind::Result, &force()).unwrap();
+        assert!(w.replaces_earlier());
         w.write("y.txt", b"new").unwrap();
         w.commit().unwrap();
         assert!(target.join("y.txt").exists() && !target.join("x.npy").exists());
-        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+        assert_eq!(names(root.path()), vec!["out".to_string()]);
+    }
+
+    #[test]
+    fn an_earlier_output_is_replaced_only_with_force_and_only_by_its_own_kind() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("out");
+        let w = AtomicDir::new(&target, OutputKind::Bundle).unwrap();
+        w.write("scene.json", b"{}").unwrap();
+        w.commit().unwrap();
+        let e = AtomicDir::new(&target, OutputKind::Bundle).unwrap_err();
+        assert!(e.message.contains("--force"), "{e}");
+        let e = AtomicDir::create(&target, OutputKind::Result, &force()).unwrap_err();
+        assert!(
+            e.message
+                .contains("holds a hoipage bundle, not a result folder"),
+            "{e}"
+        );
+        // A file the user added makes it theirs too.
+        std::fs::write(target.join("notes.txt"), b"mine").unwrap();
+        let e = AtomicDir::create(&target, OutputKind::Bundle, &force()).unwrap_err();
+        assert!(e.message.contains("notes.txt"), "{e}");
+        assert_eq!(std::fs::read(target.join("notes.txt")).unwrap(), b"mine");
+        assert!(target.join("scene.json").exists());
+    }
+
+    #[test]
+    fn folders_hoipage_did_not_write_are_never_replaced() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("thesis");
+        std::fs::create_dir_all(target.join("figures")).unwrap();
+        std::fs::write(target.join("thesis.tex"), b"\\begin{document}").unwrap();
+        for kind in [OutputKind::Result, OutputKind::Bundle, OutputKind::Demo] {
+            let e = AtomicDir::create(&target, kind, &force()).unwrap_err();
+            assert!(e.message.contains("not written by hoipage"), "{e}");
+            assert!(e.message.contains("thesis.tex"), "{e}");
+        }
+        assert_eq!(
+            names(&target),
+            vec!["figures".to_string(), "thesis.tex".to_string()]
+        );
+        assert_eq!(
+            names(root.path()),
+            vec!["thesis".to_string()],
+            "no lock or partial left"
+        );
+        // A file where a folder should go, and a link, are refused too.
+        let file = root.path().join("file");
+        std::fs::write(&file, b"x").unwrap();
+        assert!(AtomicDir::create(&file, OutputKind::Result, &force()).is_err());
+        #[cfg(unix)]
+        {
+            let link = root.path().join("link");
+            std::os::unix::fs::symlink(&target, &link).unwrap();
+            let e = AtomicDir::create(&link, OutputKind::Result, &force()).unwrap_err();
+            assert!(e.message.contains("symbolic link"), "{e}");
+        }
+        // An empty folder loses nothing: it is taken.
+        let empty = root.path().join("empty");
+        std::fs::create_dir(&empty).unwrap();
+        let w = AtomicDir::new(&empty, OutputKind::Render).unwrap();
+        w.write("a.png", b"png").unwrap();
+        w.commit().unwrap();
+        assert!(empty.join("a.png").exists());
+    }
+
+    #[test]
+    fn inputs_and_folders_holding_them_are_refused() {
+        let root = tempfile::tempdir().unwrap();
+        let bundle = root.path().join("data/bundle");
+        std::fs::create_dir_all(&bundle).unwrap();
+        std::fs::write(bundle.join("scene.json"), b"{}").unwrap();
+        let rules = OutputRules::new(true, [bundle.join("scene.json"), bundle.clone()]);
+        for target in [
+            bundle.clone(),
+            root.path().join("data"),
+            root.path().join("data/bundle/../bundle"),
+            root.path().to_path_buf(),
+        ] {
+            let e = AtomicDir::create(&target, OutputKind::Result, &rules).unwrap_err();
+            assert!(e.message.contains("input"), "{}: {e}", target.display());
+        }
+        // A new folder inside the input is fine (the default result location).
+        let w = AtomicDir::create(&bundle.join("result"), OutputKind::Result, &rules).unwrap();
+        w.commit().unwrap();
+        assert!(bundle.join("scene.json").exists());
+    }
+
+    #[test]
+    fn stale_partial_folders_of_ours_are_removed_and_others_kept() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("out");
+        let w = AtomicDir::new(&target, OutputKind::Result).unwrap();
+        w.write("poses.npy", b"x").unwrap();
+        // An interrupted run: the process died, its partial folder stayed.
+        let stale = w.temp.as_ref().unwrap().path().to_path_buf();
+        std::mem::forget(w);
+        let _ = std::fs::remove_file(root.path().join(".out.lock"));
+        let old = root.path().join(".out.old-123");
+        std::fs::create_dir(&old).unwrap();
+        let foreign = root.path().join(".out.partial-mine");
+        std::fs::create_dir(&foreign).unwrap();
+        std::fs::write(foreign.join("keep.txt"), b"mine").unwrap();
+        let w = AtomicDir::new(&target, OutputKind::Result).unwrap();
+        let mut removed: Vec<String> = w
+            .removed_stale()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().to_string())
+            .collect();
+        removed.sort();
+        let mut want = vec![
+            stale.file_name().unwrap().to_string_lossy().to_string(),
+            ".out.old-123".to_string(),
+        ];
+        want.sort();
+        assert_eq!(removed, want);
+        assert!(!stale.exists() && !old.exists());
+        assert!(foreign.join("keep.txt").exists());
+        w.commit().unwrap();
+    }
+
+    #[test]
+    fn two_writers_of_one_folder_cannot_both_run() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("out");
+        let first = AtomicDir::new(&target, OutputKind::Result).unwrap();
+        let e = AtomicDir::new(&target, OutputKind::Result).unwrap_err();
+        assert!(e.message.contains("another hoipage run"), "{e}");
+        first.commit().unwrap();
+        // Once the first is done, the second sees its output.
+        let e = AtomicDir::new(&target, OutputKind::Result).unwrap_err();
+        assert!(e.message.contains("--force"), "{e}");
+    }
+
+    #[test]
+    fn result_folders_from_before_markers_are_recognised_by_their_manifest() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("old");
+        std::fs::create_dir_all(target.join("restarts")).unwrap();
+        std::fs::write(
+            target.join("result.json"),
+            br#"{"hoipage_result": 1, "poses": "poses.npy", "restarts": [{"poses": "restarts/poses_0.npy"}]}"#,
+        )
+        .unwrap();
+        std::fs::write(target.join("poses.npy"), b"x").unwrap();
+        std::fs::write(target.join("restarts/poses_0.npy"), b"x").unwrap();
+        let w = AtomicDir::create(&target, OutputKind::Result, &force()).unwrap();
+        w.commit().unwrap();
+        assert!(!target.join("poses.npy").exists());
     }
 }

@@ -5,11 +5,13 @@
 //! - [`query`]: BVH closest point, signed distance (pseudo-normals or winding numbers), k-d tree
 //!   nearest neighbours;
 //! - [`grid`]: precomputed signed and unsigned distance grids with exact trilinear gradients;
-//! - [`camera`]: the pinhole camera, projection Jacobians and back-projection.
+//! - [`camera`]: the pinhole camera, projection Jacobians and back-projection;
+//! - [`file`]: reading input files safely (regular files only, paths that stay in their folder).
 //!
 //! Lengths are metres. Mesh data is f32; query results that feed gradients are f64.
 
 pub mod camera;
+pub mod file;
 pub mod grid;
 pub mod mesh;
 pub mod query;

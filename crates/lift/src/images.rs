@@ -7,8 +7,10 @@ use geom::PinholeCamera;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
-/// The file of frame `frame` for a path template: `{frame}` becomes the number, `{frame:0N}` the
-/// number zero-padded to N digits (docs/bundle.md §1).
+/// The file of frame `frame` for a path template: `{frame}` becomes the number, `{frame:0N}` (or
+/// `{frame:0Nd}`) the number zero-padded to N digits (docs/bundle.md §1). Templates are checked
+/// when the manifest is read ([`bundle::check::check_frame_template`]); a padding wider than
+/// that check allows is kept as text.
 pub fn frame_path(dir: &Path, template: &str, frame: usize) -> PathBuf {
     let mut out = String::with_capacity(template.len() + 4);
     let mut rest = template;
@@ -20,7 +22,8 @@ pub fn frame_path(dir: &Path, template: &str, frame: usize) -> PathBuf {
             rest = after;
         } else if let Some(spec) = tail.strip_prefix(":0")
             && let Some(end) = spec.find('}')
-            && let Ok(width) = spec[..end].parse::<usize>()
+            && let Ok(width) = spec[..end].trim_end_matches('d').parse::<usize>()
+            && width <= bundle::check::MAX_FRAME_DIGITS
         {
             out.push_str(&format!("{frame:0width$}"));
             rest = &spec[end + 1..];
@@ -31,6 +34,17 @@ pub fn frame_path(dir: &Path, template: &str, frame: usize) -> PathBuf {
     }
     out.push_str(rest);
     dir.join(out)
+}
+
+/// Decodes an image file (a regular file only; the decoder's memory limits apply).
+fn open_image(path: &Path, frame: usize) -> Result<image::DynamicImage, LiftError> {
+    let bytes = geom::file::read(path)
+        .map_err(|e| LiftError::frame(path, frame, format!("cannot read: {e}")))?;
+    image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| LiftError::frame(path, frame, format!("cannot read: {e}")))?
+        .decode()
+        .map_err(|e| LiftError::frame(path, frame, format!("cannot decode: {e}")))
 }
 
 /// A frame's 3D geometry: one camera-frame point per pixel (OpenCV axes), `None` where invalid.
@@ -111,8 +125,7 @@ pub fn read_depth(
     let (w, h) = (size[0], size[1]);
     let depth: Vec<f64> = match format {
         "png16_mm" => {
-            let img = image::open(path)
-                .map_err(|e| LiftError::frame(path, frame, format!("cannot read: {e}")))?;
+            let img = open_image(path, frame)?;
             let image::DynamicImage::ImageLuma16(g) = img else {
                 return Err(LiftError::frame(
                     path,
@@ -180,8 +193,7 @@ pub fn read_values(
     if !path.exists() {
         return Ok(None);
     }
-    let img = image::open(path)
-        .map_err(|e| LiftError::frame(path, frame, format!("cannot read: {e}")))?;
+    let img = open_image(path, frame)?;
     check_size(
         path,
         frame,

@@ -45,9 +45,11 @@ pub fn extract_json(reply: &str) -> Result<ExtractedJson, Diagnostic> {
     let candidates = balanced_objects(reply, &excluded);
     let mut best: Option<(usize, ExtractedJson)> = None;
     let mut first_error: Option<(usize, Diagnostic)> = None;
+    // Candidates come in order: their positions are found in one pass over the reply.
+    let mut positions = Positions::new(reply);
     for (start, end) in &candidates {
         let text = &reply[*start..*end];
-        let (line, col) = line_col(reply, *start);
+        let (line, col) = positions.at(*start);
         let parsed = match serde_json::from_str::<Value>(text) {
             Ok(v) => Some((v, Vec::new())),
             Err(strict) => match lenient_parse(text, line, col) {
@@ -113,13 +115,22 @@ pub fn extract_json(reply: &str) -> Result<ExtractedJson, Diagnostic> {
 }
 
 /// Byte ranges of reasoning blocks: `<think>…</think>`, and everything before a lone `</think>`.
+/// Linear in the reply: each tag is searched for once past the previous find.
 fn reasoning_ranges(reply: &str) -> Vec<(usize, usize)> {
     let lower = reply.to_ascii_lowercase();
     let mut ranges = Vec::new();
     let mut pos = 0;
+    // The next occurrence at or after `pos` of each tag (None: there is none).
+    let next = |tag: &str, from: usize| lower[from..].find(tag).map(|i| i + from);
+    let mut open = next("<think>", 0);
+    let mut close = next("</think>", 0);
     while pos < lower.len() {
-        let open = lower[pos..].find("<think>").map(|i| i + pos);
-        let close = lower[pos..].find("</think>").map(|i| i + pos);
+        if open.is_some_and(|o| o < pos) {
+            open = next("<think>", pos);
+        }
+        if close.is_some_and(|c| c < pos) {
+            close = next("</think>", pos);
+        }
         match (open, close) {
             (Some(o), Some(c)) if o < c => {
                 ranges.push((o, c + "</think>".len()));
@@ -147,8 +158,15 @@ fn balanced_objects(text: &str, excluded: &[(usize, usize)]) -> Vec<(usize, usiz
     let bytes = text.as_bytes();
     let mut spans = Vec::new();
     let mut i = 0;
+    // `excluded` is sorted and disjoint: one cursor walks it along with `i`.
+    let mut next_excluded = 0;
     while i < bytes.len() {
-        if let Some(&(_, e)) = excluded.iter().find(|(s, e)| i >= *s && i < *e) {
+        while next_excluded < excluded.len() && excluded[next_excluded].1 <= i {
+            next_excluded += 1;
+        }
+        if let Some(&(s, e)) = excluded.get(next_excluded)
+            && i >= s
+        {
             i = e;
             continue;
         }
@@ -248,10 +266,44 @@ fn lenient_parse(text: &str, line0: usize, col0: usize) -> Option<(Value, Vec<St
 
 /// 1-based line and column of a byte offset.
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
+    Positions::new(text).at(offset)
+}
+
+/// Line and column of increasing byte offsets in one pass: the cursor only moves forward
+/// (an earlier offset restarts from the top).
+struct Positions<'a> {
+    text: &'a str,
+    offset: usize,
+    line: usize,
+    col: usize,
+}
+
+impl<'a> Positions<'a> {
+    fn new(text: &'a str) -> Positions<'a> {
+        Positions {
+            text,
+            offset: 0,
+            line: 1,
+            col: 1,
+        }
+    }
+
+    /// 1-based line and column (in characters) of `offset`.
+    fn at(&mut self, offset: usize) -> (usize, usize) {
+        if offset < self.offset {
+            *self = Positions::new(self.text);
+        }
+        for ch in self.text[self.offset..offset].chars() {
+            if ch == '\n' {
+                self.line += 1;
+                self.col = 1;
+            } else {
+                self.col += 1;
+            }
+        }
+        self.offset = offset;
+        (self.line, self.col)
+    }
 }
 
 /// Converts a position relative to a candidate that starts at (line0, col0) into a reply position.
@@ -318,6 +370,36 @@ mod tests {
         let e = extract_json("x {\"interaction\": tru}").unwrap_err();
         assert_eq!(e.code, Code::JsonSyntax);
         assert!(e.message.contains("line 1, column"), "{}", e.message);
+    }
+
+    #[test]
+    fn positions_match_a_direct_count() {
+        let text = "ab\n{é}\n\n  {x}";
+        let mut p = Positions::new(text);
+        for (off, want) in [
+            (0, (1, 1)),
+            (3, (2, 1)),
+            (6, (2, 3)),
+            (9, (4, 1)),
+            (11, (4, 3)),
+        ] {
+            assert_eq!(p.at(off), want, "offset {off}");
+        }
+        assert_eq!(p.at(3), (2, 1), "going back restarts");
+    }
+
+    #[test]
+    fn many_candidates_and_tags_are_read_in_linear_time() {
+        // 2 MB of `{}` or of `</think>` took minutes with a per-candidate line count and a
+        // per-byte range search; here each must finish in well under a second even in debug
+        // builds. The counts are checked, not the time.
+        let braces = "{}".repeat(1 << 20);
+        let found = extract_json(&braces).unwrap();
+        assert_eq!(found.line, 1);
+        let tags = format!("{}{{\"interaction\": \"x\"}}", "</think>".repeat(1 << 18));
+        assert_eq!(extract_json(&tags).unwrap().value["interaction"], "x");
+        let opens = format!("{}{{\"interaction\": \"y\"}}", "<think>".repeat(1 << 18));
+        assert_eq!(extract_json(&opens).unwrap().value["interaction"], "y");
     }
 
     #[test]

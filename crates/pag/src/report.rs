@@ -228,6 +228,49 @@ impl fmt::Display for RepairAction {
     }
 }
 
+/// How many diagnostics of one code a report shows; the rest are counted in one line.
+pub const SHOWN_PER_CODE: usize = 20;
+
+/// The diagnostics a report shows (at most `per_code` of each code, in order) and, per code,
+/// how many were left out: a reply with thousands of the same slip still gets a short report.
+pub fn capped(
+    diagnostics: &[Diagnostic],
+    per_code: usize,
+) -> (Vec<&Diagnostic>, Vec<(Code, usize)>) {
+    let mut counts: Vec<(Code, usize)> = Vec::new();
+    let mut shown = Vec::new();
+    for d in diagnostics {
+        let n = match counts.iter_mut().find(|(c, _)| *c == d.code) {
+            Some((_, n)) => {
+                *n += 1;
+                *n
+            }
+            None => {
+                counts.push((d.code, 1));
+                1
+            }
+        };
+        if n <= per_code {
+            shown.push(d);
+        }
+    }
+    let omitted = counts
+        .into_iter()
+        .filter(|(_, n)| *n > per_code)
+        .map(|(c, n)| (c, n - per_code))
+        .collect();
+    (shown, omitted)
+}
+
+/// The line that stands for the diagnostics of `code` a report left out.
+pub fn omitted_line(code: Code, count: usize) -> String {
+    format!(
+        "… and {count} more {} problem{} like the above (not shown)",
+        code.as_str(),
+        if count == 1 { "" } else { "s" }
+    )
+}
+
 /// Counts the errors in a list of diagnostics.
 pub fn error_count(diagnostics: &[Diagnostic]) -> usize {
     diagnostics

@@ -466,14 +466,20 @@ fn unknown_owner_message<'a>(
 ) -> String {
     let known: Vec<&str> = known.collect();
     let close = known.iter().find(|k| crate::repair::same_name(k, owner));
+    // At most 10 names: a message stays short however many the graph lists.
     let listed = if known.is_empty() {
         "none".to_string()
     } else {
-        known
+        let mut l = known
             .iter()
+            .take(10)
             .map(|k| format!("\"{k}\""))
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", ");
+        if known.len() > 10 {
+            l.push_str(&format!(" and {} more", known.len() - 10));
+        }
+        l
     };
     match close {
         Some(k) => format!(

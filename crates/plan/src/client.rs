@@ -108,8 +108,80 @@ fn short(text: &str) -> String {
     }
 }
 
-/// Sends `body` and returns the reply's text.
+/// The longest wait between retries, however large `--backoff` or a `Retry-After` is.
+pub const MAX_BACKOFF: Duration = Duration::from_secs(600);
+
+/// The largest reply body read (64 MiB); a larger one is an error that says so.
+pub const MAX_REPLY_BYTES: u64 = 64 << 20;
+
+/// `text` with every appearance of the API key, whole or in part (any 8 characters of it in a
+/// row), replaced by `[redacted]`: servers echo keys in their error bodies.
+pub fn redact(text: &str, key: Option<&str>) -> String {
+    let Some(key) = key.map(str::trim).filter(|k| !k.is_empty()) else {
+        return text.to_string();
+    };
+    let window = key.len().min(8);
+    let pieces: Vec<&str> = (0..=key.len() - window)
+        .filter_map(|i| key.get(i..i + window))
+        .collect();
+    let token_char = |c: char| c.is_ascii_alphanumeric() || "-_*.+/=".contains(c);
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while !rest.is_empty() {
+        let start = rest.find(token_char).unwrap_or(rest.len());
+        out.push_str(&rest[..start]);
+        rest = &rest[start..];
+        let end = rest.find(|c: char| !token_char(c)).unwrap_or(rest.len());
+        let token = &rest[..end];
+        if token.contains(key) || pieces.iter().any(|p| token.contains(p)) {
+            out.push_str("[redacted]");
+        } else {
+            out.push_str(token);
+        }
+        rest = &rest[end..];
+    }
+    out
+}
+
+impl ChatError {
+    /// The same error with the API key removed from its message.
+    fn redacted(self, key: Option<&str>) -> ChatError {
+        match self {
+            ChatError::Refused {
+                url,
+                status,
+                message,
+            } => ChatError::Refused {
+                url: redact(&url, key),
+                status,
+                message: redact(&message, key),
+            },
+            ChatError::Unavailable {
+                url,
+                message,
+                attempts,
+            } => ChatError::Unavailable {
+                url: redact(&url, key),
+                message: redact(&message, key),
+                attempts,
+            },
+            ChatError::BadReply { url, message } => ChatError::BadReply {
+                url: redact(&url, key),
+                message: redact(&message, key),
+            },
+        }
+    }
+}
+
+/// Sends `body` and returns the reply's text. No message of an error holds the API key.
 pub fn complete(settings: &ChatSettings, body: &serde_json::Value) -> Result<String, ChatError> {
+    complete_unredacted(settings, body).map_err(|e| e.redacted(settings.api_key.as_deref()))
+}
+
+fn complete_unredacted(
+    settings: &ChatSettings,
+    body: &serde_json::Value,
+) -> Result<String, ChatError> {
     // TLS through rustls with the ring provider (installed once for the process). rustls
     // 0.23.48 deprecates it for lacking post-quantum key exchange; it still speaks TLS 1.3 with
     // X25519 to every LLM endpoint, and the alternative (aws-lc-rs) needs a CMake C build.
@@ -142,12 +214,43 @@ pub fn complete(settings: &ChatSettings, body: &serde_json::Value) -> Result<Str
                     .and_then(|v| v.to_str().ok())
                     .and_then(|v| v.trim().parse::<u64>().ok())
                     .map(|s| Duration::from_secs(s.min(60)));
-                let text = resp
+
+                let text = match resp
                     .body_mut()
                     .with_config()
-                    .limit(64 << 20)
+                    .limit(MAX_REPLY_BYTES)
                     .read_to_string()
-                    .unwrap_or_default();
+                {
+                    Ok(t) => t,
+                    Err(ureq::Error::BodyExceedsLimit(_)) => {
+                        return Err(ChatError::BadReply {
+                            url,
+                            message: format!(
+                                "the reply (HTTP {status}) is larger than {} MiB, the most hoipage reads",
+                                MAX_REPLY_BYTES >> 20
+                            ),
+                        });
+                    }
+                    Err(e) => {
+                        let m = match &e {
+                            ureq::Error::Timeout(_) => format!(
+                                "timed out after {:?} while reading the reply (HTTP {status})",
+                                settings.timeout
+                            ),
+                            other => format!("the reply (HTTP {status}) broke off: {other}"),
+                        };
+                        if attempts > settings.retries {
+                            return Err(ChatError::Unavailable {
+                                url,
+                                message: m,
+                                attempts,
+                            });
+                        }
+                        std::thread::sleep(delay.min(MAX_BACKOFF));
+                        delay = delay.saturating_mul(2).min(MAX_BACKOFF);
+                        continue;
+                    }
+                };
                 match status {
                     200..=299 => return parse_completion(&url, &text),
                     429 => (
@@ -194,8 +297,8 @@ pub fn complete(settings: &ChatSettings, body: &serde_json::Value) -> Result<Str
                 attempts,
             });
         }
-        std::thread::sleep(wait.unwrap_or(delay));
-        delay *= 2;
+        std::thread::sleep(wait.unwrap_or(delay).min(MAX_BACKOFF));
+        delay = delay.saturating_mul(2).min(MAX_BACKOFF);
     }
 }
 

@@ -93,8 +93,18 @@ fn cached(dir: &Path, key: &str) -> Option<String> {
     v["reply"].as_str().map(str::to_string)
 }
 
-fn store(dir: &Path, key: &str, body: &serde_json::Value, reply: &str) -> Result<(), PlanError> {
+fn store(
+    dir: &Path,
+    key: &str,
+    body: &serde_json::Value,
+    reply: &str,
+    api_key: Option<&str>,
+) -> Result<(), PlanError> {
     let path = dir.join(format!("{key}.json"));
+    // Nothing in the cache holds the API key, even where a reply echoed it.
+    let body: serde_json::Value = serde_json::from_str(&client::redact(&body.to_string(), api_key))
+        .unwrap_or(serde_json::Value::Null);
+    let reply = client::redact(reply, api_key);
     let err = |e: std::io::Error| PlanError::Cache {
         path: path.clone(),
         message: e.to_string(),
@@ -113,12 +123,24 @@ pub fn check_reply(reply: &str, repair: bool) -> Result<serde_json::Value, Vec<S
     let outcome = pag::check(reply, &pag::CheckOptions { repair });
     match (&outcome.pag, &outcome.document) {
         (Some(_), Some(doc)) => Ok(serde_json::to_value(doc).expect("a document serialises")),
-        _ => Err(outcome
-            .diagnostics
-            .iter()
-            .filter(|d| d.severity == pag::Severity::Error)
-            .map(|d| d.to_string())
-            .collect()),
+        _ => {
+            // The report goes back to the model: capped per kind of problem, so that a reply
+            // with thousands of slips does not become an endless prompt.
+            let errors: Vec<pag::Diagnostic> = outcome
+                .diagnostics
+                .iter()
+                .filter(|d| d.severity == pag::Severity::Error)
+                .cloned()
+                .collect();
+            let (shown, omitted) = pag::report::capped(&errors, pag::report::SHOWN_PER_CODE);
+            let mut lines: Vec<String> = shown.iter().map(|d| d.to_string()).collect();
+            lines.extend(
+                omitted
+                    .into_iter()
+                    .map(|(c, n)| pag::report::omitted_line(c, n)),
+            );
+            Err(lines)
+        }
     }
 }
 
@@ -163,7 +185,7 @@ pub fn plan(request: &PlanRequest, settings: &PlanSettings) -> Result<PlanOutcom
         match check_reply(&reply, settings.repair) {
             Ok(doc) => {
                 if let (Some(dir), false) = (&settings.cache, from_cache) {
-                    store(dir, &key, &body, &reply)?;
+                    store(dir, &key, &body, &reply, settings.chat.api_key.as_deref())?;
                 }
                 out.log.push(format!(
                     "attempt {attempt}: valid{}",
@@ -218,7 +240,7 @@ pub fn plan(request: &PlanRequest, settings: &PlanSettings) -> Result<PlanOutcom
             }));
         }
         if let (Some(dir), false) = (&settings.cache, from_cache) {
-            store(dir, &key, &body, &reply)?;
+            store(dir, &key, &body, &reply, settings.chat.api_key.as_deref())?;
         }
         out.video_prompt = Some(text);
     }

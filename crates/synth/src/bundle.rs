@@ -11,7 +11,7 @@ use bundle::npy::NpzWriter;
 use geom::{PinholeCamera, Rng};
 use glam::{DMat3, DQuat, DVec3};
 use image::ImageEncoder;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Image size of the virtual camera.
 pub const IMAGE_SIZE: (usize, usize) = (640, 480);
@@ -96,9 +96,10 @@ fn body_part_name(code: u8) -> &'static str {
     pag::BodyPart::from_code(code).map_or("torso", |b| b.name())
 }
 
-/// Writes the bundle of `scene` to `dir` (atomically) and returns the manifest's path.
+/// Writes the bundle of `scene` into the opened folder `out`, moves it into place and returns
+/// the manifest's path.
 pub fn write_bundle(
-    dir: &Path,
+    out: AtomicDir,
     scene: &PosedScene,
     noise: &NoiseSettings,
     seed: u64,
@@ -108,7 +109,6 @@ pub fn write_bundle(
     let cam = scene_camera(scene);
     let k = cam.intrinsics;
     let frames = scene.people.first().map_or(0, |p| p.vertices.len());
-    let out = AtomicDir::new(dir)?;
     let j0 = shipped.model.shape(&[]).joints[body::Skeleton::HoipageBody.smplx_root()];
 
     // People: the shipped body and their motion in the camera frame.

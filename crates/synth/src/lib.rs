@@ -86,20 +86,24 @@ pub enum ObservationForm {
     Raw,
 }
 
-/// Poses scene `name` and writes its bundle to `dir`; returns the manifest's path.
+/// Poses scene `name` and writes its bundle to the new folder `dir`; returns the manifest's
+/// path.
 pub fn synthesize(
     name: &str,
     dir: &std::path::Path,
     seed: u64,
     noise: &NoiseSettings,
 ) -> Result<std::path::PathBuf, String> {
-    synthesize_as(name, dir, seed, noise, ObservationForm::Lifted)
+    let out =
+        ::bundle::AtomicDir::new(dir, ::bundle::OutputKind::Bundle).map_err(|e| e.to_string())?;
+    synthesize_as(name, out, seed, noise, ObservationForm::Lifted)
 }
 
-/// [`synthesize`] with a choice of observation form.
+/// [`synthesize`] into an opened bundle folder (see [`::bundle::AtomicDir::create`] for which
+/// existing folders it may replace), with a choice of observation form.
 pub fn synthesize_as(
     name: &str,
-    dir: &std::path::Path,
+    dir: ::bundle::AtomicDir,
     seed: u64,
     noise: &NoiseSettings,
     form: ObservationForm,

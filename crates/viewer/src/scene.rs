@@ -549,7 +549,7 @@ impl ViewScene {
 }
 
 fn pag_document(bundle: &LoadedBundle) -> serde_json::Value {
-    std::fs::read_to_string(bundle.dir.join(&bundle.manifest.pag))
+    geom::file::read_to_string(bundle.dir.join(&bundle.manifest.pag))
         .ok()
         .and_then(|t| {
             let o = pag::check(&t, &pag::CheckOptions { repair: true });

@@ -6,8 +6,8 @@ use glam::{Mat4, Vec3};
 use gltf::mesh::Mode;
 use std::path::Path;
 
-pub(super) fn load_gltf(path: &Path) -> Result<TriMesh, MeshError> {
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+pub(super) fn load_gltf(path: &Path, allow_outside: bool) -> Result<TriMesh, MeshError> {
+    let bytes = crate::file::read(path).map_err(|source| MeshError::Io {
         path: path.into(),
         source,
     })?;
@@ -17,24 +17,53 @@ pub(super) fn load_gltf(path: &Path) -> Result<TriMesh, MeshError> {
     };
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| parse(format!("invalid glTF: {e}")))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
-        .map_err(|e| parse(format!("cannot load glTF buffers: {e}")))?;
+    let buffers = load_buffers(
+        path,
+        base,
+        &gltf.document,
+        gltf.blob.as_deref(),
+        allow_outside,
+    )?;
     let mut out = Collected::default();
     let scene = gltf
         .document
         .default_scene()
         .or_else(|| gltf.document.scenes().next());
-    match scene {
-        Some(scene) => {
-            for node in scene.nodes() {
-                visit(path, &node, Mat4::IDENTITY, &buffers, &mut out)?;
-            }
-        }
+    let roots: Vec<gltf::Node> = match scene {
+        Some(scene) => scene.nodes().collect(),
+        // No scene: every node that is no other node's child is a root.
         None => {
-            // No scene: take every root-less mesh node as it is.
-            for node in gltf.document.nodes() {
-                visit(path, &node, Mat4::IDENTITY, &buffers, &mut out)?;
+            let mut is_child = vec![false; gltf.document.nodes().len()];
+            for n in gltf.document.nodes() {
+                for c in n.children() {
+                    is_child[c.index()] = true;
+                }
             }
+            gltf.document
+                .nodes()
+                .filter(|n| !is_child[n.index()])
+                .collect()
+        }
+    };
+    // Depth first with an explicit stack (a 10,000-node chain is fine), each node once: a node
+    // reached again is a cycle or a node with two parents, which glTF forbids.
+    let mut seen = vec![false; gltf.document.nodes().len()];
+    let mut stack: Vec<(gltf::Node, Mat4)> = roots
+        .into_iter()
+        .rev()
+        .map(|n| (n, Mat4::IDENTITY))
+        .collect();
+    while let Some((node, parent)) = stack.pop() {
+        if std::mem::replace(&mut seen[node.index()], true) {
+            return Err(parse(format!(
+                "node {} is reached twice: the node hierarchy has a cycle or a node with two parents",
+                node.index()
+            )));
+        }
+        let world = visit(path, &node, parent, &buffers, &mut out)?;
+        let children: Vec<gltf::Node> = node.children().collect();
+        for child in children.into_iter().rev() {
+            stack.push((child, world));
         }
     }
     if out.triangles.is_empty() {
@@ -74,13 +103,125 @@ impl Default for Collected {
     }
 }
 
+/// The bytes of every buffer: the GLB's binary chunk, `data:` URIs, or files beside the glTF
+/// (which must stay in its folder unless `allow_outside`).
+fn load_buffers(
+    path: &Path,
+    base: &Path,
+    document: &gltf::Document,
+    blob: Option<&[u8]>,
+    allow_outside: bool,
+) -> Result<Vec<Vec<u8>>, MeshError> {
+    let parse = |message: String| MeshError::Parse {
+        path: path.into(),
+        message,
+    };
+    let mut out = Vec::new();
+    for buffer in document.buffers() {
+        let i = buffer.index();
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob
+                .ok_or_else(|| {
+                    parse(format!(
+                        "buffer {i} is the GLB binary chunk, which is missing"
+                    ))
+                })?
+                .to_vec(),
+            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                let (_, payload) = uri
+                    .split_once(";base64,")
+                    .ok_or_else(|| parse(format!("buffer {i}: a data URI that is not base64")))?;
+                decode_base64(payload)
+                    .ok_or_else(|| parse(format!("buffer {i}: invalid base64 in its data URI")))?
+            }
+            gltf::buffer::Source::Uri(uri) => {
+                let rel = percent_decode(uri)
+                    .ok_or_else(|| parse(format!("buffer {i}: invalid URI {uri:?}")))?;
+                if rel.contains("://") {
+                    return Err(parse(format!(
+                        "buffer {i}: URI {uri:?} is not a file; hoipage reads local files only"
+                    )));
+                }
+                if !allow_outside && let Some(why) = crate::file::escapes_folder(&rel) {
+                    return Err(parse(format!(
+                        "buffer {i}: URI {uri:?} {why}; buffers must stay in the glTF's folder (allow outside paths to read it anyway)"
+                    )));
+                }
+                let file = base.join(&rel);
+                crate::file::read(&file).map_err(|e| {
+                    parse(format!("buffer {i}: cannot read {}: {e}", file.display()))
+                })?
+            }
+        };
+        if data.len() < buffer.length() {
+            return Err(parse(format!(
+                "buffer {i} holds {} bytes; the file says {}",
+                data.len(),
+                buffer.length()
+            )));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+pub(super) fn decode_base64_for_tests(text: &str) -> Vec<u8> {
+    decode_base64(text).expect("valid base64")
+}
+
+/// Standard base64 (padding optional); `None` on any other character.
+fn decode_base64(text: &str) -> Option<Vec<u8>> {
+    let mut out = Vec::with_capacity(text.len() / 4 * 3);
+    let mut acc = 0u32;
+    let mut bits = 0;
+    for c in text.bytes() {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            b'=' => break,
+            _ => return None,
+        };
+        acc = (acc << 6) | v as u32;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Some(out)
+}
+
+/// `%XX` escapes of a URI decoded; `None` when they are not valid UTF-8 or hex.
+fn percent_decode(uri: &str) -> Option<String> {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// Adds one node's mesh to `out` and returns its world transform.
 fn visit(
     path: &Path,
     node: &gltf::Node,
     parent: Mat4,
-    buffers: &[gltf::buffer::Data],
+    buffers: &[Vec<u8>],
     out: &mut Collected,
-) -> Result<(), MeshError> {
+) -> Result<Mat4, MeshError> {
     let local = Mat4::from_cols_array_2d(&node.transform().matrix());
     let world = parent * local;
     if let Some(mesh) = node.mesh() {
@@ -93,7 +234,7 @@ fn visit(
         out.group_names.push(name);
         let normal_matrix = world.inverse().transpose();
         for prim in mesh.primitives() {
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let Some(pos) = reader.read_positions() else {
                 return Err(MeshError::Parse {
                     path: path.into(),
@@ -158,8 +299,21 @@ fn visit(
             }
         }
     }
-    for child in node.children() {
-        visit(path, &child, world, buffers, out)?;
+    Ok(world)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_and_percent_decoding() {
+        assert_eq!(decode_base64("aGVsbG8=").unwrap(), b"hello");
+        assert_eq!(decode_base64("aGVsbG8").unwrap(), b"hello");
+        assert_eq!(decode_base64("AAEC").unwrap(), vec![0, 1, 2]);
+        assert!(decode_base64("a b").is_none());
+        assert_eq!(percent_decode("my%20file.bin").unwrap(), "my file.bin");
+        assert!(percent_decode("bad%2").is_none());
+        assert!(percent_decode("bad%zz").is_none());
     }
-    Ok(())
 }

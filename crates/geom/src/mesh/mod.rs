@@ -141,6 +141,13 @@ impl TriMesh {
 
     /// Loads a mesh by file extension: `.obj`, `.gltf`, `.glb` or `.ply`.
     pub fn load(path: &Path) -> Result<TriMesh, MeshError> {
+        TriMesh::load_with(path, false)
+    }
+
+    /// [`TriMesh::load`], also following glTF buffer URIs that are absolute or leave the
+    /// glTF's folder when `allow_outside` (refused by default: a mesh from elsewhere should
+    /// not read arbitrary files).
+    pub fn load_with(path: &Path, allow_outside: bool) -> Result<TriMesh, MeshError> {
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -148,7 +155,7 @@ impl TriMesh {
             .unwrap_or_default();
         match ext.as_str() {
             "obj" => obj::load_obj(path),
-            "gltf" | "glb" => gltf_file::load_gltf(path),
+            "gltf" | "glb" => gltf_file::load_gltf(path, allow_outside),
             "ply" => {
                 let data = read_ply(path)?;
                 data.into_mesh(path)

@@ -11,24 +11,19 @@ pub(super) fn load_obj(path: &Path) -> Result<TriMesh, MeshError> {
         ignore_points: true,
         ignore_lines: true,
     };
-    // Materials are not needed for geometry; a missing .mtl is not an error here.
-    let (models, _materials) = tobj::load_obj(path, &options).map_err(|e| match e {
-        tobj::LoadError::OpenFileFailed | tobj::LoadError::ReadError => {
-            match std::fs::metadata(path) {
-                Err(source) => MeshError::Io {
-                    path: path.into(),
-                    source,
-                },
-                Ok(_) => MeshError::Parse {
-                    path: path.into(),
-                    message: format!("cannot read as OBJ: {e}"),
-                },
-            }
-        }
-        other => MeshError::Parse {
-            path: path.into(),
-            message: format!("invalid OBJ: {other}"),
-        },
+    // Materials are not needed for geometry and are never read: an `mtllib` line naming a
+    // missing file, a device or a huge file costs nothing.
+    let bytes = crate::file::read(path).map_err(|source| MeshError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let mut reader = std::io::BufReader::new(std::io::Cursor::new(bytes));
+    let (models, _materials) = tobj::load_obj_buf(&mut reader, &options, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| MeshError::Parse {
+        path: path.into(),
+        message: format!("invalid OBJ: {e}"),
     })?;
     let mut positions = Vec::new();
     let mut normals = Vec::new();

@@ -100,7 +100,7 @@ struct Element {
 
 /// Reads a PLY file.
 pub fn read_ply(path: &Path) -> Result<PlyData, MeshError> {
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+    let bytes = crate::file::read(path).map_err(|source| MeshError::Io {
         path: path.into(),
         source,
     })?;

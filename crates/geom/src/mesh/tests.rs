@@ -297,6 +297,138 @@ fn gltf_errors_for_points_and_bad_files() {
     ));
 }
 
+/// The triangle glTF of [`gltf_json`] with its node list replaced.
+fn gltf_with_nodes(nodes: &str, scene_nodes: &str) -> String {
+    let json = gltf_json(
+        &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        &[0, 1, 2],
+        4,
+        [0.0; 3],
+    );
+    let a = json.find("\"nodes\":[{").unwrap();
+    let b = json.find("\"meshes\"").unwrap();
+    let json = format!("{}\"nodes\":[{nodes}],\n{}", &json[..a], &json[b..]);
+    json.replacen(
+        "\"scenes\":[{\"nodes\":[0]}]",
+        &format!("\"scenes\":[{{\"nodes\":[{scene_nodes}]}}]"),
+        1,
+    )
+}
+
+#[test]
+fn gltf_node_cycles_are_errors_and_deep_chains_load() {
+    let dir = tempfile::tempdir().unwrap();
+    // A node that is its own child, and a two-node cycle: errors, not a stack overflow.
+    for (name, nodes) in [
+        ("self.gltf", r#"{"mesh":0,"children":[0]}"#),
+        (
+            "cycle.gltf",
+            r#"{"mesh":0,"children":[1]},{"children":[0]}"#,
+        ),
+        (
+            "shared.gltf",
+            r#"{"children":[2]},{"children":[2]},{"mesh":0}"#,
+        ),
+    ] {
+        let scene = if name == "shared.gltf" { "0,1" } else { "0" };
+        let p = write(&dir, name, gltf_with_nodes(nodes, scene).as_bytes());
+        match TriMesh::load(&p) {
+            Err(MeshError::Parse { message, .. }) => {
+                assert!(message.contains("reached twice"), "{name}: {message}")
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+    // A 10,000-node chain ending in the mesh, each node moving it up by 1 mm.
+    let n = 10_000;
+    let nodes: Vec<String> = (0..n)
+        .map(|i| {
+            if i + 1 < n {
+                format!(r#"{{"children":[{}],"translation":[0,0.001,0]}}"#, i + 1)
+            } else {
+                r#"{"mesh":0,"translation":[0,0.001,0]}"#.to_string()
+            }
+        })
+        .collect();
+    let p = write(
+        &dir,
+        "chain.gltf",
+        gltf_with_nodes(&nodes.join(","), "0").as_bytes(),
+    );
+    let m = TriMesh::load(&p).unwrap();
+    assert!(
+        (m.positions()[0].y - 10.0).abs() < 1e-3,
+        "{}",
+        m.positions()[0].y
+    );
+}
+
+#[test]
+fn gltf_buffers_outside_the_folder_are_refused_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let inner = dir.path().join("meshes");
+    std::fs::create_dir(&inner).unwrap();
+    let json = gltf_json(
+        &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        &[0, 1, 2],
+        4,
+        [0.0; 3],
+    );
+    let start = json.find("data:application").unwrap();
+    let end = start + json[start..].find('"').unwrap();
+    let b64 = &json[start + "data:application/octet-stream;base64,".len()..end];
+    let bytes = super::gltf_file::decode_base64_for_tests(b64);
+    std::fs::write(dir.path().join("shared.bin"), &bytes).unwrap();
+    std::fs::write(inner.join("my buffer.bin"), &bytes).unwrap();
+    let with_uri = |uri: &str| format!("{}{uri}{}", &json[..start], &json[end..]);
+    // Beside the file (percent-encoded name): fine.
+    let ok = inner.join("ok.gltf");
+    std::fs::write(&ok, with_uri("my%20buffer.bin")).unwrap();
+    assert_eq!(TriMesh::load(&ok).unwrap().triangles().len(), 1);
+    let abs = dir.path().join("shared.bin").display().to_string();
+    for (name, uri) in [
+        ("up.gltf", "../shared.bin"),
+        ("abs.gltf", abs.as_str()),
+        ("dev.gltf", "/dev/zero"),
+    ] {
+        let p = inner.join(name);
+        std::fs::write(&p, with_uri(uri)).unwrap();
+        let e = TriMesh::load(&p).unwrap_err().to_string();
+        assert!(e.contains("must stay in the glTF's folder"), "{name}: {e}");
+    }
+    assert_eq!(
+        TriMesh::load_with(&inner.join("up.gltf"), true)
+            .unwrap()
+            .triangles()
+            .len(),
+        1
+    );
+    // A device is never read, even when outside paths are allowed.
+    let e = TriMesh::load_with(&inner.join("dev.gltf"), true)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a regular file"), "{e}");
+}
+
+#[test]
+fn obj_materials_are_never_read() {
+    let dir = tempfile::tempdir().unwrap();
+    // `mtllib /dev/zero` would be an endless read; a missing library is no error either.
+    for lib in ["/dev/zero", "missing.mtl"] {
+        let text = format!("mtllib {lib}\nusemtl red\n{CUBE_OBJ}");
+        let p = write(&dir, "m.obj", text.as_bytes());
+        assert_eq!(TriMesh::load(&p).unwrap().triangles().len(), 3, "{lib}");
+    }
+    // The mesh file itself must be a regular file.
+    #[cfg(unix)]
+    {
+        let dev = dir.path().join("zero.obj");
+        std::os::unix::fs::symlink("/dev/zero", &dev).unwrap();
+        let e = TriMesh::load(&dev).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
 

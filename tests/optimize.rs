@@ -154,6 +154,124 @@ fn bad_bundles_are_refused_with_the_file_and_field_and_no_output() {
             "objects[0].name",
         ),
         (
+            "misspelt observation key",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| {
+                    let o = m["observations"]["objects"].as_object_mut().unwrap();
+                    let v = o.remove("suitcase").unwrap();
+                    o.insert("suitcse".into(), v);
+                })
+            }),
+            "observations.objects.suitcse",
+        ),
+        (
+            "a trillion frames",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| m["frame_count"] = 1_000_000_000_000u64.into())
+            }),
+            "frame_count",
+        ),
+        (
+            "mesh outside the bundle",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| {
+                    m["objects"][0]["mesh"] = "../elsewhere/suitcase.obj".into()
+                })
+            }),
+            "stay inside the bundle",
+        ),
+        (
+            "absolute array path",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| m["humans"][0]["vertices"] = "/dev/zero".into())
+            }),
+            "absolute path",
+        ),
+        (
+            "a device as an array",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| {
+                    m["humans"][0]["vertices"] = "/dev/zero".into();
+                    m["allow_outside_paths"] = true.into();
+                })
+            }),
+            "not a regular file",
+        ),
+        (
+            "a pipe as an array",
+            Box::new(|d: &Path| {
+                let fifo = d.join("humans/person_1_vertices.npy");
+                std::fs::remove_file(&fifo).unwrap();
+                let ok = std::process::Command::new("mkfifo")
+                    .arg(&fifo)
+                    .status()
+                    .unwrap();
+                assert!(ok.success());
+            }),
+            "pipe",
+        ),
+        (
+            "integer vertices",
+            Box::new(|d: &Path| {
+                let p = d.join("humans/person_1_vertices.npy");
+                let a = parse_npy(&std::fs::read(&p).unwrap()).unwrap();
+                let v: Vec<i64> = a.to_f64().iter().map(|x| (x * 1000.0) as i64).collect();
+                std::fs::write(&p, bundle::npy::encode_npy(&a.shape, &v)).unwrap();
+            }),
+            "expected floats",
+        ),
+        (
+            "a frame template with a 65536-digit padding",
+            Box::new(|d: &Path| {
+                edit_manifest(d, |m| {
+                    m["observations"]["point_maps"] =
+                        serde_json::json!({"path": "p_{frame:065536}.npy"});
+                })
+            }),
+            "observations.point_maps.path",
+        ),
+        (
+            "non-rigid initial rotations",
+            Box::new(|d: &Path| {
+                std::fs::write(
+                    d.join("init.npy"),
+                    bundle::npy::encode_npy(&[1, 1, 3, 3], &[0.0f64; 9]),
+                )
+                .unwrap();
+                edit_manifest(d, |m| {
+                    m["init"] = serde_json::json!({"rotations": "init.npy"})
+                });
+            }),
+            "orthonormal",
+        ),
+        (
+            "no initial rotations",
+            Box::new(|d: &Path| {
+                std::fs::write(
+                    d.join("init.npy"),
+                    bundle::npy::encode_npy::<f64>(&[0, 1, 3, 3], &[]),
+                )
+                .unwrap();
+                edit_manifest(d, |m| {
+                    m["init"] = serde_json::json!({"rotations": "init.npy"})
+                });
+            }),
+            "K = 0",
+        ),
+        (
+            "a mirrored ground-truth pose",
+            Box::new(|d: &Path| {
+                let p = d.join("gt/poses.npy");
+                let a = parse_npy(&std::fs::read(&p).unwrap()).unwrap();
+                let mut v = a.to_f64();
+                v[0] = -v[0];
+                v[4] = -v[4];
+                v[8] = -v[8];
+                std::fs::write(&p, bundle::npy::encode_npy(&a.shape, &v)).unwrap();
+            }),
+            "determinant",
+        ),
+        (
             "left-handed axes",
             Box::new(|d: &Path| {
                 edit_manifest(d, |m| {

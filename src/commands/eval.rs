@@ -66,18 +66,7 @@ pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, o
     let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())
         .with_context(|| format!("loading the bundle of {}", result.display()))?;
     let problem = bundle.problem(IndexSettings::exact())?;
-    let dir = if result.is_dir() {
-        result.to_path_buf()
-    } else {
-        result.parent().unwrap_or(Path::new(".")).to_path_buf()
-    };
-    let poses = bundle::load::read_poses(
-        &dir,
-        &manifest.poses,
-        bundle.objects.len(),
-        problem.frame_count,
-        &bundle.axes,
-    )?;
+    let poses = bundle::result::read_result_poses(result, &manifest, &bundle)?;
     let truth = match gt {
         Some(g) => {
             let b = LoadedBundle::load(g, &LoadOptions::default())?;

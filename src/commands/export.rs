@@ -44,14 +44,7 @@ fn load(result: &Path) -> Result<(LoadedBundle, optim::Poses)> {
     let (manifest, bundle_path) = read_result(result)?;
     let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())
         .with_context(|| format!("loading the bundle of {}", result.display()))?;
-    let dir = if result.is_dir() {
-        result.to_path_buf()
-    } else {
-        result.parent().unwrap_or(Path::new(".")).to_path_buf()
-    };
-    let t = bundle.manifest.frame_count;
-    let poses =
-        bundle::load::read_poses(&dir, &manifest.poses, bundle.objects.len(), t, &bundle.axes)?;
+    let poses = bundle::result::read_result_poses(result, &manifest, &bundle)?;
     Ok((bundle, poses))
 }
 

@@ -313,12 +313,12 @@ pub fn check_rotation(r: &[f64], tol: f64) -> Result<(), String> {
         .iter()
         .fold(0.0f64, |a, v| a.max(v.abs()));
     let det = m.determinant();
-    if !(off <= tol) {
+    if off.is_nan() || off > tol {
         return Err(format!(
             "is not orthonormal (|RᵀR − I| = {off:.2e}, tolerance {tol:.0e}); expected a rotation"
         ));
     }
-    if !((det - 1.0).abs() <= tol * 3.0) {
+    if det.is_nan() || (det - 1.0).abs() > tol * 3.0 {
         return Err(format!(
             "has determinant {det:.6}; expected a rotation (+1), not a reflection or a scaling"
         ));

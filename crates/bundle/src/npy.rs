@@ -560,6 +560,15 @@ mod tests {
     }
 
     #[test]
+    fn a_non_ascii_dtype_is_an_error_not_a_panic() {
+        let mut bytes = encode_npy(&[2], &[1.0f64, 2.0]);
+        // '<f8' → 'é8': the same length in bytes, a two-byte character first.
+        replace(&mut bytes, b"'<f8'", "'\u{e9}8'".as_bytes());
+        let e = parse_npy(&bytes).unwrap_err();
+        assert!(e.contains("unsupported dtype"), "{e}");
+    }
+
+    #[test]
     fn npz_round_trips_and_reports_missing_and_misshaped_arrays() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.npz");

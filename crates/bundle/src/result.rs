@@ -229,6 +229,56 @@ pub fn read_result(dir: &Path) -> Result<(ResultManifest, PathBuf), BundleError>
     Ok((m, bundle))
 }
 
+/// The chosen poses of the result at `result` (its folder or `result.json`), after checking
+/// that the result belongs to `bundle`: the same objects in the same order and the same frame
+/// count (a result moved next to another bundle would otherwise be read against it).
+pub fn read_result_poses(
+    result: &Path,
+    m: &ResultManifest,
+    bundle: &LoadedBundle,
+) -> Result<optim::Poses, BundleError> {
+    let (dir, json) = if result.is_dir() {
+        (result.to_path_buf(), result.join("result.json"))
+    } else {
+        (
+            result.parent().unwrap_or(Path::new(".")).to_path_buf(),
+            result.to_path_buf(),
+        )
+    };
+    let names: Vec<&str> = bundle.objects.iter().map(|o| o.name.as_str()).collect();
+    if m.objects != names {
+        return Err(BundleError {
+            file: json,
+            key: Some("objects".into()),
+            message: format!(
+                "lists {:?}, but its bundle {} has {:?}; the result belongs to another bundle",
+                m.objects,
+                bundle.dir.display(),
+                names
+            ),
+        });
+    }
+    if m.frame_count != bundle.manifest.frame_count {
+        return Err(BundleError {
+            file: json,
+            key: Some("frame_count".into()),
+            message: format!(
+                "is {}, but its bundle {} has {} frames; the result belongs to another bundle",
+                m.frame_count,
+                bundle.dir.display(),
+                bundle.manifest.frame_count
+            ),
+        });
+    }
+    crate::load::read_poses(
+        &dir,
+        &m.poses,
+        bundle.objects.len(),
+        bundle.manifest.frame_count,
+        &bundle.axes,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::relative;

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// location writable, all before the caller's long work starts.
 #[derive(Debug)]
 pub struct AtomicDir {
-    target: PathBuf,
+    resolved: PathBuf,
     shown: PathBuf,
     kind: OutputKind,
     temp: Option<tempfile::TempDir>,
@@ -54,7 +54,7 @@ impl AtomicDir {
             .tempdir_in(&parent)
             .map_err(|e| io(&parent, e))?;
         let dir = AtomicDir {
-            target: resolved,
+            resolved,
             shown: target.to_path_buf(),
             kind,
             temp: Some(temp),
@@ -163,16 +163,16 @@ impl AtomicDir {
             ),
         };
         match self.replace {
-            Existing::Nothing => std::fs::rename(&temp, &self.target).map_err(kept)?,
+            Existing::Nothing => std::fs::rename(&temp, &self.resolved).map_err(kept)?,
             Existing::EmptyFolder => {
                 // Fails if something appeared in it meanwhile: then nothing is replaced.
-                std::fs::remove_dir(&self.target).map_err(kept)?;
-                std::fs::rename(&temp, &self.target).map_err(kept)?;
+                std::fs::remove_dir(&self.resolved).map_err(kept)?;
+                std::fs::rename(&temp, &self.resolved).map_err(kept)?;
             }
             Existing::Earlier => {
                 // Files may have been added to the earlier output while this one was written.
                 let rules = OutputRules::new(true, []);
-                if let Err(e) = check_target(&self.shown, &self.target, self.kind, &rules) {
+                if let Err(e) = check_target(&self.shown, &self.resolved, self.kind, &rules) {
                     return Err(crate::BundleError {
                         message: format!(
                             "{}; the new output is kept in {} until the next run into the same folder",
@@ -182,11 +182,11 @@ impl AtomicDir {
                         ..e
                     });
                 }
-                let (parent, name) = parent_and_name(&self.target);
+                let (parent, name) = parent_and_name(&self.resolved);
                 let old = parent.join(format!(".{name}.old-{}", std::process::id()));
-                std::fs::rename(&self.target, &old).map_err(kept)?;
-                if let Err(e) = std::fs::rename(&temp, &self.target) {
-                    let _ = std::fs::rename(&old, &self.target);
+                std::fs::rename(&self.resolved, &old).map_err(kept)?;
+                if let Err(e) = std::fs::rename(&temp, &self.resolved) {
+                    let _ = std::fs::rename(&old, &self.resolved);
                     return Err(kept(e));
                 }
                 let _ = std::fs::remove_dir_all(&old);

@@ -136,14 +136,7 @@ fn load_poses(result: &Path) -> Result<(PathBuf, Sequence), String> {
         result.parent().unwrap_or(Path::new(".")).to_path_buf()
     };
     let b = LoadedBundle::load(&bundle_path, &LoadOptions::default()).map_err(|e| e.to_string())?;
-    let poses = bundle::load::read_poses(
-        &dir,
-        &m.poses,
-        b.objects.len(),
-        b.manifest.frame_count,
-        &b.axes,
-    )
-    .map_err(|e| e.to_string())?;
+    let poses = bundle::result::read_result_poses(result, &m, &b).map_err(|e| e.to_string())?;
     let mut curves = Vec::new();
     if let Some(h) = m.loss_history.restarts.get(m.chosen_restart) {
         curves.push(("total (weighted)".to_string(), h.total.clone()));

@@ -15,6 +15,7 @@ pub(super) fn load_gltf(path: &Path, allow_outside: bool) -> Result<TriMesh, Mes
         path: path.into(),
         message,
     };
+    check_position_accessors(&bytes).map_err(parse)?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| parse(format!("invalid glTF: {e}")))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = load_buffers(
@@ -101,6 +102,70 @@ impl Default for Collected {
             face_groups: Vec::new(),
         }
     }
+}
+
+/// The accessor types the `gltf` reader's typed iterators assume (it reaches `unreachable!` on
+/// others): float VEC3 positions and normals, unsigned scalar indices.
+fn check_accessor_types(path: &Path, prim: &gltf::Primitive) -> Result<(), MeshError> {
+    use gltf::accessor::{DataType, Dimensions};
+    let bad = |what: &str, a: &gltf::Accessor| MeshError::Parse {
+        path: path.into(),
+        message: format!(
+            "invalid glTF: accessor {} ({what}) is {:?} {:?}",
+            a.index(),
+            a.data_type(),
+            a.dimensions()
+        ),
+    };
+    for (semantic, a) in prim.attributes() {
+        let ok = match semantic {
+            gltf::Semantic::Positions | gltf::Semantic::Normals => {
+                a.data_type() == DataType::F32 && a.dimensions() == Dimensions::Vec3
+            }
+            _ => true,
+        };
+        if !ok {
+            return Err(bad("expected float VEC3", &a));
+        }
+    }
+    if let Some(a) = prim.indices()
+        && !(matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+            && a.dimensions() == Dimensions::Scalar)
+    {
+        return Err(bad("indices: expected an unsigned SCALAR", &a));
+    }
+    Ok(())
+}
+
+/// The `gltf` reader's validation indexes the POSITION accessor before it checks the index
+/// (gltf-json 1.4.1, `primitive_validate_hook`) and panics on one out of range; checked here
+/// first. Files that do not deserialize are left to the reader's own error.
+fn check_position_accessors(bytes: &[u8]) -> Result<(), String> {
+    let json: std::borrow::Cow<[u8]> = if bytes.starts_with(b"glTF") {
+        match gltf::Glb::from_slice(bytes) {
+            Ok(glb) => glb.json,
+            Err(_) => return Ok(()),
+        }
+    } else {
+        std::borrow::Cow::Borrowed(bytes)
+    };
+    let Ok(root) = gltf::json::Root::from_slice(&json) else {
+        return Ok(());
+    };
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= root.accessors.len() {
+                    return Err(format!(
+                        "invalid glTF: mesh {m} primitive {p} attribute {semantic:?} uses accessor {}, but the file has {}",
+                        index.value(),
+                        root.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The bytes of every buffer: the GLB's binary chunk, `data:` URIs, or files beside the glTF
@@ -234,6 +299,7 @@ fn visit(
         out.group_names.push(name);
         let normal_matrix = world.inverse().transpose();
         for prim in mesh.primitives() {
+            check_accessor_types(path, &prim)?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let Some(pos) = reader.read_positions() else {
                 return Err(MeshError::Parse {

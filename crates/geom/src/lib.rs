@@ -6,7 +6,7 @@
 //!   nearest neighbours;
 //! - [`grid`]: precomputed signed and unsigned distance grids with exact trilinear gradients;
 //! - [`camera`]: the pinhole camera, projection Jacobians and back-projection;
-//! - [`file`]: reading input files safely (regular files only, paths that stay in their folder).
+//! - [`mod@file`]: reading input files safely (regular files only, paths that stay in their folder).
 //!
 //! Lengths are metres. Mesh data is f32; query results that feed gradients are f64.
 

@@ -163,3 +163,35 @@ fn unreadable_input_is_a_usage_or_io_error() {
     let (_, _, code) = run(&["pag", "check"]);
     assert_eq!(code, 2);
 }
+
+#[test]
+fn thousands_of_unknown_owners_give_a_short_report_with_exact_counts() {
+    let text = std::fs::read_to_string(root().join("assets/pag/umbrella_suitcase.json")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    doc["object states"] = (0..5000)
+        .map(|i| serde_json::json!({"name": format!("obj{i}"), "is_translational": true, "is_rotational": false, "description": "x"}))
+        .collect();
+    doc["object part nodes"] = (0..5000)
+        .map(|i| serde_json::Value::String(format!("thing{i}, part")))
+        .collect();
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("big.json");
+    std::fs::write(&p, doc.to_string()).unwrap();
+    let (stdout, _, code) = run(&["pag", "check", p.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    // Was 270 MB: every message listed every object.
+    assert!(stdout.len() < 20_000, "{} bytes", stdout.len());
+    assert!(
+        stdout.contains("and 4980 more unknown-object problems"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("and 4990 more"),
+        "name lists are cut at 10: {stdout}"
+    );
+    assert!(stdout.contains("invalid: 5002 errors"), "{stdout}");
+    let (json, _, _) = run(&["pag", "check", "--json", p.to_str().unwrap()]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["errors"], 5002);
+    assert!(v["diagnostics"].as_array().unwrap().len() <= 100);
+}

@@ -53,6 +53,9 @@ pub struct SegmentArgs {
     /// Seed of that sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Follow glTF buffer URIs that are absolute or leave the mesh's folder (refused by default).
+    #[arg(long)]
+    pub allow_outside_paths: bool,
     /// The mesh axis that points up: +x −x +y −y +z −z.
     #[arg(long, default_value = "+y", allow_hyphen_values = true)]
     pub up: String,
@@ -117,7 +120,7 @@ pub fn run(args: SegmentArgs) -> Result<u8> {
         )?),
         None => None,
     };
-    let mesh = TriMesh::load(&args.mesh)?;
+    let mesh = TriMesh::load_with(&args.mesh, args.allow_outside_paths)?;
     if let Some(out) = render_out {
         if parts.is_empty() {
             bail!("--render needs --parts (the masks folder gets one subfolder per part)");

@@ -1,6 +1,9 @@
 //! The hoipage bundle (what upstream models write) and result (what hoipage writes), as
 //! specified in `docs/bundle.md`: file formats here, geometry in `geom`, the objective in `optim`.
 
+// User data never reaches a panic: no `unwrap` outside tests (docs/robustness.md).
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod axes;
 pub mod body;
 pub mod check;

@@ -10,6 +10,9 @@
 //!
 //! Lengths are metres. Mesh data is f32; query results that feed gradients are f64.
 
+// User data never reaches a panic: no `unwrap` outside tests (docs/robustness.md).
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod camera;
 pub mod file;
 pub mod grid;

@@ -6,6 +6,9 @@
 //! flying-pixel removal) → across frames (depth window around the people, point budget) →
 //! [`Lifted`] (one `.npz` per object and person, plus a [`LiftReport`]).
 
+// User data never reaches a panic: no `unwrap` outside tests (docs/robustness.md).
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod filter;
 pub mod images;
 pub mod report;

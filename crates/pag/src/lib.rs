@@ -19,6 +19,9 @@
 //! assert_eq!(graph.people[0].body_parts, vec![pag::BodyPart::RightHand]);
 //! ```
 
+// User data never reaches a panic: no `unwrap` outside tests (docs/robustness.md).
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
+
 pub mod body_part;
 pub mod document;
 pub mod extract;

@@ -212,7 +212,12 @@ pub fn collapse_spaces(s: &str) -> String {
 
 /// Whether two names differ only in case and spacing.
 pub fn same_name(a: &str, b: &str) -> bool {
-    collapse_spaces(a).to_lowercase() == collapse_spaces(b).to_lowercase()
+    normalised_name(a) == normalised_name(b)
+}
+
+/// The form [`same_name`] compares: spaces collapsed, lower case.
+pub fn normalised_name(a: &str) -> String {
+    collapse_spaces(a).to_lowercase()
 }
 
 /// `"Person  1"`, `"person1"` → `"person 1"`; other names are only lower-cased and collapsed.

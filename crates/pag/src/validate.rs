@@ -144,7 +144,9 @@ impl Validator<'_> {
             );
         }
 
-        // Nodes.
+        // Nodes. Names for "did you mean" are normalised once, not once per unknown owner.
+        let known_objects = KnownNames::new(doc.object_states.iter().map(|s| s.name.as_str()));
+        let known_people = KnownNames::new(doc.human_states.iter().map(|s| s.name.as_str()));
         let mut nodes: HashMap<(String, String), NodeRef> = HashMap::new();
         for (i, node) in doc.object_part_nodes.iter().enumerate() {
             let path = at("object part nodes", &self.map.object_part_nodes, i);
@@ -180,12 +182,7 @@ impl Validator<'_> {
                 self.err(
                     Code::UnknownObject,
                     path,
-                    unknown_owner_message(
-                        owner,
-                        "object",
-                        "object states",
-                        doc.object_states.iter().map(|s| s.name.as_str()),
-                    ),
+                    unknown_owner_message(owner, "object", "object states", &known_objects),
                 );
             }
         }
@@ -216,12 +213,7 @@ impl Validator<'_> {
                     self.err(
                         Code::UnknownPerson,
                         path,
-                        unknown_owner_message(
-                            owner,
-                            "person",
-                            "human states",
-                            doc.human_states.iter().map(|s| s.name.as_str()),
-                        ),
+                        unknown_owner_message(owner, "person", "human states", &known_people),
                     );
                 }
                 continue;
@@ -458,14 +450,26 @@ fn state_index(doc: &PagDocument, name: &str, object: bool) -> usize {
     }
 }
 
-fn unknown_owner_message<'a>(
-    owner: &str,
-    what: &str,
-    list: &str,
-    known: impl Iterator<Item = &'a str>,
-) -> String {
-    let known: Vec<&str> = known.collect();
-    let close = known.iter().find(|k| crate::repair::same_name(k, owner));
+/// The names a list declares, with their normalised forms for "did you mean" suggestions.
+struct KnownNames<'a> {
+    names: Vec<&'a str>,
+    normalised: HashMap<String, &'a str>,
+}
+
+impl<'a> KnownNames<'a> {
+    fn new(names: impl Iterator<Item = &'a str>) -> KnownNames<'a> {
+        let names: Vec<&str> = names.collect();
+        let mut normalised = HashMap::new();
+        for n in names.iter().rev() {
+            normalised.insert(crate::repair::normalised_name(n), *n);
+        }
+        KnownNames { names, normalised }
+    }
+}
+
+fn unknown_owner_message(owner: &str, what: &str, list: &str, known: &KnownNames) -> String {
+    let close = known.normalised.get(&crate::repair::normalised_name(owner));
+    let known = &known.names;
     // At most 10 names: a message stays short however many the graph lists.
     let listed = if known.is_empty() {
         "none".to_string()

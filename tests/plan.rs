@@ -21,6 +21,8 @@ enum Answer {
     Raw(u16, Vec<(&'static str, String)>, String),
     /// Read the request, then say nothing for this long.
     Hang(Duration),
+    /// Send a 200 head and part of its body, then stall for this long.
+    Stall(Duration),
 }
 
 /// A received request: headers (lower-case names) and the JSON body.
@@ -104,6 +106,13 @@ fn serve(script: Vec<Answer>) -> Server {
                 ),
                 Answer::Raw(st, h, b) => (st, h, b),
                 Answer::Hang(d) => {
+                    std::thread::sleep(d);
+                    return;
+                }
+                Answer::Stall(d) => {
+                    let head = "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: 1000\r\n\r\n{\"choices\": [";
+                    let _ = s.write_all(head.as_bytes());
+                    let _ = s.flush();
                     std::thread::sleep(d);
                     return;
                 }
@@ -388,6 +397,25 @@ fn an_echoed_api_key_is_redacted_from_messages_and_the_cache() {
         let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
         assert!(!text.contains(KEY) && !text.contains(&KEY[..12]), "{text}");
     }
+}
+
+#[test]
+fn a_reply_that_stalls_mid_body_is_reported_as_a_timeout() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = serve(vec![
+        Answer::Stall(Duration::from_secs(20)),
+        Answer::Stall(Duration::from_secs(20)),
+    ]);
+    let (_, err, code) = plan(
+        &s,
+        tmp.path(),
+        &["--no-video-prompt", "--timeout", "0.5", "--retries", "1"],
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("timed out") && !err.contains("not JSON"),
+        "{err}"
+    );
 }
 
 #[test]

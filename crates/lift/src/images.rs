@@ -258,6 +258,13 @@ mod tests {
             frame_path(d, "odd_{frame:x}.png", 4),
             Path::new("b/odd_{frame:x}.png")
         );
+        // A padding no formatter can hold (it panicked at 65536) stays text; the manifest
+        // check refuses such templates before any frame is read.
+        assert_eq!(
+            frame_path(d, "p_{frame:065536}.npy", 4),
+            Path::new("b/p_{frame:065536}.npy")
+        );
+        assert_eq!(frame_path(d, "p_{frame:05d}.npy", 4), Path::new("b/p_00004.npy"));
     }
 }
 

@@ -53,6 +53,24 @@ fn optimize(bundle: &Path, out: &Path, extra: &[&str]) -> (String, String, i32) 
     hoipage(&args)
 }
 
+/// Starts an optimisation that would run for hours unless stopped.
+fn start_long_optimize(bundle: &Path, out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_hoipage"))
+        .args([
+            "optimize",
+            arg(bundle),
+            "-o",
+            arg(out),
+            "--steps",
+            "1000000",
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
 fn thesis(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(dir.join("figures")).unwrap();
     std::fs::write(dir.join("thesis.tex"), "\\chapter{Results}").unwrap();
@@ -187,20 +205,7 @@ fn an_unwritable_output_fails_before_the_optimisation() {
     let blocker = tmp.path().join("file");
     std::fs::write(&blocker, "x").unwrap();
     let out = blocker.join("result");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hoipage"))
-        .args([
-            "optimize",
-            arg(&b),
-            "-o",
-            arg(&out),
-            "--steps",
-            "1000000",
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = start_long_optimize(&b, &out);
     let start = Instant::now();
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
@@ -239,20 +244,7 @@ fn stale_partial_folders_are_removed_and_concurrent_runs_cannot_both_succeed() {
 
     // A long run holds the folder; a second run into it is refused at once.
     let out = tmp.path().join("shared");
-    let mut first = Command::new(env!("CARGO_BIN_EXE_hoipage"))
-        .args([
-            "optimize",
-            arg(&b),
-            "-o",
-            arg(&out),
-            "--steps",
-            "1000000",
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut first = start_long_optimize(&b, &out);
     let lock = tmp.path().join(".shared.lock");
     let start = Instant::now();
     while !lock.exists() {

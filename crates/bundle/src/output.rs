@@ -36,6 +36,17 @@ pub enum OutputKind {
 }
 
 impl OutputKind {
+    /// Every kind.
+    pub const ALL: [OutputKind; 7] = [
+        OutputKind::Bundle,
+        OutputKind::Result,
+        OutputKind::Render,
+        OutputKind::ObjSequence,
+        OutputKind::SegmentViews,
+        OutputKind::SegmentLabels,
+        OutputKind::Demo,
+    ];
+
     /// The name written into the marker.
     pub fn name(self) -> &'static str {
         match self {
@@ -51,17 +62,7 @@ impl OutputKind {
 
     /// The kind named `name` in a marker.
     pub fn from_name(name: &str) -> Option<OutputKind> {
-        [
-            OutputKind::Bundle,
-            OutputKind::Result,
-            OutputKind::Render,
-            OutputKind::ObjSequence,
-            OutputKind::SegmentViews,
-            OutputKind::SegmentLabels,
-            OutputKind::Demo,
-        ]
-        .into_iter()
-        .find(|k| k.name() == name)
+        OutputKind::ALL.into_iter().find(|k| k.name() == name)
     }
 
     /// How messages call it.
@@ -513,15 +514,7 @@ mod tests {
 
     #[test]
     fn kinds_round_trip_by_name() {
-        for k in [
-            OutputKind::Bundle,
-            OutputKind::Result,
-            OutputKind::Render,
-            OutputKind::ObjSequence,
-            OutputKind::SegmentViews,
-            OutputKind::SegmentLabels,
-            OutputKind::Demo,
-        ] {
+        for k in OutputKind::ALL {
             assert_eq!(OutputKind::from_name(k.name()), Some(k));
         }
         assert_eq!(OutputKind::from_name("thesis"), None);

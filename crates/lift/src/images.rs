@@ -264,7 +264,10 @@ mod tests {
             frame_path(d, "p_{frame:065536}.npy", 4),
             Path::new("b/p_{frame:065536}.npy")
         );
-        assert_eq!(frame_path(d, "p_{frame:05d}.npy", 4), Path::new("b/p_00004.npy"));
+        assert_eq!(
+            frame_path(d, "p_{frame:05d}.npy", 4),
+            Path::new("b/p_00004.npy")
+        );
     }
 }
 

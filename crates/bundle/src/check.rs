@@ -11,7 +11,7 @@ use std::path::Path;
 pub const MAX_FRAMES: usize = 100_000;
 
 /// The largest image side a bundle may declare, in pixels.
-pub const MAX_IMAGE_SIDE: u32 = 32_768;
+pub const MAX_IMAGE_SIDE: u32 = 8_192;
 
 /// The widest zero padding a `{frame:0N}` template may ask for.
 pub const MAX_FRAME_DIGITS: usize = 32;

@@ -301,10 +301,19 @@ fn visit(
         for prim in mesh.primitives() {
             check_accessor_types(path, &prim)?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+            let mesh_name = mesh
+                .name()
+                .map_or_else(|| format!("{}", mesh.index()), |n| format!("{n:?}"));
             let Some(pos) = reader.read_positions() else {
                 return Err(MeshError::Parse {
                     path: path.into(),
-                    message: format!("mesh {:?} has a primitive without positions", mesh.name()),
+                    message: if prim.get(&gltf::Semantic::Positions).is_some() {
+                        format!(
+                            "mesh {mesh_name}: the positions accessor does not fit in its buffer"
+                        )
+                    } else {
+                        format!("mesh {mesh_name} has a primitive without positions")
+                    },
                 });
             };
             let base = out.positions.len() as u32;
@@ -320,9 +329,18 @@ fn visit(
                 })),
                 None => out.all_normals = false,
             }
-            let indices: Vec<u32> = match reader.read_indices() {
-                Some(i) => i.into_u32().collect(),
-                None => (0..n).collect(),
+            let indices: Vec<u32> = match (reader.read_indices(), prim.indices()) {
+                (Some(i), _) => i.into_u32().collect(),
+                (None, None) => (0..n).collect(),
+                // Declared but unreadable: never fall back to unindexed triangles.
+                (None, Some(_)) => {
+                    return Err(MeshError::Parse {
+                        path: path.into(),
+                        message: format!(
+                            "mesh {mesh_name}: the indices accessor does not fit in its buffer"
+                        ),
+                    });
+                }
             };
             let tris = match prim.mode() {
                 Mode::Triangles => indices

@@ -446,3 +446,24 @@ proptest! {
         let _ = TriMesh::load(&p);
     }
 }
+
+#[test]
+fn accessors_past_their_buffer_are_errors_not_silent_fallbacks() {
+    let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/bad/gltf");
+    for (file, what) in [
+        (
+            "indices-past-their-buffer.gltf",
+            "indices accessor does not fit",
+        ),
+        (
+            "positions-past-their-buffer.gltf",
+            "positions accessor does not fit",
+        ),
+        ("position-accessor-out-of-range.gltf", "uses accessor"),
+        ("float-indices.gltf", "expected an unsigned SCALAR"),
+        ("self-child-node.gltf", "reached twice"),
+    ] {
+        let e = TriMesh::load(&bad.join(file)).unwrap_err().to_string();
+        assert!(e.contains(what), "{file}: {e}");
+    }
+}

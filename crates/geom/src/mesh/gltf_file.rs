@@ -104,9 +104,15 @@ impl Default for Collected {
     }
 }
 
-/// The accessor types the `gltf` reader's typed iterators assume (it reaches `unreachable!` on
-/// others): float VEC3 positions and normals, unsigned scalar indices.
-fn check_accessor_types(path: &Path, prim: &gltf::Primitive) -> Result<(), MeshError> {
+/// What the `gltf` reader's typed iterators assume of the accessors hoipage reads, checked
+/// first (it reaches `unreachable!`, debug assertions or unchecked arithmetic otherwise): float
+/// VEC3 positions and normals, unsigned scalar indices, at least one element, not sparse, and
+/// every element inside its buffer view, every view inside its buffer.
+fn check_accessors(
+    path: &Path,
+    prim: &gltf::Primitive,
+    buffers: &[Vec<u8>],
+) -> Result<(), MeshError> {
     use gltf::accessor::{DataType, Dimensions};
     let bad = |what: &str, a: &gltf::Accessor| MeshError::Parse {
         path: path.into(),
@@ -134,6 +140,56 @@ fn check_accessor_types(path: &Path, prim: &gltf::Primitive) -> Result<(), MeshE
     {
         return Err(bad("indices: expected an unsigned SCALAR", &a));
     }
+    let read: Vec<gltf::Accessor> = prim
+        .attributes()
+        .filter(|(s, _)| matches!(s, gltf::Semantic::Positions | gltf::Semantic::Normals))
+        .map(|(_, a)| a)
+        .chain(prim.indices())
+        .collect();
+    for a in read {
+        let at = |message: String| MeshError::Parse {
+            path: path.into(),
+            message: format!("invalid glTF: accessor {}: {message}", a.index()),
+        };
+        if a.sparse().is_some() {
+            return Err(at("is sparse; hoipage reads plain accessors only".into()));
+        }
+        if a.count() == 0 {
+            return Err(at("has no elements (count 0)".into()));
+        }
+        let Some(view) = a.view() else {
+            return Err(at("has no buffer view".into()));
+        };
+        let size = a.size();
+        let stride = view.stride().unwrap_or(size);
+        if stride < size {
+            return Err(at(format!(
+                "its view's byteStride {stride} is smaller than an element ({size} bytes)"
+            )));
+        }
+        let end = stride
+            .checked_mul(a.count() - 1)
+            .and_then(|x| x.checked_add(a.offset()))
+            .and_then(|x| x.checked_add(size));
+        if end.is_none_or(|e| e > view.length()) {
+            return Err(at(format!(
+                "{} elements from byte {} do not fit in its view of {} bytes",
+                a.count(),
+                a.offset(),
+                view.length()
+            )));
+        }
+        let buffer_len = buffers.get(view.buffer().index()).map_or(0, |b| b.len());
+        let view_end = view.offset().checked_add(view.length());
+        if view_end.is_none_or(|e| e > buffer_len) {
+            return Err(at(format!(
+                "its view (bytes {} + {}) does not fit in buffer {} of {buffer_len} bytes",
+                view.offset(),
+                view.length(),
+                view.buffer().index()
+            )));
+        }
+    }
     Ok(())
 }
 
@@ -141,6 +197,22 @@ fn check_accessor_types(path: &Path, prim: &gltf::Primitive) -> Result<(), MeshE
 /// (gltf-json 1.4.1, `primitive_validate_hook`) and panics on one out of range; checked here
 /// first. Files that do not deserialize are left to the reader's own error.
 fn check_position_accessors(bytes: &[u8]) -> Result<(), String> {
+    // The GLB reader subtracts the header size from the declared length unchecked.
+    if bytes.starts_with(b"glTF") {
+        let declared = bytes
+            .get(8..12)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+        match declared {
+            Some(n) if (12..=bytes.len()).contains(&n) => {}
+            Some(n) => {
+                return Err(format!(
+                    "invalid GLB: the header declares {n} bytes; the file has {}",
+                    bytes.len()
+                ));
+            }
+            None => return Err("invalid GLB: the header is cut short".into()),
+        }
+    }
     let json: std::borrow::Cow<[u8]> = if bytes.starts_with(b"glTF") {
         match gltf::Glb::from_slice(bytes) {
             Ok(glb) => glb.json,
@@ -299,7 +371,7 @@ fn visit(
         out.group_names.push(name);
         let normal_matrix = world.inverse().transpose();
         for prim in mesh.primitives() {
-            check_accessor_types(path, &prim)?;
+            check_accessors(path, &prim, buffers)?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let mesh_name = mesh
                 .name()

@@ -451,19 +451,17 @@ proptest! {
 fn accessors_past_their_buffer_are_errors_not_silent_fallbacks() {
     let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/bad/gltf");
     for (file, what) in [
-        (
-            "indices-past-their-buffer.gltf",
-            "indices accessor does not fit",
-        ),
-        (
-            "positions-past-their-buffer.gltf",
-            "positions accessor does not fit",
-        ),
+        ("indices-past-their-buffer.gltf", "do not fit in its view"),
+        ("positions-past-their-buffer.gltf", "do not fit in its view"),
         ("position-accessor-out-of-range.gltf", "uses accessor"),
         ("float-indices.gltf", "expected an unsigned SCALAR"),
         ("self-child-node.gltf", "reached twice"),
+        ("accessor-count-overflow.gltf", "count 0"),
     ] {
         let e = TriMesh::load(&bad.join(file)).unwrap_err().to_string();
         assert!(e.contains(what), "{file}: {e}");
     }
+    let glb = bad.join("../glb/header-length-below-12.glb");
+    let e = TriMesh::load(&glb).unwrap_err().to_string();
+    assert!(e.contains("the header declares"), "{e}");
 }

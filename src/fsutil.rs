@@ -24,6 +24,19 @@ pub fn open_output(
     Ok(dir)
 }
 
+/// Records files a command wrote into an existing hoipage folder in its marker
+/// ([`bundle::output::record_written`]); a failure only costs a later `--force`, so it is a
+/// warning.
+pub fn record_written(dir: &Path, rels: &[&str]) {
+    if let Err(e) = bundle::output::record_written(dir, rels) {
+        eprintln!(
+            "warning: {}: cannot update {}: {e}",
+            dir.display(),
+            bundle::output::MARKER_FILE
+        );
+    }
+}
+
 /// Checks that the output file `path` may be written: not a folder, a link, a device or one of
 /// the command's inputs. An existing regular file is replaced, as by any command-line tool's
 /// `-o` (docs/outputs.md).

@@ -260,3 +260,28 @@ fn stale_partial_folders_are_removed_and_concurrent_runs_cannot_both_succeed() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("another hoipage run"), "{err}");
 }
+
+#[test]
+fn files_written_into_a_synthetic_bundle_keep_it_hoipage_s_own() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = tmp.path().join("b");
+    assert_eq!(hoipage(&["synth", "suitcase-carry", "-o", arg(&b)]).2, 0);
+    let mesh = b.join("objects/suitcase.obj");
+    let (_, err, code) = hoipage(&[
+        "segment",
+        arg(&mesh),
+        "--parts",
+        "handle,main compartment",
+        "--from-names",
+        "--bundle",
+        arg(&b),
+        "--object",
+        "suitcase",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(b.join("objects/suitcase_points.npy").exists());
+    // segment recorded its files in the bundle's marker: --force may replace it.
+    let (_, err, code) = hoipage(&["synth", "suitcase-carry", "-o", arg(&b), "--force"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!b.join("objects/suitcase_points.npy").exists());
+}

@@ -142,6 +142,7 @@ pub fn run(args: AlignArgs) -> Result<u8> {
         &manifest_path,
         (serde_json::to_string_pretty(&manifest)? + "\n").as_bytes(),
     )?;
+    crate::fsutil::record_written(&dir, &["alignment.npy", "align_report.json"]);
     if args.json {
         print!("{report_text}");
         return Ok(crate::exit::OK);

@@ -124,6 +124,14 @@ pub fn run(args: LiftArgs) -> Result<u8> {
     lifted.apply_to(&mut manifest);
     let text = serde_json::to_string_pretty(&manifest)? + "\n";
     write_atomic(&manifest_path, text.as_bytes())?;
+    let mut written: Vec<&str> = lifted
+        .objects
+        .iter()
+        .chain(&lifted.humans)
+        .map(|f| f.path.as_str())
+        .collect();
+    written.push("lift_report.json");
+    crate::fsutil::record_written(&dir, &written);
     if args.json {
         print!("{report}");
     } else {

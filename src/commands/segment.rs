@@ -435,6 +435,7 @@ fn write_into_bundle(
         &encode_npy(&[positions.len() / 3, 3], positions),
     )?;
     write_atomic(&dir.join(&lab_rel), &encode_npy(&[labels.len()], labels))?;
+    crate::fsutil::record_written(&dir, &[&pos_rel, &lab_rel]);
     entry.points = Some(bundle::manifest::PointsSpec {
         positions: pos_rel,
         labels: Some(lab_rel),

@@ -209,6 +209,28 @@ pub fn read_marker(dir: &Path) -> Option<Marker> {
     serde_json::from_slice(&std::fs::read(&path).ok()?).ok()
 }
 
+/// Adds files that a command wrote into an existing hoipage folder (`lift`, `align` and
+/// `segment --bundle` write into a bundle) to its marker, so that the folder still counts as
+/// hoipage's own. Folders without a marker (a user's bundle) are left as they are.
+pub fn record_written(dir: &Path, rels: &[&str]) -> std::io::Result<()> {
+    let Some(mut marker) = read_marker(dir) else {
+        return Ok(());
+    };
+    for r in rels {
+        let r = r.trim_start_matches("./").to_string();
+        if !marker.files.contains(&r) {
+            marker.files.push(r);
+        }
+    }
+    marker.files.sort();
+    let mut text = serde_json::to_string_pretty(&marker).map_err(std::io::Error::other)?;
+    text.push('\n');
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
+    std::io::Write::write_all(&mut tmp, text.as_bytes())?;
+    tmp.persist(dir.join(MARKER_FILE)).map_err(|e| e.error)?;
+    Ok(())
+}
+
 /// The files of a result folder written before markers existed (`result.json` names them all).
 fn legacy_result_files(dir: &Path) -> Option<Vec<String>> {
     let path = dir.join("result.json");
@@ -503,6 +525,34 @@ mod tests {
         assert_eq!(resolve(&base.join("a/b/c")).unwrap(), base.join("a/b/c"));
         assert_eq!(resolve(&base.join("a/x/../y")).unwrap(), base.join("a/y"));
         assert_eq!(resolve(&base.join("a/./z")).unwrap(), base.join("a/z"));
+    }
+
+    #[test]
+    fn files_written_in_place_join_the_marker() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("b");
+        let w = crate::AtomicDir::new(&target, OutputKind::Bundle).unwrap();
+        w.write("scene.json", b"{}").unwrap();
+        w.commit().unwrap();
+        std::fs::create_dir(target.join("observed")).unwrap();
+        std::fs::write(target.join("observed/x.npz"), b"z").unwrap();
+        // Unrecorded, the file makes the folder the user's.
+        let force = OutputRules::new(true, []);
+        assert!(crate::AtomicDir::create(&target, OutputKind::Bundle, &force).is_err());
+        record_written(&target, &["observed/x.npz", "scene.json"]).unwrap();
+        assert_eq!(
+            read_marker(&target).unwrap().files,
+            vec!["observed/x.npz", "scene.json"]
+        );
+        crate::AtomicDir::create(&target, OutputKind::Bundle, &force)
+            .unwrap()
+            .commit()
+            .unwrap();
+        // A folder without a marker stays without one.
+        let mine = root.path().join("mine");
+        std::fs::create_dir(&mine).unwrap();
+        record_written(&mine, &["a"]).unwrap();
+        assert!(read_marker(&mine).is_none() && !mine.join(MARKER_FILE).exists());
     }
 
     #[test]

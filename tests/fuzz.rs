@@ -2,7 +2,8 @@
 //! from valid seed files, mutates them (bit flips, byte runs, cut and repeated chunks, numbers
 //! swapped for extreme ones) and feeds them to the parser, which must return `Ok` or `Err`,
 //! never panic. Every file under `tests/data/bad/<target>/` (inputs that once crashed, or
-//! hostile hand-written ones) is replayed first.
+//! hostile hand-written ones) is replayed first. Seeds that are not shipped elsewhere live in
+//! `tests/data/fuzz/`.
 //!
 //! Time per target: `HOIPAGE_FUZZ_SECS` (default 2 s). A panic prints the input's path under
 //! `target/fuzz-crashes/`, to be kept as a regression file under `tests/data/bad/`.
@@ -118,49 +119,6 @@ fn read(rel: &str) -> Vec<u8> {
     std::fs::read(root().join(rel)).unwrap()
 }
 
-fn triangle_gltf() -> Vec<u8> {
-    // Three positions and one triangle in a data URI.
-    let mut buf = Vec::new();
-    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
-        buf.extend(v.to_le_bytes());
-    }
-    for i in [0u16, 1, 2, 0] {
-        buf.extend(i.to_le_bytes());
-    }
-    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut b64 = String::new();
-    for c in buf.chunks(3) {
-        let n = (c[0] as u32) << 16
-            | (*c.get(1).unwrap_or(&0) as u32) << 8
-            | *c.get(2).unwrap_or(&0) as u32;
-        for k in 0..4 {
-            b64.push(if k <= c.len() {
-                T[(n >> (18 - 6 * k) & 63) as usize] as char
-            } else {
-                '='
-            });
-        }
-    }
-    format!(
-        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"name":"a","children":[1]}},{{"name":"b","mesh":0}}],"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],"buffers":[{{"byteLength":44,"uri":"data:application/octet-stream;base64,{b64}"}}],"bufferViews":[{{"buffer":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":6}}],"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},{{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}}]}}"#
-    )
-    .into_bytes()
-}
-
-fn glb_of(json: &[u8]) -> Vec<u8> {
-    let mut j = json.to_vec();
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    let mut out = b"glTF".to_vec();
-    out.extend(2u32.to_le_bytes());
-    out.extend(((20 + j.len()) as u32).to_le_bytes());
-    out.extend((j.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(j);
-    out
-}
-
 fn png(w: u32, h: u32) -> Vec<u8> {
     let img = image::GrayImage::from_fn(w, h, |x, y| image::Luma([((x + y) % 2 * 255) as u8]));
     let mut out = std::io::Cursor::new(Vec::new());
@@ -242,14 +200,14 @@ fn targets() -> Vec<Target> {
         },
         Target {
             name: "gltf",
-            seeds: vec![triangle_gltf()],
+            seeds: vec![read("tests/data/fuzz/triangle.gltf")],
             parse: file_parser("gltf", |p| {
                 let _ = geom::TriMesh::load(p);
             }),
         },
         Target {
             name: "glb",
-            seeds: vec![glb_of(&triangle_gltf())],
+            seeds: vec![read("tests/data/fuzz/triangle.glb")],
             parse: file_parser("glb", |p| {
                 let _ = geom::TriMesh::load(p);
             }),

@@ -153,13 +153,14 @@ pub fn text_report(name: &str, outcome: &CheckOutcome) -> String {
 
 /// The machine-readable report.
 pub fn json_report(name: &str, outcome: &CheckOutcome) -> String {
+    let (shown, omitted) = pag::report::capped(&outcome.diagnostics, pag::report::SHOWN_PER_CODE);
     let value = serde_json::json!({
         "file": name,
         "valid": outcome.is_valid(),
         "errors": outcome.errors(),
         "warnings": outcome.diagnostics.iter().filter(|d| d.severity == Severity::Warning).count(),
-        "diagnostics": pag::report::capped(&outcome.diagnostics, pag::report::SHOWN_PER_CODE).0,
-        "omitted": pag::report::capped(&outcome.diagnostics, pag::report::SHOWN_PER_CODE).1.iter().map(|(c, n)| serde_json::json!({"code": c, "count": n})).collect::<Vec<_>>(),
+        "diagnostics": shown,
+        "omitted": omitted.iter().map(|(c, n)| serde_json::json!({"code": c, "count": n})).collect::<Vec<_>>(),
         "repairs": outcome.repairs,
     });
     serde_json::to_string_pretty(&value).expect("a report always serialises")

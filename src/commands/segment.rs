@@ -102,24 +102,17 @@ pub fn run(args: SegmentArgs) -> Result<u8> {
     let mut inputs = vec![args.mesh.clone()];
     inputs.extend(args.masks.iter().cloned());
     inputs.extend(args.bundle.iter().cloned());
-    let render_out = match &args.render {
-        Some(dir) => Some(open_output(
-            dir,
-            bundle::OutputKind::SegmentViews,
-            args.force,
-            &inputs,
-        )?),
-        None => None,
-    };
-    let labels_out = match &args.output {
-        Some(dir) => Some(open_output(
-            dir,
-            bundle::OutputKind::SegmentLabels,
-            args.force,
-            &inputs,
-        )?),
-        None => None,
-    };
+    let open = |dir: &PathBuf, kind| open_output(dir, kind, args.force, &inputs);
+    let render_out = args
+        .render
+        .as_ref()
+        .map(|d| open(d, bundle::OutputKind::SegmentViews))
+        .transpose()?;
+    let labels_out = args
+        .output
+        .as_ref()
+        .map(|d| open(d, bundle::OutputKind::SegmentLabels))
+        .transpose()?;
     let mesh = TriMesh::load_with(&args.mesh, args.allow_outside_paths)?;
     if let Some(out) = render_out {
         if parts.is_empty() {
@@ -169,22 +162,10 @@ pub fn run(args: SegmentArgs) -> Result<u8> {
     let positions: Vec<f32> = points.iter().flat_map(|p| p.as_vec3().to_array()).collect();
     let labels64: Vec<i64> = labels.iter().map(|&l| l as i64).collect();
     if let Some(tmp) = labels_out {
-        std::fs::write(
-            tmp.root().join("points.npy"),
-            encode_npy(&[points.len(), 3], &positions),
-        )?;
-        std::fs::write(
-            tmp.root().join("labels.npy"),
-            encode_npy(&[labels.len()], &labels64),
-        )?;
-        std::fs::write(
-            tmp.root().join("labels.json"),
-            serde_json::to_string_pretty(&summary)? + "\n",
-        )?;
-        std::fs::write(
-            tmp.root().join("labels.ply"),
-            coloured_ply(&points, &labels),
-        )?;
+        tmp.write_npy("points.npy", &[points.len(), 3], &positions)?;
+        tmp.write_npy("labels.npy", &[labels.len()], &labels64)?;
+        tmp.write_json("labels.json", &summary)?;
+        tmp.write("labels.ply", coloured_ply(&points, &labels).as_bytes())?;
         let out = tmp.commit()?;
         eprintln!("wrote {}", out.display());
     }
@@ -239,20 +220,11 @@ fn render_views(
         img.save(tmp.root().join(format!("{name}.png")))
             .with_context(|| format!("cannot write {name}.png"))?;
         let map = segment::visible_points(&caster, &tree, view, threshold);
-        std::fs::write(
-            tmp.root().join(format!("{name}_points.npy")),
-            encode_npy(&[h, w], &map),
-        )?;
-        std::fs::write(
-            tmp.root().join(format!("{name}_camera.json")),
-            serde_json::to_string_pretty(&camera_json(view))? + "\n",
-        )?;
+        tmp.write_npy(&format!("{name}_points.npy"), &[h, w], &map)?;
+        tmp.write_json(&format!("{name}_camera.json"), &camera_json(view))?;
     }
     let positions: Vec<f32> = points.iter().flat_map(|p| p.as_vec3().to_array()).collect();
-    std::fs::write(
-        tmp.root().join("points.npy"),
-        encode_npy(&[points.len(), 3], &positions),
-    )?;
+    tmp.write_npy("points.npy", &[points.len(), 3], &positions)?;
     for p in parts {
         std::fs::create_dir_all(tmp.root().join("masks").join(p))?;
     }
@@ -266,10 +238,7 @@ fn render_views(
         views: views.len(),
         masks: "masks/<part>/view_NNN.png: one binary PNG per part and view, non-zero = part; a missing file = no detection".into(),
     };
-    std::fs::write(
-        tmp.root().join("segment.json"),
-        serde_json::to_string_pretty(&index)? + "\n",
-    )?;
+    tmp.write_json("segment.json", &index)?;
     let dir = tmp.commit()?;
     eprintln!(
         "wrote {} views of {} sampled points to {} on {}; put the detector's masks in {}/masks/<part>/view_NNN.png and run with --masks",

@@ -163,8 +163,8 @@ pub fn resolve(path: &Path) -> std::io::Result<PathBuf> {
     }
 }
 
-/// Every file under `dir` (not following links), relative with `/`; links and other non-folders
-/// count as files. Stops after `limit` entries.
+/// Every file under `dir` (not following links), relative with `/`, sorted; links and other
+/// non-folders count as files. Stops after `limit` entries (then unsorted).
 fn list_files(dir: &Path, limit: usize) -> std::io::Result<Vec<String>> {
     let mut out = Vec::new();
     let mut stack = vec![(dir.to_path_buf(), String::new())];
@@ -195,18 +195,30 @@ fn list_files(dir: &Path, limit: usize) -> std::io::Result<Vec<String>> {
 pub(crate) fn files_for_marker(dir: &Path) -> std::io::Result<Vec<String>> {
     let mut files = list_files(dir, usize::MAX)?;
     files.retain(|f| f != MARKER_FILE);
-    files.sort();
     Ok(files)
+}
+
+/// The JSON in `path` when it is a regular file (not a link) of at most [`MARKER_MAX_BYTES`].
+fn small_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
+    let meta = std::fs::symlink_metadata(path).ok()?;
+    if !meta.is_file() || meta.len() > MARKER_MAX_BYTES {
+        return None;
+    }
+    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
 }
 
 /// The marker of a folder, when it has a readable one.
 pub fn read_marker(dir: &Path) -> Option<Marker> {
-    let path = dir.join(MARKER_FILE);
-    let meta = std::fs::symlink_metadata(&path).ok()?;
-    if !meta.is_file() || meta.len() > MARKER_MAX_BYTES {
-        return None;
+    small_json(&dir.join(MARKER_FILE))
+}
+
+impl Marker {
+    /// The marker file's text.
+    pub(crate) fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).expect("a marker serialises");
+        text.push('\n');
+        text
     }
-    serde_json::from_slice(&std::fs::read(&path).ok()?).ok()
 }
 
 /// Adds files that a command wrote into an existing hoipage folder (`lift`, `align` and
@@ -223,22 +235,15 @@ pub fn record_written(dir: &Path, rels: &[&str]) -> std::io::Result<()> {
         }
     }
     marker.files.sort();
-    let mut text = serde_json::to_string_pretty(&marker).map_err(std::io::Error::other)?;
-    text.push('\n');
     let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
-    std::io::Write::write_all(&mut tmp, text.as_bytes())?;
+    std::io::Write::write_all(&mut tmp, marker.to_json().as_bytes())?;
     tmp.persist(dir.join(MARKER_FILE)).map_err(|e| e.error)?;
     Ok(())
 }
 
 /// The files of a result folder written before markers existed (`result.json` names them all).
 fn legacy_result_files(dir: &Path) -> Option<Vec<String>> {
-    let path = dir.join("result.json");
-    let meta = std::fs::symlink_metadata(&path).ok()?;
-    if !meta.is_file() || meta.len() > MARKER_MAX_BYTES {
-        return None;
-    }
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).ok()?).ok()?;
+    let v: serde_json::Value = small_json(&dir.join("result.json"))?;
     v.get("hoipage_result")?;
     let mut files = vec!["result.json".to_string()];
     files.push(v.get("poses")?.as_str()?.to_string());
@@ -248,13 +253,14 @@ fn legacy_result_files(dir: &Path) -> Option<Vec<String>> {
     Some(files)
 }
 
-/// A short list of names for a message: `a, b, c and 4 more`.
-fn some_names(names: &[String]) -> String {
+/// A short list of names for a message: `a, b, c and 4 more`, or `a, b, c and more` when
+/// `names` is itself only the start of a longer list (`complete` false).
+fn some_names(names: &[String], complete: bool) -> String {
     let shown: Vec<&str> = names.iter().take(3).map(|s| s.as_str()).collect();
-    if names.len() > 3 {
-        format!("{} and {} more", shown.join(", "), names.len() - 3)
-    } else {
-        shown.join(", ")
+    match (names.len() > 3, complete) {
+        (false, _) => shown.join(", "),
+        (true, true) => format!("{} and {} more", shown.join(", "), names.len() - 3),
+        (true, false) => format!("{} and more", shown.join(", ")),
     }
 }
 
@@ -335,11 +341,7 @@ pub(crate) fn check_target(
                 if some.is_empty() {
                     "only empty folders".to_string()
                 } else {
-                    if some.len() > 3 {
-                        format!("{} and more", some[..3].join(", "))
-                    } else {
-                        some.join(", ")
-                    }
+                    some_names(&some, false)
                 }
             ),
         ));
@@ -375,7 +377,7 @@ pub(crate) fn check_target(
             format!(
                 "holds an earlier hoipage {} but also files hoipage did not write ({}); it is not replaced: move them away or give a new folder",
                 kind.noun(),
-                some_names(&foreign)
+                some_names(&foreign, true)
             ),
         ));
     }
@@ -558,8 +560,9 @@ mod tests {
     #[test]
     fn names_are_shortened_in_messages() {
         let n: Vec<String> = (0..5).map(|i| format!("f{i}")).collect();
-        assert_eq!(some_names(&n), "f0, f1, f2 and 2 more");
-        assert_eq!(some_names(&n[..2]), "f0, f1");
+        assert_eq!(some_names(&n, true), "f0, f1, f2 and 2 more");
+        assert_eq!(some_names(&n[..4], false), "f0, f1, f2 and more");
+        assert_eq!(some_names(&n[..2], true), "f0, f1");
     }
 
     #[test]

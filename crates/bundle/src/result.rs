@@ -201,13 +201,18 @@ fn relative(target: &Path, from: &Path) -> String {
     parts.join("/")
 }
 
+/// `result.json` of a result given as its folder or as the file itself.
+fn result_json(result: &Path) -> PathBuf {
+    if result.is_dir() {
+        result.join("result.json")
+    } else {
+        result.to_path_buf()
+    }
+}
+
 /// Reads `result.json` and its chosen poses (internal frame, through the bundle's axes).
 pub fn read_result(dir: &Path) -> Result<(ResultManifest, PathBuf), BundleError> {
-    let path = if dir.is_dir() {
-        dir.join("result.json")
-    } else {
-        dir.to_path_buf()
-    };
+    let path = result_json(dir);
     let text = geom::file::read_to_string(&path).map_err(|e| BundleError {
         file: path.clone(),
         key: None,
@@ -237,14 +242,8 @@ pub fn read_result_poses(
     m: &ResultManifest,
     bundle: &LoadedBundle,
 ) -> Result<optim::Poses, BundleError> {
-    let (dir, json) = if result.is_dir() {
-        (result.to_path_buf(), result.join("result.json"))
-    } else {
-        (
-            result.parent().unwrap_or(Path::new(".")).to_path_buf(),
-            result.to_path_buf(),
-        )
-    };
+    let json = result_json(result);
+    let dir = json.parent().unwrap_or(Path::new(".")).to_path_buf();
     let names: Vec<&str> = bundle.objects.iter().map(|o| o.name.as_str()).collect();
     if m.objects != names {
         return Err(BundleError {

@@ -105,7 +105,7 @@ impl AtomicDir {
             hoipage_version: env!("CARGO_PKG_VERSION").to_string(),
             files: files.to_vec(),
         };
-        self.write_json(MARKER_FILE, &marker)
+        self.write(MARKER_FILE, marker.to_json().as_bytes())
     }
 
     fn prepare(&self, rel: &str) -> Result<PathBuf, crate::BundleError> {

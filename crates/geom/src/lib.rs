@@ -5,6 +5,7 @@
 //! - [`query`]: BVH closest point, signed distance (pseudo-normals or winding numbers), k-d tree
 //!   nearest neighbours;
 //! - [`grid`]: precomputed signed and unsigned distance grids with exact trilinear gradients;
+//! - [`principal`]: principal axes and extents of point sets;
 //! - [`camera`]: the pinhole camera, projection Jacobians and back-projection;
 //! - [`mod@file`]: reading input files safely (regular files only, paths that stay in their folder).
 //!
@@ -17,6 +18,7 @@ pub mod camera;
 pub mod file;
 pub mod grid;
 pub mod mesh;
+pub mod principal;
 pub mod query;
 pub mod rng;
 pub mod sample;

@@ -89,6 +89,9 @@ pub(crate) struct ObjectIndex {
     pub(crate) part_grids: Vec<Option<DistanceGrid>>,
     /// Bounding-box diagonal of each part's canonical points.
     pub(crate) part_diagonal: Vec<f64>,
+    /// Extent of each part along its least-spread principal axis (a handle's diameter, a box
+    /// side's depth), metres.
+    pub(crate) part_thickness: Vec<f64>,
     /// Bounding-box centre of all canonical points (the reference's S).
     pub(crate) centre: DVec3,
     /// Evenly spread subsets of the points (and of each part's) projected by the 2D terms when
@@ -380,6 +383,10 @@ impl ObjectIndex {
                 }
             })
             .collect();
+        let part_thickness = part_points
+            .iter()
+            .map(|pp| geom::principal::PrincipalAxes::of(pp).map_or(0.0, |a| a.extents[0]))
+            .collect();
         let (lo, hi) = bounds(points);
         let grid_of = |pp: &[DVec3]| -> Option<DistanceGrid> {
             if settings.distance_grid_nodes < 2 || pp.is_empty() {
@@ -412,6 +419,7 @@ impl ObjectIndex {
             part_points,
             part_trees,
             part_diagonal,
+            part_thickness,
             centre: (lo + hi) * 0.5,
         }
     }

@@ -94,6 +94,10 @@ pub struct ObjectiveSettings {
     /// vertices closest to the object part (1: all of them, the reference). Below 1 a flat palm
     /// on a surface is not pulled into it by the knuckles and the back of the hand.
     pub contact_fraction: f64,
+    /// Hand and foot contacts with a part thinner than this times the hand's width are grips:
+    /// every vertex counts, whatever `contact_fraction` says (0: `contact_fraction` for every
+    /// edge). See `docs/objective.md`.
+    pub grip_ratio: f64,
 }
 
 impl Default for ObjectiveSettings {
@@ -109,7 +113,8 @@ impl Default for ObjectiveSettings {
             sdf_outside: Outside::Extend,
             ignore_motion_flags: false,
             max_2d_pixels: 500,
-            contact_fraction: 1.0,
+            contact_fraction: 0.2,
+            grip_ratio: 0.6,
         }
     }
 }
@@ -129,6 +134,7 @@ impl ObjectiveSettings {
             ignore_motion_flags: false,
             max_2d_pixels: 0,
             contact_fraction: 1.0,
+            grip_ratio: 0.0,
         }
     }
 }

@@ -25,8 +25,9 @@ pub enum ContactQuery {
         human: usize,
         /// Vertex indices.
         vertices: Vec<u32>,
-        /// Mean (hands, feet) or min reduction over them.
-        mean: bool,
+        /// Hands and feet: the mean over this fraction of the vertices closest to the part (1:
+        /// all of them, a grip); `None` for other body parts: the minimum.
+        fraction: Option<f64>,
     },
     /// Another object's part: its points are the query set when its part is the smaller one.
     Object {
@@ -99,14 +100,23 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
             ContactOther::Body { human, part } => {
                 let h = &problem.humans[human];
                 let kind = part.kind();
-                let mean = kind.contact_uses_mean();
+                let uses_mean = kind.contact_uses_mean();
                 let group = |vertices: Vec<u32>| ContactGroup {
                     object: e.object,
                     part: e.part,
                     query: ContactQuery::Body {
                         human,
+                        fraction: uses_mean.then(|| {
+                            body_contact_fraction(
+                                problem,
+                                ctx.settings,
+                                e.object,
+                                e.part,
+                                human,
+                                &vertices,
+                            )
+                        }),
                         vertices,
-                        mean,
                     },
                     is_continuous: e.is_continuous,
                     is_rel_static: e.is_rel_static,
@@ -161,6 +171,38 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
     groups
 }
 
+/// The fraction of a hand or foot's vertices whose mean distance is an edge's contact
+/// distance. With `grip_ratio` > 0 it follows the object part's shape: a part thinner than
+/// `grip_ratio` × the hand's width is one a hand closes around (a handle, a bar, a shaft), so
+/// every vertex counts (1); anything thicker is a surface a palm rests on, touched by the
+/// closest `contact_fraction`. With `grip_ratio` = 0 every edge takes `contact_fraction`.
+pub(crate) fn body_contact_fraction(
+    problem: &crate::problem::Problem,
+    settings: &crate::settings::ObjectiveSettings,
+    object: usize,
+    part: usize,
+    human: usize,
+    vertices: &[u32],
+) -> f64 {
+    if settings.grip_ratio <= 0.0 || settings.contact_fraction >= 1.0 {
+        return settings.contact_fraction;
+    }
+    let thickness = problem.objects[object].index.part_thickness[part];
+    let h = &problem.humans[human];
+    if h.vertex_count == 0 || vertices.is_empty() {
+        return settings.contact_fraction;
+    }
+    let first = h.frame(0);
+    let hand: Vec<DVec3> = vertices.iter().map(|&v| first[v as usize]).collect();
+    // The hand's width: its middle principal extent (thickness < width < length).
+    let width = geom::principal::PrincipalAxes::of(&hand).map_or(0.0, |a| a.extents[1]);
+    if thickness < settings.grip_ratio * width {
+        1.0
+    } else {
+        settings.contact_fraction
+    }
+}
+
 fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) -> FrameDistance {
     let problem = ctx.problem;
     let mut out = FrameDistance {
@@ -172,15 +214,15 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
         ContactQuery::Body {
             human,
             vertices,
-            mean,
+            fraction,
         } => {
             let verts = problem.humans[*human].frame(t);
             let pose = &ctx.poses[g.object][t];
             if vertices.is_empty() {
                 return out;
             }
-            let fraction = ctx.settings.contact_fraction;
-            if *mean && fraction < 1.0 {
+            let mean = fraction.is_some();
+            if let Some(fraction) = fraction.filter(|&f| f < 1.0) {
                 // The mean over the closest ⌈f·n⌉ vertices (the selection is piecewise constant,
                 // like the nearest neighbour, so its gradient is the selected ones').
                 let mut all: Vec<(f64, DVec3, DVec3)> = vertices
@@ -214,7 +256,7 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
                 let q = pose.apply_inverse(verts[v as usize]);
                 let (d, grad) = squared_distance(problem, ctx.settings, g.object, Some(g.part), q)
                     .expect("edge parts have points");
-                if *mean {
+                if mean {
                     out.value += d / n;
                     sum_g += grad / n;
                     sum_gq += grad.cross(q) / n;
@@ -222,7 +264,7 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
                     best = (d, q, grad);
                 }
             }
-            if !*mean {
+            if !mean {
                 out.value = best.0;
                 sum_g = best.2;
                 sum_gq = best.2.cross(best.1);

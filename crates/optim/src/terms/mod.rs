@@ -8,6 +8,7 @@ mod fit3d;
 mod penetration;
 mod smooth;
 
+pub(crate) use contact::body_contact_fraction;
 pub use contact::{ContactDrift, ContactGroup, NoContact, contact_groups};
 pub use fit2d::Fit2d;
 pub use fit3d::Fit3d;

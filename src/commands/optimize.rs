@@ -9,7 +9,7 @@ use optim::objective::Ablation;
 use optim::settings::DistanceBackend;
 use optim::{
     AdamSettings, IndexSettings, Objective, ObjectiveSettings, SolverSettings, best_restart,
-    optimize_restarts,
+    optimize_starts,
 };
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -36,8 +36,19 @@ pub struct OptimizeArgs {
     /// Adam learning rate.
     #[arg(long, default_value_t = 1e-2)]
     pub learning_rate: f64,
-    /// Initial yaws in degrees, one restart each, used when the bundle has no `init`
-    /// (comma-separated).
+    /// Where the restarts start: the global pose search's paths (per-frame hypotheses chosen
+    /// over the clip, docs/search.md), the yaws (the bundle's `init`, else --yaw: the
+    /// reference's four), or both.
+    #[arg(long, value_enum, default_value_t = InitArg::Search)]
+    pub init: InitArg,
+    /// Paths the global search returns per object, one restart each.
+    #[arg(long, default_value_t = 2)]
+    pub paths: usize,
+    /// Rotations the global search scores per frame.
+    #[arg(long, default_value_t = 2048)]
+    pub search_rotations: usize,
+    /// Initial yaws in degrees, one restart each, used with --init yaws (or both) when the
+    /// bundle has no `init` (comma-separated).
     #[arg(
         long,
         value_delimiter = ',',
@@ -59,8 +70,10 @@ pub struct OptimizeArgs {
     /// reference's rule, robust to left/right swaps in the video or the motion capture).
     #[arg(long, value_enum)]
     pub contact_side: Option<ContactSideArg>,
-    /// Hand and foot contacts use the mean distance of this fraction of the part's vertices
-    /// closest to the object part (1: all, the reference; e.g. 0.2 for flat palms on surfaces).
+    /// Every hand and foot contact uses the mean distance of this fraction of the part's
+    /// vertices closest to the object part (1: all, the reference). Without it the fraction is
+    /// chosen per edge from the part's shape: 1 for parts a hand closes around, 0.2 for surfaces
+    /// (docs/objective.md).
     #[arg(long)]
     pub contact_fraction: Option<f64>,
     /// Leave out one of the paper's constraints (its ablations).
@@ -82,6 +95,17 @@ pub struct OptimizeArgs {
     /// How raw-only bundles are lifted (as `hoipage lift`).
     #[command(flatten)]
     pub lift: crate::commands::lift::LiftFlags,
+}
+
+/// Where restarts start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum InitArg {
+    /// The global pose search's paths.
+    Search,
+    /// The yaws (the bundle's `init`, else --yaw).
+    Yaws,
+    /// The search's paths, then the yaws.
+    Both,
 }
 
 /// Body side choice of contact edges.
@@ -202,6 +226,7 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
             bail!("--contact-fraction {f}: expected a fraction in (0, 1]");
         }
         settings.contact_fraction = f;
+        settings.grip_ratio = 0.0;
     }
     let problem = bundle.problem(index)?;
     let load_s = start.elapsed().as_secs_f64();
@@ -229,6 +254,14 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     if args.steps == 0 {
         bail!("--steps must be at least 1");
     }
+    let init = if args.reference {
+        InitArg::Yaws
+    } else {
+        args.init
+    };
+    if args.paths == 0 || args.search_rotations == 0 {
+        bail!("--paths and --search-rotations must be at least 1");
+    }
     let inits = bundle.initial_rotations(&args.yaw)?;
     let base = if args.reference {
         SolverSettings::reference()
@@ -247,6 +280,42 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     if cancel.load(Ordering::Relaxed) {
         bail!("interrupted while loading; nothing written");
     }
+    let search_start = Instant::now();
+    let mut starts: Vec<optim::Poses> = Vec::new();
+    let mut start_labels: Vec<String> = Vec::new();
+    if init != InitArg::Yaws {
+        if !args.quiet {
+            eprintln!(
+                "searching {} rotations per frame for every object (--init yaws skips this)",
+                args.search_rotations
+            );
+        }
+        let search = optim::SearchSettings {
+            rotations: args.search_rotations,
+            paths: args.paths,
+            ..Default::default()
+        };
+        let found = optim::search_poses(
+            &problem,
+            &objective.settings,
+            &search,
+            solver.tie_static_motion,
+            &cancel,
+        )
+        .context("interrupted during the pose search; nothing written")?;
+        for k in 0..found.starts() {
+            starts.push(found.start(k));
+            start_labels.push(format!("search path {k}"));
+        }
+    }
+    let search_s = search_start.elapsed().as_secs_f64();
+    let yaw_offset = starts.len();
+    if init != InitArg::Search {
+        for rotations in &inits.rotations {
+            starts.push(optim::initial_poses(&problem, rotations));
+            start_labels.push("yaws".into());
+        }
+    }
     let multi = MultiProgress::with_draw_target(if args.quiet || args.json {
         ProgressDrawTarget::hidden()
     } else {
@@ -257,7 +326,7 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     )
     .expect("valid template")
     .progress_chars("=> ");
-    let bars: Vec<ProgressBar> = (0..inits.rotations.len())
+    let bars: Vec<ProgressBar> = (0..starts.len())
         .map(|k| {
             let b = multi.add(ProgressBar::new(args.steps as u64));
             b.set_style(style.clone());
@@ -268,7 +337,7 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     if !args.quiet {
         eprintln!(
             "optimizing {} restart(s) × {} steps ({} objects, {} people, {} frames)",
-            inits.rotations.len(),
+            starts.len(),
             args.steps,
             problem.objects.len(),
             problem.humans.len(),
@@ -276,10 +345,10 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         );
     }
     let opt_start = Instant::now();
-    let results = optimize_restarts(
+    let results = optimize_starts(
         &problem,
         &objective,
-        &inits,
+        starts,
         &solver,
         &cancel,
         &|k, step, total| {
@@ -295,8 +364,38 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     let optimize_s = opt_start.elapsed().as_secs_f64();
     let interrupted = cancel.load(Ordering::Relaxed);
     let chosen = best_restart(&results).context("every restart diverged (non-finite loss)")?;
+    // Objects the objective does not couple choose their restart apart (docs/search.md).
+    let (combined, components) =
+        optim::choose_per_component(&problem, &objective, &results, args.steps)
+            .context("every restart diverged on some object (non-finite loss)")?;
+    let name = |o: usize| bundle.objects[o].name.clone();
+    let terms_map = |terms: &[(&'static str, f64)]| -> BTreeMap<String, f64> {
+        terms.iter().map(|(n, v)| (n.to_string(), *v)).collect()
+    };
+    let component_entries: Vec<bundle::ComponentEntry> = components
+        .iter()
+        .map(|c| bundle::ComponentEntry {
+            objects: c.objects.iter().map(|&o| name(o)).collect(),
+            restart: c.restart,
+            restart_losses: c.restart_losses.clone(),
+            final_terms: terms_map(&c.terms),
+        })
+        .collect();
+    let object_terms: BTreeMap<String, BTreeMap<String, f64>> = (0..problem.objects.len())
+        .map(|o| {
+            let (_, terms) = optim::components::restricted_loss(
+                &problem,
+                &objective,
+                &[o],
+                &combined,
+                args.steps,
+            );
+            (name(o), terms_map(&terms))
+        })
+        .collect();
+    let combines = components.iter().any(|c| c.restart != chosen);
 
-    let yaws = match bundle
+    let yaw_list: Option<Vec<Vec<f64>>> = match bundle
         .manifest
         .init
         .as_ref()
@@ -318,8 +417,14 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         ),
         None => None,
     };
+    let yaws = yaw_list.filter(|_| init != InitArg::Search).map(|l| {
+        let mut v = vec![Vec::new(); yaw_offset];
+        v.extend(l);
+        v
+    });
     let mut timings = BTreeMap::new();
     timings.insert("load_s".to_string(), load_s);
+    timings.insert("search_s".to_string(), search_s);
     timings.insert("optimize_s".to_string(), optimize_s);
     timings.insert("total_s".to_string(), start.elapsed().as_secs_f64());
     let settings_json = serde_json::json!({
@@ -341,6 +446,9 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         "max_2d_pixels": objective.settings.max_2d_pixels,
         "robust_rho": objective.settings.robust_rho,
         "contact_fraction": objective.settings.contact_fraction,
+        "grip_ratio": objective.settings.grip_ratio,
+        "init": format!("{init:?}").to_lowercase(),
+        "search": (init != InitArg::Yaws).then(|| optim::SearchSettings { rotations: args.search_rotations, paths: args.paths, ..Default::default() }),
         "index": {"distance_grid_nodes": index.distance_grid_nodes, "distance_grid_margin": index.distance_grid_margin, "max_projected_points": index.max_projected_points},
         "terms": objective.terms.iter().map(|(t, w)| (t.name().to_string(), serde_json::json!({"start": w.start, "end": w.end}))).collect::<serde_json::Map<_, _>>(),
         "ablation": args.ablation.map(|a| format!("{a:?}").to_lowercase()),
@@ -354,6 +462,10 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         settings: settings_json,
         timings: timings.clone(),
         interrupted,
+        starts: start_labels,
+        combined: combines.then(|| combined.clone()),
+        components: component_entries,
+        object_terms,
     };
     let written = write_result(out, &bundle, &results, &info)?;
     let best = &results[chosen];
@@ -361,6 +473,8 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         let summary = serde_json::json!({
             "result": written.display().to_string(),
             "chosen_restart": chosen,
+            "search_s": search_s,
+            "components": components.iter().map(|c| serde_json::json!({"objects": c.objects.iter().map(|&o| name(o)).collect::<Vec<_>>(), "restart": c.restart})).collect::<Vec<_>>(),
             "final_loss": best.final_evaluation.total,
             "restart_losses": results.iter().map(|r| r.final_evaluation.total).collect::<Vec<_>>(),
             "final_terms": best.final_evaluation.terms.iter().map(|(n, v, _)| (n.to_string(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
@@ -384,6 +498,12 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
                 ""
             }
         );
+        if combines {
+            for c in &components {
+                let names: Vec<String> = c.objects.iter().map(|&o| name(o)).collect();
+                println!("  {}: restart {}", names.join(" + "), c.restart);
+            }
+        }
         println!("wrote {}", written.display());
     }
     Ok(exit::OK)

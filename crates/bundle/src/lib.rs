@@ -21,5 +21,5 @@ pub use load::{
 };
 pub use manifest::Manifest;
 pub use output::{OutputKind, OutputRules};
-pub use result::{ResultInfo, ResultManifest, read_result, write_result};
+pub use result::{ComponentEntry, ResultInfo, ResultManifest, read_result, write_result};
 pub use write::AtomicDir;

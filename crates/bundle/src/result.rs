@@ -40,6 +40,26 @@ pub struct ResultManifest {
     pub timings: BTreeMap<String, f64>,
     /// True when stopped early.
     pub interrupted: bool,
+    /// The interaction components (objects coupled by object–object edges) and the restart
+    /// each took: `poses.npy` combines them (absent in results written before 0.1 components).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub components: Vec<ComponentEntry>,
+    /// Each object's unweighted final terms, on its own (edges to other objects left out).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub object_terms: BTreeMap<String, BTreeMap<String, f64>>,
+}
+
+/// One interaction component in `result.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ComponentEntry {
+    /// Its objects.
+    pub objects: Vec<String>,
+    /// The restart whose poses it takes.
+    pub restart: usize,
+    /// Every restart's final loss on this component alone.
+    pub restart_losses: Vec<f64>,
+    /// The chosen restart's unweighted terms on this component alone.
+    pub final_terms: BTreeMap<String, f64>,
 }
 
 /// One restart in `result.json`.
@@ -50,6 +70,9 @@ pub struct RestartEntry {
     /// Initial yaw per object, degrees (when the restart started from yaws).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub yaw_deg: BTreeMap<String, f64>,
+    /// Where it started: `search path K` (the global pose search's K-th path) or `yaws`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<String>,
     /// Pose file of this restart.
     pub poses: String,
     /// Weighted total after the last step, with the last step's weights.
@@ -91,6 +114,15 @@ pub struct ResultInfo {
     pub timings: BTreeMap<String, f64>,
     /// Whether the run was interrupted.
     pub interrupted: bool,
+    /// Where each restart started (by restart index), when known.
+    pub starts: Vec<String>,
+    /// The poses written as the result when they combine several restarts (per component);
+    /// `None` writes the chosen restart's.
+    pub combined: Option<Poses>,
+    /// The components and their choices.
+    pub components: Vec<ComponentEntry>,
+    /// Each object's final terms on its own.
+    pub object_terms: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
 fn pose_array(bundle: &LoadedBundle, poses: &Poses) -> (Vec<usize>, Vec<f64>) {
@@ -123,7 +155,7 @@ pub fn write_result(
         .iter()
         .position(|r| r.index == info.chosen)
         .unwrap_or(0)];
-    let (shape, data) = pose_array(bundle, &chosen.poses);
+    let (shape, data) = pose_array(bundle, info.combined.as_ref().unwrap_or(&chosen.poses));
     dir.write_npy("poses.npy", &shape, &data)?;
     let names: Vec<String> = bundle.objects.iter().map(|o| o.name.clone()).collect();
     let mut entries = Vec::new();
@@ -141,6 +173,7 @@ pub fn write_result(
         entries.push(RestartEntry {
             index: r.index,
             yaw_deg,
+            start: info.starts.get(r.index).cloned(),
             poses: rel,
             final_loss: r.final_evaluation.total,
             final_terms: r
@@ -182,6 +215,8 @@ pub fn write_result(
         settings: info.settings.clone(),
         timings: info.timings.clone(),
         interrupted: info.interrupted,
+        components: info.components.clone(),
+        object_terms: info.object_terms.clone(),
     };
     dir.write_json("result.json", &manifest)?;
     dir.commit()

@@ -6,9 +6,11 @@
 //! Everything is f64: gradients are checked against finite differences at 1e-4 relative error.
 
 pub mod adam;
+pub mod components;
 pub mod objective;
 pub mod problem;
 pub mod rotation6d;
+pub mod search;
 pub mod settings;
 pub mod so3;
 pub mod solver;
@@ -16,15 +18,17 @@ pub mod state;
 pub mod terms;
 
 pub use adam::{Adam, AdamSettings};
+pub use components::{ComponentChoice, choose_per_component, interaction_components};
 pub use objective::{Objective, TermWeight};
 pub use problem::{
     ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectFrame, ObjectModel, Problem,
     ProblemError, Similarity,
 };
+pub use search::{SearchOutcome, SearchSettings, search_poses};
 pub use settings::ObjectiveSettings;
 pub use so3::{Pose, exp, hat, log};
 pub use solver::{
     InitialRotations, LossHistory, RestartResult, SolverSettings, best_restart, initial_poses,
-    optimize, optimize_restarts,
+    optimize, optimize_restarts, optimize_starts,
 };
 pub use state::{PoseGradient, Poses};

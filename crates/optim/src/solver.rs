@@ -208,7 +208,7 @@ pub fn initial_poses(problem: &Problem, rotations: &[DMat3]) -> Poses {
 /// absolute deviations from the median on any axis (flying pixels of a point map). On clean
 /// surface samples nothing is dropped (a uniform spread ends at 2 MADs), so this is the plain
 /// bounding-box centre there.
-fn robust_box_centre(points: &[DVec3]) -> Option<DVec3> {
+pub(crate) fn robust_box_centre(points: &[DVec3]) -> Option<DVec3> {
     let median = |mut v: Vec<f64>| -> f64 {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
@@ -374,13 +374,31 @@ pub fn optimize_restarts(
     cancel: &AtomicBool,
     on_step: &(dyn Fn(usize, usize, f64) + Sync),
 ) -> Vec<RestartResult> {
-    inits
+    let starts: Vec<Poses> = inits
         .rotations
-        .par_iter()
+        .iter()
+        .map(|rotations| initial_poses(problem, rotations))
+        .collect();
+    optimize_starts(problem, objective, starts, settings, cancel, on_step)
+}
+
+/// Runs one restart from each of `starts` (per-frame poses, e.g. the global search's paths) in
+/// parallel and returns them in order. Objects whose translation is tied start from the median of
+/// their per-frame translations.
+pub fn optimize_starts(
+    problem: &Problem,
+    objective: &Objective,
+    starts: Vec<Poses>,
+    settings: &SolverSettings,
+    cancel: &AtomicBool,
+    on_step: &(dyn Fn(usize, usize, f64) + Sync),
+) -> Vec<RestartResult> {
+    starts
+        .into_par_iter()
         .enumerate()
-        .map(|(k, rotations)| {
-            let mut initial = initial_poses(problem, rotations);
+        .map(|(k, mut initial)| {
             tie_initial_translations(problem, objective, settings, &mut initial);
+            tie_initial_rotations(problem, objective, settings, &mut initial);
             let (poses, history, steps_done) =
                 optimize(problem, objective, initial, settings, cancel, &|s, v| {
                     on_step(k, s, v)
@@ -398,6 +416,28 @@ pub fn optimize_restarts(
             }
         })
         .collect()
+}
+
+/// Objects whose rotation is tied start from one rotation for all frames (their first frame's):
+/// a tied step keeps whatever spread the start had.
+fn tie_initial_rotations(
+    problem: &Problem,
+    objective: &Objective,
+    settings: &SolverSettings,
+    poses: &mut Poses,
+) {
+    if !settings.tie_static_motion || objective.settings.ignore_motion_flags {
+        return;
+    }
+    for (o, p) in problem.objects.iter().zip(poses.iter_mut()) {
+        if o.is_rotational || p.is_empty() {
+            continue;
+        }
+        let r = p[0].rotation;
+        for q in p.iter_mut() {
+            q.rotation = r;
+        }
+    }
 }
 
 /// Index of the restart with the lowest final loss (NaN never wins).

@@ -108,9 +108,11 @@ fn metrics_of(
     let geometry: Vec<ObjectGeometry> = bundle
         .objects
         .iter()
-        .map(|o| ObjectGeometry {
+        .zip(&bundle.manifest.objects)
+        .map(|(o, spec)| ObjectGeometry {
             mesh: &o.mesh,
             up: o.up,
+            symmetry: declared_symmetry(spec),
         })
         .collect();
     evaluate(problem, &geometry, poses, truth)
@@ -234,4 +236,32 @@ pub fn run(args: EvalArgs) -> Result<u8> {
         }
     }
     Ok(crate::exit::OK)
+}
+
+/// The symmetry group a manifest object declares, in its mesh's canonical axes (the world's
+/// declared axes do not touch them); `None`: detect it.
+fn declared_symmetry(spec: &bundle::manifest::ObjectSpec) -> Option<eval::symmetry::SymmetryGroup> {
+    use bundle::manifest::{SymmetryGeneratorSpec as G, SymmetrySpec as S};
+    use eval::symmetry::{SymmetryGenerator, SymmetryGroup};
+    let axis = |a: &[f64; 3]| *a;
+    match spec.symmetry.as_ref()? {
+        S::Keyword(k) if k == "none" => Some(SymmetryGroup::trivial()),
+        S::Keyword(_) => None,
+        S::Generators(list) => {
+            let gens: Vec<SymmetryGenerator> = list
+                .iter()
+                .map(|g| match g {
+                    G::Revolution { revolution } => SymmetryGenerator::Revolution {
+                        revolution: axis(revolution),
+                    },
+                    G::Discrete { axis: a, fold } => SymmetryGenerator::Discrete {
+                        axis: axis(a),
+                        fold: *fold,
+                    },
+                })
+                .collect();
+            // Checked at load: the generators are valid.
+            SymmetryGroup::from_generators(&gens).ok()
+        }
+    }
 }

@@ -94,6 +94,11 @@ pub fn check_manifest(mp: &Path, m: &Manifest) -> Result<(), BundleError> {
         ));
     }
     check_templates(m, &e)?;
+    for (i, o) in m.objects.iter().enumerate() {
+        if let Some(sym) = &o.symmetry {
+            check_symmetry(sym).map_err(|msg| e(&format!("objects[{i}].symmetry"), msg))?;
+        }
+    }
     if !m.allow_outside_paths {
         for (key, path) in paths(m) {
             if let Some(why) = geom::file::escapes_folder(&path) {
@@ -107,6 +112,36 @@ pub fn check_manifest(mp: &Path, m: &Manifest) -> Result<(), BundleError> {
         }
     }
     Ok(())
+}
+
+/// An object's `symmetry`: a known keyword, or generators with finite non-zero axes and folds
+/// from 1 to 360.
+fn check_symmetry(s: &crate::manifest::SymmetrySpec) -> Result<(), String> {
+    use crate::manifest::{SymmetryGeneratorSpec as G, SymmetrySpec as S};
+    match s {
+        S::Keyword(k) if k == "none" || k == "detect" => Ok(()),
+        S::Keyword(k) => Err(format!(
+            "is {k:?}; expected \"none\", \"detect\" or a list of {{\"revolution\": [x, y, z]}} / {{\"axis\": [x, y, z], \"fold\": n}}"
+        )),
+        S::Generators(list) => {
+            for (j, g) in list.iter().enumerate() {
+                let (axis, fold) = match g {
+                    G::Revolution { revolution } => (revolution, 2),
+                    G::Discrete { axis, fold } => (axis, *fold),
+                };
+                let len = axis.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if !(len.is_finite() && len > 1e-9) {
+                    return Err(format!(
+                        "[{j}]: axis {axis:?}; expected a finite non-zero direction"
+                    ));
+                }
+                if !(1..=360).contains(&fold) {
+                    return Err(format!("[{j}]: fold {fold}; expected 1 to 360"));
+                }
+            }
+            Ok(())
+        }
+    }
 }
 
 /// Names used as keys (observations, masks, per-object yaws) must name a manifest object or

@@ -104,6 +104,38 @@ pub struct ObjectSpec {
     /// Precomputed SDF grid.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sdf: Option<SdfSpec>,
+    /// The object's symmetries, for pose errors that forgive them (docs/metrics.md): `"none"`,
+    /// `"detect"` (the default: found from the points), or a list of generators.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub symmetry: Option<SymmetrySpec>,
+}
+
+/// `symmetry` of an object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SymmetrySpec {
+    /// `"none"` or `"detect"`.
+    Keyword(String),
+    /// Generators of the group, in canonical axes.
+    Generators(Vec<SymmetryGeneratorSpec>),
+}
+
+/// One generator: `{"revolution": [x, y, z]}` or `{"axis": [x, y, z], "fold": n}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged, deny_unknown_fields)]
+pub enum SymmetryGeneratorSpec {
+    /// Any turn about the axis.
+    Revolution {
+        /// The axis.
+        revolution: [f64; 3],
+    },
+    /// Turns by multiples of 360°/fold about the axis.
+    Discrete {
+        /// The axis.
+        axis: [f64; 3],
+        /// The order.
+        fold: u32,
+    },
 }
 
 fn one() -> f64 {

@@ -5,6 +5,8 @@
 //! Everything is computed from a [`Problem`] (objects, people, contact edges, as the optimiser
 //! saw them) and object poses; lengths in metres, angles in degrees.
 
+pub mod symmetry;
+
 use geom::{KdTree, MeshSdf, TriMesh};
 use glam::{DMat3, DVec3, Vec3};
 use optim::problem::{ContactOther, Problem};
@@ -77,6 +79,27 @@ pub struct PoseErrors {
     pub translation_median_cm: f64,
     /// Max translation error.
     pub translation_max_cm: f64,
+    /// The symmetries the errors below forgive, and whether the bundle declared them or they
+    /// were detected from the object's points.
+    pub symmetry: Vec<symmetry::SymmetryGenerator>,
+    /// `"declared"` or `"detected"`.
+    pub symmetry_source: &'static str,
+    /// Rotation error modulo the symmetries per frame, degrees.
+    pub rotation_sym_deg: Vec<f64>,
+    /// Its median.
+    pub rotation_sym_median_deg: f64,
+    /// Its max.
+    pub rotation_sym_max_deg: f64,
+    /// ADD-S per frame (mean closest-point distance of the posed model to the true one), cm.
+    pub add_s_cm: Vec<f64>,
+    /// Its median.
+    pub add_s_median_cm: f64,
+    /// MSSD per frame (largest point distance under the best symmetry, BOP), cm.
+    pub mssd_cm: Vec<f64>,
+    /// Its median.
+    pub mssd_median_cm: f64,
+    /// Its max.
+    pub mssd_max_cm: f64,
 }
 
 /// What the metrics need of each object besides the problem: its mesh (for exact signed
@@ -86,7 +109,12 @@ pub struct ObjectGeometry<'a> {
     pub mesh: &'a TriMesh,
     /// Canonical up axis.
     pub up: DVec3,
+    /// The symmetries the bundle declares (`None`: detected from the object's points).
+    pub symmetry: Option<symmetry::SymmetryGroup>,
 }
+
+/// Closest-point tolerance of symmetry detection beyond the points' own spacing, metres.
+pub const SYMMETRY_TOLERANCE: f64 = 0.002;
 
 fn median(v: &[f64]) -> f64 {
     if v.is_empty() {
@@ -329,7 +357,40 @@ pub fn evaluate(
                 let translation_cm: Vec<f64> = (0..t_count)
                     .map(|t| 100.0 * (gt[o][t].translation - poses[o][t].translation).length())
                     .collect();
+                let (group, symmetry_source) = match &geometry[o].symmetry {
+                    Some(g) => (g.clone(), "declared"),
+                    None => (
+                        symmetry::SymmetryGroup::detect(&obj.points, SYMMETRY_TOLERANCE),
+                        "detected",
+                    ),
+                };
+                let sample = symmetry::thin(&obj.points, 500);
+                let tree =
+                    KdTree::new(&obj.points.iter().map(|p| p.to_array()).collect::<Vec<_>>());
+                let per_frame: Vec<(f64, f64, f64)> = (0..t_count)
+                    .into_par_iter()
+                    .map(|t| {
+                        (
+                            group.rotation_error_deg(gt[o][t].rotation, poses[o][t].rotation),
+                            100.0 * symmetry::add_s(&sample, &tree, &gt[o][t], &poses[o][t]),
+                            100.0 * group.mssd(&sample, &gt[o][t], &poses[o][t]),
+                        )
+                    })
+                    .collect();
+                let rotation_sym_deg: Vec<f64> = per_frame.iter().map(|x| x.0).collect();
+                let add_s_cm: Vec<f64> = per_frame.iter().map(|x| x.1).collect();
+                let mssd_cm: Vec<f64> = per_frame.iter().map(|x| x.2).collect();
                 PoseErrors {
+                    symmetry: group.generators.clone(),
+                    symmetry_source,
+                    rotation_sym_median_deg: median(&rotation_sym_deg),
+                    rotation_sym_max_deg: max(&rotation_sym_deg),
+                    add_s_median_cm: median(&add_s_cm),
+                    mssd_median_cm: median(&mssd_cm),
+                    mssd_max_cm: max(&mssd_cm),
+                    rotation_sym_deg,
+                    add_s_cm,
+                    mssd_cm,
                     object: obj.name.clone(),
                     rotation_median_deg: median(&rotation_deg),
                     rotation_max_deg: max(&rotation_deg),

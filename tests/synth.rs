@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::hoipage;
+use common::{arg, hoipage, run};
 use std::path::Path;
 
 fn synth(scene: &str, dir: &Path, extra: &[&str]) {
@@ -234,11 +234,70 @@ fn without_part_contact_the_contacts_are_lost_where_observations_are_poor() {
     let acc = |m: &serde_json::Value| m["part_contact_accuracy"][0].as_f64().unwrap();
     let dist = |m: &serde_json::Value| m["part_contact_distance"].as_f64().unwrap();
     assert!(acc(&full) >= 0.95, "full: {}", acc(&full));
-    assert!(acc(&no_pc) <= 0.6, "w/o PC: {}", acc(&no_pc));
+    // The global pose search starts the observed frames right, so the ablation loses fewer
+    // contacts than with the reference's yaw starts (0.69 against ≤ 0.6); it still loses a third.
+    assert!(acc(&no_pc) <= 0.8, "w/o PC: {}", acc(&no_pc));
     assert!(
         dist(&no_pc) > 4.0 * dist(&full),
         "{} vs {}",
         dist(&no_pc),
         dist(&full)
     );
+}
+
+/// An object that turns during the clip (a suitcase carried round a 110° corner): the global
+/// pose search starts every frame in its own basin, so every frame ends right; the reference's
+/// yaw restarts start all frames from one rotation and cannot be right at both ends.
+#[test]
+fn an_object_turning_a_corner_is_right_on_every_frame() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("turn");
+    synth("suitcase-turn", &dir, &[]);
+    let run = |name: &str, extra: &[&str]| {
+        let out = tmp.path().join(name);
+        let mut args = vec!["optimize", arg(&dir), "-o", arg(&out), "--quiet"];
+        args.extend_from_slice(extra);
+        let (_, err, code) = hoipage(&args);
+        assert_eq!(code, 0, "{err}");
+        eval_json(&out)["pose_errors"][0].clone()
+    };
+    let searched = run("search", &[]);
+    let worst = searched["rotation_sym_max_deg"].as_f64().unwrap();
+    let median = searched["rotation_sym_median_deg"].as_f64().unwrap();
+    let worst_t = searched["translation_max_cm"].as_f64().unwrap();
+    assert!(median <= 4.0 && worst <= 8.0, "{median}° / {worst}°");
+    assert!(worst_t <= 8.0, "{worst_t} cm");
+    let yaws = run("yaws", &["--init", "yaws"]);
+    assert!(
+        yaws["mssd_max_cm"].as_f64().unwrap() > 3.0 * searched["mssd_max_cm"].as_f64().unwrap(),
+        "yaw restarts: {yaws}"
+    );
+}
+
+/// Two people each with their own object and no edge between the objects: two interaction
+/// components, each choosing its restart on its own loss, and both objects right.
+#[test]
+fn independent_objects_are_chosen_apart_and_both_end_right() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("apart");
+    synth("two-people-apart", &dir, &[]);
+    let out = tmp.path().join("res");
+    run(&["optimize", arg(&dir), "-o", arg(&out), "--quiet"]);
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let components = result["components"].as_array().unwrap();
+    assert_eq!(components.len(), 2, "{components:?}");
+    for c in components {
+        assert_eq!(c["objects"].as_array().unwrap().len(), 1);
+        assert_eq!(c["restart_losses"].as_array().unwrap().len(), 2);
+    }
+    for name in ["suitcase", "dumbbell"] {
+        assert!(result["object_terms"][name]["object_cd3d"].is_number());
+    }
+    let m = eval_json(&out);
+    for e in m["pose_errors"].as_array().unwrap() {
+        let rot = e["rotation_sym_median_deg"].as_f64().unwrap();
+        let tr = e["translation_median_cm"].as_f64().unwrap();
+        assert!(rot <= 2.0 && tr <= 3.0, "{}: {rot}° {tr} cm", e["object"]);
+    }
 }

@@ -24,6 +24,9 @@ pub struct PersonSpec {
     pub position: DVec3,
     /// Heading: degrees about +y from facing +z.
     pub heading_deg: f64,
+    /// How far the person turns (about +y, evenly over the clip) by its last frame, degrees;
+    /// what they carry turns with them.
+    pub turn_deg: f64,
 }
 
 /// How an object moves.
@@ -160,7 +163,7 @@ fn yaw(deg: f64) -> DMat3 {
 }
 
 /// The suite's scene names.
-pub const SUITE: [&str; 9] = [
+pub const SUITE: [&str; 11] = [
     "suitcase-carry",
     "umbrella-walk",
     "suitcase-umbrella",
@@ -170,6 +173,8 @@ pub const SUITE: [&str; 9] = [
     "ironing",
     "box-carry-two",
     "box-push",
+    "suitcase-turn",
+    "two-people-apart",
 ];
 
 fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpec {
@@ -178,7 +183,29 @@ fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpe
         clip,
         position: DVec3::new(x, 0.0, z),
         heading_deg,
+        turn_deg: 0.0,
     }
+}
+
+/// `motion` turned by `turn_deg · t/(T − 1)` about +y in frame t, about its first frame's root:
+/// the person walks a curve and faces along it.
+fn turned(motion: SmplxMotion, turn_deg: f64, root_rest: DVec3) -> SmplxMotion {
+    let n = motion.frame_count();
+    if turn_deg == 0.0 || n < 2 {
+        return motion;
+    }
+    let centre = root_rest + motion.transl[0];
+    let mut out = motion.clone();
+    for t in 0..n {
+        let r = yaw(turn_deg * t as f64 / (n - 1) as f64);
+        let (axis, angle) = glam::DQuat::from_mat3(&(r * body::rodrigues(motion.global_orient[t])))
+            .normalize()
+            .to_axis_angle();
+        out.global_orient[t] = axis * angle;
+        let world = root_rest + motion.transl[t];
+        out.transl[t] = centre + r * (world - centre) - root_rest;
+    }
+    out
 }
 
 fn hand_edge(object: usize, part: &'static str, person: usize, hand: u8, cont: bool) -> EdgeSpec {
@@ -368,6 +395,52 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
             ],
             camera: (4.5, -70.0),
         },
+        "suitcase-turn" => SceneSpec {
+            name: "suitcase-turn",
+            description: "A person carries a suitcase by its handle in the right hand and turns a corner while walking.",
+            people: vec![PersonSpec {
+                turn_deg: 110.0,
+                ..person(p1, Clip::Walk, 0.0, 0.0, 90.0)
+            }],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Suitcase,
+                placement: Placement::BelowHand {
+                    person: 0,
+                    hand: code::RIGHT_HAND,
+                    yaw_deg: 90.0,
+                },
+            }],
+            edges: vec![hand_edge(0, "handle", 0, code::RIGHT_HAND, true)],
+            camera: (6.0, -70.0),
+        },
+        "two-people-apart" => SceneSpec {
+            name: "two-people-apart",
+            description: "One person walks carrying a suitcase in the right hand while another, a few metres away, holds a dumbbell with both hands.",
+            people: vec![
+                person(p1, Clip::Walk, -0.8, 0.0, 90.0),
+                person("person 2", Clip::StandHold, 1.2, 0.6, -30.0),
+            ],
+            objects: vec![
+                ObjectSpec {
+                    kind: ObjectKind::Suitcase,
+                    placement: Placement::BelowHand {
+                        person: 0,
+                        hand: code::RIGHT_HAND,
+                        yaw_deg: 90.0,
+                    },
+                },
+                ObjectSpec {
+                    kind: ObjectKind::Dumbbell,
+                    placement: Placement::UnderBothHands { person: 1 },
+                },
+            ],
+            edges: vec![
+                hand_edge(0, "handle", 0, code::RIGHT_HAND, true),
+                hand_edge(1, "handle", 1, code::LEFT_HAND, true),
+                hand_edge(1, "handle", 1, code::RIGHT_HAND, true),
+            ],
+            camera: (6.5, -60.0),
+        },
         _ => return None,
     })
 }
@@ -381,7 +454,7 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
             let m = grounded(body, Skeleton::HoipageBody, &p.clip.motion());
             let r = yaw(p.heading_deg);
             let j0 = body.shape(&[]).joints[Skeleton::HoipageBody.smplx_root()];
-            let motion = m.transformed(r, p.position, j0);
+            let motion = turned(m.transformed(r, p.position, j0), p.turn_deg, j0);
             let vertices = body::pose_motion(body, Skeleton::HoipageBody, &motion);
             ScenePerson {
                 name: p.name.clone(),
@@ -438,6 +511,13 @@ impl Ctx<'_> {
         yaw(self.spec.people[person].heading_deg)
     }
 
+    /// The heading in frame `t`, with the person's turn so far.
+    fn heading_at(&self, person: usize, t: usize) -> DMat3 {
+        let p = &self.spec.people[person];
+        let n = self.people[person].vertices.len().max(2);
+        yaw(p.heading_deg + p.turn_deg * t as f64 / (n - 1) as f64)
+    }
+
     fn place(
         &self,
         o: &ObjectSpec,
@@ -462,11 +542,13 @@ impl Ctx<'_> {
                 hand,
                 yaw_deg,
             } => {
-                let r = self.heading(person) * yaw(yaw_deg);
                 let (lo, hi) = part_bounds("handle");
                 let grip = ((lo + hi) / 2.0).as_dvec3();
                 let poses = (0..frames)
-                    .map(|t| (r, self.centroid(person, t, hand) - r * grip))
+                    .map(|t| {
+                        let r = self.heading_at(person, t) * yaw(yaw_deg);
+                        (r, self.centroid(person, t, hand) - r * grip)
+                    })
                     .collect();
                 (o.kind, poses)
             }
@@ -481,12 +563,11 @@ impl Ctx<'_> {
                 (o.kind, poses)
             }
             Placement::UnderBothHands { person } => {
-                let r = self.heading(person);
                 let poses = (0..frames)
                     .map(|t| {
                         let l = self.centroid(person, t, code::LEFT_HAND);
                         let rr = self.centroid(person, t, code::RIGHT_HAND);
-                        (r, (l + rr) / 2.0)
+                        (self.heading_at(person, t), (l + rr) / 2.0)
                     })
                     .collect();
                 (o.kind, poses)

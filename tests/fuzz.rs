@@ -137,6 +137,7 @@ fn targets() -> Vec<Target> {
         body_pose: vec![[glam::DVec3::ZERO; 21]; 2],
         betas: vec![vec![0.0; 10]],
         transl: vec![glam::DVec3::ZERO; 2],
+        hand_pose: vec![[glam::DVec3::new(0.1, 0.0, -0.2); 30]; 2],
     };
     let ply_ascii = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n".to_vec();
     let mut ply_binary = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n".to_vec();

@@ -90,6 +90,7 @@ impl Clip {
                 .collect(),
             betas: Vec::new(),
             transl: frames.iter().map(|p| p.transl).collect(),
+            hand_pose: Vec::new(),
         }
     }
 }

@@ -25,6 +25,9 @@ pub struct SmplxMotion {
     pub betas: Vec<Vec<f64>>,
     /// Translation per frame (metres), added after skinning.
     pub transl: Vec<DVec3>,
+    /// SMPL-X's finger joints 25..=54 per frame (left hand's 15 first, axis-angle, radians);
+    /// empty: the model's rest hands (plus its mean hand pose, where it has one).
+    pub hand_pose: Vec<[DVec3; 30]>,
 }
 
 impl SmplxMotion {
@@ -60,6 +63,7 @@ impl SmplxMotion {
                 .iter()
                 .map(|&t| rotation * (root_rest + t) + translation - root_rest)
                 .collect(),
+            hand_pose: self.hand_pose.clone(),
         }
     }
 
@@ -68,6 +72,9 @@ impl SmplxMotion {
         let mut p = [DVec3::ZERO; 55];
         p[0] = self.global_orient[t];
         p[1..22].copy_from_slice(&self.body_pose[t]);
+        if let Some(h) = self.hand_pose.get(t) {
+            p[25..55].copy_from_slice(h);
+        }
         p
     }
 }

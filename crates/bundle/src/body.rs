@@ -207,7 +207,34 @@ pub fn read_motion(path: &Path) -> Result<SmplxMotion, BundleError> {
     } else {
         Vec::new()
     };
-    for (key, values) in [("global_orient", &g), ("body_pose", &b), ("transl", &tr)] {
+    // Optional finger joints (not in GVHMR's output; SMPL-X's own, as other estimators give).
+    let mut hands: Vec<Vec<f64>> = Vec::new();
+    let has_left = z.arrays.contains_key("left_hand_pose");
+    let has_right = z.arrays.contains_key("right_hand_pose");
+    if has_left != has_right {
+        let missing = if has_left {
+            "right_hand_pose"
+        } else {
+            "left_hand_pose"
+        };
+        return Err(bad(
+            missing,
+            "is missing; a motion gives both hands' poses or neither".into(),
+        ));
+    }
+    if has_left {
+        for key in ["left_hand_pose", "right_hand_pose"] {
+            hands.push(z.f64(key, &[Some(t), Some(45)])?.1);
+        }
+    }
+    let hand_keys: Vec<(&str, &Vec<f64>)> = ["left_hand_pose", "right_hand_pose"]
+        .into_iter()
+        .zip(&hands)
+        .collect();
+    for (key, values) in [("global_orient", &g), ("body_pose", &b), ("transl", &tr)]
+        .into_iter()
+        .chain(hand_keys)
+    {
         if let Some(i) = values.iter().position(|x| !x.is_finite()) {
             let width = values.len() / t;
             return Err(bad(
@@ -231,6 +258,23 @@ pub fn read_motion(path: &Path) -> Result<SmplxMotion, BundleError> {
             .collect(),
         betas,
         transl: tr.chunks_exact(3).map(v3).collect(),
+        hand_pose: match hands.as_slice() {
+            [l, r] => l
+                .chunks_exact(45)
+                .zip(r.chunks_exact(45))
+                .map(|(l, r)| {
+                    let mut out = [DVec3::ZERO; 30];
+                    for (o, c) in out
+                        .iter_mut()
+                        .zip(l.chunks_exact(3).chain(r.chunks_exact(3)))
+                    {
+                        *o = v3(c);
+                    }
+                    out
+                })
+                .collect(),
+            _ => Vec::new(),
+        },
     })
 }
 
@@ -247,6 +291,16 @@ pub fn encode_motion(m: &SmplxMotion) -> Vec<u8> {
     w.add("global_orient", &[t, 3], &flat(&m.global_orient));
     w.add("body_pose", &[t, 63], &body);
     w.add("transl", &[t, 3], &flat(&m.transl));
+    if m.hand_pose.len() == t {
+        for (key, range) in [("left_hand_pose", 0..15), ("right_hand_pose", 15..30)] {
+            let v: Vec<f64> = m
+                .hand_pose
+                .iter()
+                .flat_map(|f| f[range.clone()].iter().flat_map(|p| p.to_array()))
+                .collect();
+            w.add(key, &[t, 45], &v);
+        }
+    }
     if let Some(k) = m.betas.first().map(Vec::len) {
         let all: Vec<f64> = m.betas.iter().flatten().copied().collect();
         if m.betas.len() == 1 {
@@ -361,6 +415,7 @@ mod hand_mean_tests {
             body_pose: vec![[DVec3::ZERO; 21]],
             betas: vec![],
             transl: vec![DVec3::ZERO],
+            hand_pose: vec![],
         };
         let v = &b.pose_motion(&still)[0];
         assert!(
@@ -423,6 +478,7 @@ mod shipped_body_tests {
             body_pose: vec![[DVec3::ZERO; 21]],
             betas: vec![],
             transl: vec![DVec3::ZERO],
+            hand_pose: vec![],
         };
         let j = body::motion::posed_joints(&b.model, b.skeleton, &zero, 0);
         // ...driven by SMPL-X's zero pose the arm is horizontal along +x.
@@ -511,5 +567,54 @@ mod shipped_body_tests {
             e.contains("motion.npz") && e.contains("body_pose") && e.contains("63"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn hand_poses_round_trip_and_move_the_fingers() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("motion.npz");
+        let mut m = Clip::StandHold.motion();
+        let frames = m.frame_count();
+        m.hand_pose = (0..frames)
+            .map(|t| {
+                let mut h = [DVec3::ZERO; 30];
+                h[3] = DVec3::new(0.0, 0.0, 0.1 + 0.01 * t as f64); // left middle1
+                h[18] = DVec3::new(0.0, 0.0, -0.3); // right middle1
+                h
+            })
+            .collect();
+        std::fs::write(&p, encode_motion(&m)).unwrap();
+        assert_eq!(read_motion(&p).unwrap(), m);
+        // The fingers move; nothing else does.
+        let b = Body::shipped();
+        let rest = SmplxMotion {
+            hand_pose: Vec::new(),
+            ..m.clone()
+        };
+        let (a, z) = (&b.pose_motion(&m)[0], &b.pose_motion(&rest)[0]);
+        let hands = [code::LEFT_HAND, code::RIGHT_HAND];
+        let mut moved_hand = 0.0f32;
+        let mut moved_other = 0.0f32;
+        for ((p, q), l) in a.iter().zip(z).zip(&b.part_labels) {
+            let d = (*p - *q).length();
+            if hands.contains(l) {
+                moved_hand = moved_hand.max(d);
+            } else {
+                moved_other = moved_other.max(d);
+            }
+        }
+        assert!(
+            moved_hand > 0.005 && moved_other < 1e-4,
+            "{moved_hand} {moved_other}"
+        );
+        // One hand without the other is an error naming the missing array.
+        let mut w = NpzWriter::new();
+        w.add("global_orient", &[1, 3], &[0.0f64; 3]);
+        w.add("body_pose", &[1, 63], &[0.0f64; 63]);
+        w.add("transl", &[1, 3], &[0.0f64; 3]);
+        w.add("left_hand_pose", &[1, 45], &[0.0f64; 45]);
+        std::fs::write(&p, w.finish()).unwrap();
+        let e = read_motion(&p).unwrap_err().to_string();
+        assert!(e.contains("right_hand_pose"), "{e}");
     }
 }

@@ -49,7 +49,7 @@ pub enum Placement {
         /// Hand part code.
         hand: u8,
     },
-    /// A bar under both hands of a person, along their left–right axis.
+    /// A bar through both hands of a person, from the right hand's centre to the left's.
     UnderBothHands {
         /// Person index.
         person: usize,
@@ -563,11 +563,19 @@ impl Ctx<'_> {
                 (o.kind, poses)
             }
             Placement::UnderBothHands { person } => {
+                // The bar runs through both hands' centres (its +x from the right hand to the
+                // left), so the truth keeps both grips even when the hands are not level.
                 let poses = (0..frames)
                     .map(|t| {
                         let l = self.centroid(person, t, code::LEFT_HAND);
                         let rr = self.centroid(person, t, code::RIGHT_HAND);
-                        (self.heading_at(person, t), (l + rr) / 2.0)
+                        let heading = self.heading_at(person, t);
+                        let across = (l - rr).normalize_or(heading * DVec3::X);
+                        let r = DMat3::from_quat(glam::DQuat::from_rotation_arc(
+                            heading * DVec3::X,
+                            across,
+                        )) * heading;
+                        (r, (l + rr) / 2.0)
                     })
                     .collect();
                 (o.kind, poses)
@@ -630,6 +638,11 @@ impl Ctx<'_> {
                         }
                     }
                     half[2] = half[2].max((depth + 0.02) as f32);
+                }
+                if !two && grab > 0 {
+                    // Picked up from the floor: the handles (at 1.5 × the half height) are at
+                    // the hands when the grab starts, so the box leaves the floor without a jump.
+                    half[1] = ((centre(hold.start).y / 1.5) as f32).clamp(0.05, 0.4);
                 }
                 let kind = ObjectKind::Box { half };
                 let lift = if two { 1.0 } else { 1.5 } * half[1] as f64;

@@ -23,7 +23,7 @@ use crate::problem::{ContactOther, Problem};
 use crate::settings::{ContactSide, ObjectiveSettings};
 use crate::so3::{Pose, angle_between, exp};
 use crate::state::Poses;
-use crate::terms::{body_contact_fraction, squared_distance};
+use crate::terms::{BodyReduction, body_reduction, squared_distance};
 use glam::{DMat3, DQuat, DVec3};
 use pag::{BodyPart, Side};
 use rayon::prelude::*;
@@ -153,7 +153,7 @@ struct BodyEdge {
     human: usize,
     part: usize,
     sides: Vec<Vec<u32>>,
-    fraction: Option<f64>,
+    reduction: BodyReduction,
 }
 
 /// One continuous body contact edge in one frame: its object part, the candidate vertex sets
@@ -162,8 +162,8 @@ struct BodyEdge {
 struct ContactSet {
     part: usize,
     sides: Vec<Vec<DVec3>>,
-    /// Mean over this fraction of the closest vertices; `None` is the minimum.
-    fraction: Option<f64>,
+    /// The objective's reduction of this edge.
+    reduction: BodyReduction,
 }
 
 /// Every `len / n`-th element (all of them when there are at most `n`).
@@ -296,28 +296,46 @@ impl<'a> Scorer<'a> {
             if side.is_empty() {
                 continue;
             }
-            let mut d: Vec<(f64, DVec3)> = side
-                .iter()
-                .filter_map(|h| {
-                    squared_distance(
-                        self.problem,
-                        self.settings,
-                        self.object,
-                        Some(c.part),
-                        rt * (*h - t),
-                    )
-                })
-                .collect();
-            if d.is_empty() {
-                continue;
-            }
-            let k = match c.fraction {
-                Some(f) => ((f * d.len() as f64).ceil() as usize).clamp(1, d.len()),
-                None => 1,
+            let (value, step) = if c.reduction == BodyReduction::Centroid {
+                let centre = side.iter().copied().sum::<DVec3>() / side.len() as f64;
+                match squared_distance(
+                    self.problem,
+                    self.settings,
+                    self.object,
+                    Some(c.part),
+                    rt * (centre - t),
+                ) {
+                    Some((d, g)) => (d, g * 0.5),
+                    None => continue,
+                }
+            } else {
+                let mut d: Vec<(f64, DVec3)> = side
+                    .iter()
+                    .filter_map(|h| {
+                        squared_distance(
+                            self.problem,
+                            self.settings,
+                            self.object,
+                            Some(c.part),
+                            rt * (*h - t),
+                        )
+                    })
+                    .collect();
+                if d.is_empty() {
+                    continue;
+                }
+                let k = match c.reduction {
+                    BodyReduction::ClosestMean(f) => {
+                        ((f * d.len() as f64).ceil() as usize).clamp(1, d.len())
+                    }
+                    _ => 1,
+                };
+                d.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+                (
+                    d[..k].iter().map(|x| x.0).sum::<f64>() / k as f64,
+                    d[..k].iter().map(|x| x.1).sum::<DVec3>() * (0.5 / k as f64),
+                )
             };
-            d.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-            let value = d[..k].iter().map(|x| x.0).sum::<f64>() / k as f64;
-            let step = d[..k].iter().map(|x| x.1).sum::<DVec3>() * (0.5 / k as f64);
             if best.is_none_or(|b| value < b.0) {
                 best = Some((value, step, 1.0));
             }
@@ -443,9 +461,11 @@ fn frame_data(
             ],
             _ => vec![h.part_vertices(part)],
         };
-        let fraction = kind
-            .contact_uses_mean()
-            .then(|| body_contact_fraction(problem, settings, o, e.part, human, &sides[0]));
+        let reduction = if kind.contact_uses_mean() {
+            body_reduction(problem, settings, o, e.part, human, &sides[0])
+        } else {
+            BodyReduction::Min
+        };
         let sides = sides
             .into_iter()
             .map(|s| thin(&s, search.contact_points))
@@ -454,7 +474,7 @@ fn frame_data(
             human,
             part: e.part,
             sides,
-            fraction,
+            reduction,
         });
     }
     (0..problem.frame_count)
@@ -482,7 +502,7 @@ fn frame_data(
                             .iter()
                             .map(|s| s.iter().map(|&v| verts[v as usize]).collect())
                             .collect(),
-                        fraction: edge.fraction,
+                        reduction: edge.reduction,
                     }
                 })
                 .collect();

@@ -25,9 +25,8 @@ pub enum ContactQuery {
         human: usize,
         /// Vertex indices.
         vertices: Vec<u32>,
-        /// Hands and feet: the mean over this fraction of the vertices closest to the part (1:
-        /// all of them, a grip); `None` for other body parts: the minimum.
-        fraction: Option<f64>,
+        /// How the vertices' distances become the frame's distance.
+        reduction: BodyReduction,
     },
     /// Another object's part: its points are the query set when its part is the smaller one.
     Object {
@@ -38,6 +37,19 @@ pub enum ContactQuery {
         /// Whether the other part queries the edge's part (true) or the reverse.
         other_queries: bool,
     },
+}
+
+/// How a body part's vertices give an edge's distance in a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BodyReduction {
+    /// The closest vertex (the paper's MD): head, hips, arms, legs, shoulders.
+    Min,
+    /// The mean over this fraction of the vertices closest to the part (1: all of them, the
+    /// reference's reduction for hands and feet): a palm or sole on a surface.
+    ClosestMean(f64),
+    /// The squared distance of the vertices' centroid: a hand closed around a handle, whose
+    /// centre is where the handle passes.
+    Centroid,
 }
 
 /// One edge, resolved to point sets.
@@ -106,8 +118,8 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
                     part: e.part,
                     query: ContactQuery::Body {
                         human,
-                        fraction: uses_mean.then(|| {
-                            body_contact_fraction(
+                        reduction: if uses_mean {
+                            body_reduction(
                                 problem,
                                 ctx.settings,
                                 e.object,
@@ -115,7 +127,9 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
                                 human,
                                 &vertices,
                             )
-                        }),
+                        } else {
+                            BodyReduction::Min
+                        },
                         vertices,
                     },
                     is_continuous: e.is_continuous,
@@ -171,35 +185,36 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
     groups
 }
 
-/// The fraction of a hand or foot's vertices whose mean distance is an edge's contact
-/// distance. With `grip_ratio` > 0 it follows the object part's shape: a part thinner than
-/// `grip_ratio` × the hand's width is one a hand closes around (a handle, a bar, a shaft), so
-/// every vertex counts (1); anything thicker is a surface a palm rests on, touched by the
+/// How a hand or foot edge reduces its vertices' distances. With `grip_ratio` > 0 it follows
+/// the object part's shape: a part thinner than `grip_ratio` × the hand's width is one a hand
+/// closes around (a handle, a bar, a shaft), whose axis passes through the hand's centre
+/// ([`BodyReduction::Centroid`]); anything thicker is a surface a palm rests on, touched by the
 /// closest `contact_fraction`. With `grip_ratio` = 0 every edge takes `contact_fraction`.
-pub(crate) fn body_contact_fraction(
+pub(crate) fn body_reduction(
     problem: &crate::problem::Problem,
     settings: &crate::settings::ObjectiveSettings,
     object: usize,
     part: usize,
     human: usize,
     vertices: &[u32],
-) -> f64 {
-    if settings.grip_ratio <= 0.0 || settings.contact_fraction >= 1.0 {
-        return settings.contact_fraction;
+) -> BodyReduction {
+    let surface = BodyReduction::ClosestMean(settings.contact_fraction);
+    if settings.grip_ratio <= 0.0 {
+        return surface;
     }
     let thickness = problem.objects[object].index.part_thickness[part];
     let h = &problem.humans[human];
     if h.vertex_count == 0 || vertices.is_empty() {
-        return settings.contact_fraction;
+        return surface;
     }
     let first = h.frame(0);
     let hand: Vec<DVec3> = vertices.iter().map(|&v| first[v as usize]).collect();
     // The hand's width: its middle principal extent (thickness < width < length).
     let width = geom::principal::PrincipalAxes::of(&hand).map_or(0.0, |a| a.extents[1]);
     if thickness < settings.grip_ratio * width {
-        1.0
+        BodyReduction::Centroid
     } else {
-        settings.contact_fraction
+        surface
     }
 }
 
@@ -214,15 +229,29 @@ fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) ->
         ContactQuery::Body {
             human,
             vertices,
-            fraction,
+            reduction,
         } => {
             let verts = problem.humans[*human].frame(t);
             let pose = &ctx.poses[g.object][t];
             if vertices.is_empty() {
                 return out;
             }
-            let mean = fraction.is_some();
-            if let Some(fraction) = fraction.filter(|&f| f < 1.0) {
+            if *reduction == BodyReduction::Centroid {
+                let c = vertices.iter().map(|&v| verts[v as usize]).sum::<DVec3>()
+                    / vertices.len() as f64;
+                let q = pose.apply_inverse(c);
+                let (d, grad) = squared_distance(problem, ctx.settings, g.object, Some(g.part), q)
+                    .expect("edge parts have points");
+                out.value = d;
+                if want_grad {
+                    out.canonical = Some((g.object, grad, grad.cross(q)));
+                }
+                return out;
+            }
+            let mean = matches!(reduction, BodyReduction::ClosestMean(_));
+            if let BodyReduction::ClosestMean(fraction) = *reduction
+                && fraction < 1.0
+            {
                 // The mean over the closest ⌈f·n⌉ vertices (the selection is piecewise constant,
                 // like the nearest neighbour, so its gradient is the selected ones').
                 let mut all: Vec<(f64, DVec3, DVec3)> = vertices

@@ -8,8 +8,8 @@ mod fit3d;
 mod penetration;
 mod smooth;
 
-pub(crate) use contact::body_contact_fraction;
-pub use contact::{ContactDrift, ContactGroup, NoContact, contact_groups};
+pub(crate) use contact::body_reduction;
+pub use contact::{BodyReduction, ContactDrift, ContactGroup, NoContact, contact_groups};
 pub use fit2d::Fit2d;
 pub use fit3d::Fit3d;
 pub use penetration::Penetration;
@@ -137,6 +137,19 @@ mod tests {
         check(
             ObjectiveSettings {
                 contact_fraction: 0.25,
+                distance: crate::settings::DistanceBackend::Exact,
+                ..ObjectiveSettings::default()
+            },
+            IndexSettings::exact(),
+        );
+    }
+
+    #[test]
+    fn every_term_matches_finite_differences_with_gripping_hands() {
+        // Every hand edge a grip: the distance of the hand's centroid.
+        check(
+            ObjectiveSettings {
+                grip_ratio: 100.0,
                 distance: crate::settings::DistanceBackend::Exact,
                 ..ObjectiveSettings::default()
             },

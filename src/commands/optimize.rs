@@ -38,9 +38,10 @@ pub struct OptimizeArgs {
     pub learning_rate: f64,
     /// Where the restarts start: the global pose search's paths (per-frame hypotheses chosen
     /// over the clip, docs/search.md), the yaws (the bundle's `init`, else --yaw: the
-    /// reference's four), or both.
-    #[arg(long, value_enum, default_value_t = InitArg::Search)]
-    pub init: InitArg,
+    /// reference's four), or both [default: search; yaws when --yaw is given or with
+    /// --reference].
+    #[arg(long, value_enum)]
+    pub init: Option<InitArg>,
     /// Paths the global search returns per object, one restart each.
     #[arg(long, default_value_t = 2)]
     pub paths: usize,
@@ -48,14 +49,9 @@ pub struct OptimizeArgs {
     #[arg(long, default_value_t = 2048)]
     pub search_rotations: usize,
     /// Initial yaws in degrees, one restart each, used with --init yaws (or both) when the
-    /// bundle has no `init` (comma-separated).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "0,90,180,270",
-        allow_hyphen_values = true
-    )]
-    pub yaw: Vec<f64>,
+    /// bundle has no `init` (comma-separated) [default: 0,90,180,270, the reference's].
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub yaw: Option<Vec<f64>>,
     /// Seed of anything sampled (surface points when the bundle gives none).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -254,15 +250,16 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
     if args.steps == 0 {
         bail!("--steps must be at least 1");
     }
-    let init = if args.reference {
-        InitArg::Yaws
-    } else {
-        args.init
+    let init = match (args.init, args.reference, &args.yaw) {
+        (Some(i), _, _) => i,
+        (None, true, _) | (None, _, Some(_)) => InitArg::Yaws,
+        (None, false, None) => InitArg::Search,
     };
+    let yaw_list = args.yaw.clone().unwrap_or_else(|| vec![0.0, 90.0, 180.0, 270.0]);
     if args.paths == 0 || args.search_rotations == 0 {
         bail!("--paths and --search-rotations must be at least 1");
     }
-    let inits = bundle.initial_rotations(&args.yaw)?;
+    let inits = bundle.initial_rotations(&yaw_list)?;
     let base = if args.reference {
         SolverSettings::reference()
     } else {
@@ -395,7 +392,7 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         .collect();
     let combines = components.iter().any(|c| c.restart != chosen);
 
-    let yaw_list: Option<Vec<Vec<f64>>> = match bundle
+    let restart_yaws: Option<Vec<Vec<f64>>> = match bundle
         .manifest
         .init
         .as_ref()
@@ -410,14 +407,14 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
             Some(l.iter().map(|&y| vec![y; bundle.objects.len()]).collect())
         }
         None if bundle.manifest.init.is_none() => Some(
-            args.yaw
+            yaw_list
                 .iter()
                 .map(|&y| vec![y; bundle.objects.len()])
                 .collect(),
         ),
         None => None,
     };
-    let yaws = yaw_list.filter(|_| init != InitArg::Search).map(|l| {
+    let yaws = restart_yaws.filter(|_| init != InitArg::Search).map(|l| {
         let mut v = vec![Vec::new(); yaw_offset];
         v.extend(l);
         v

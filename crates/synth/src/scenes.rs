@@ -485,6 +485,20 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
     }
 }
 
+/// Bounds of part `name` of a kind's mesh (its first part when it has no such part).
+fn kind_part_bounds(kind: ObjectKind, name: &str) -> (Vec3, Vec3) {
+    let mesh = kind.mesh();
+    let g = kind.parts().iter().position(|p| *p == name).unwrap_or(0) as u32;
+    let pts: Vec<Vec3> = mesh
+        .triangles()
+        .iter()
+        .zip(&mesh.face_groups)
+        .filter(|(_, fg)| **fg == g)
+        .flat_map(|(t, _)| t.map(|i| mesh.positions()[i as usize]))
+        .collect();
+    geom::mesh::bounds(&pts)
+}
+
 struct Ctx<'a> {
     spec: &'a SceneSpec,
     people: &'a [ScenePerson],
@@ -518,24 +532,19 @@ impl Ctx<'_> {
         yaw(p.heading_deg + p.turn_deg * t as f64 / (n - 1) as f64)
     }
 
+    /// The iron's handle centre in its canonical frame (it stands on its soleplate at y = 0).
+    fn iron_grip() -> DVec3 {
+        let (lo, hi) = kind_part_bounds(ObjectKind::Iron, "handle");
+        ((lo + hi) / 2.0).as_dvec3()
+    }
+
     fn place(
         &self,
         o: &ObjectSpec,
         frames: usize,
         placed: &[SceneObject],
     ) -> (ObjectKind, Vec<(DMat3, DVec3)>) {
-        let mesh = o.kind.mesh();
-        let part_bounds = |name: &str| -> (Vec3, Vec3) {
-            let g = o.kind.parts().iter().position(|p| *p == name).unwrap_or(0) as u32;
-            let pts: Vec<Vec3> = mesh
-                .triangles()
-                .iter()
-                .zip(&mesh.face_groups)
-                .filter(|(_, fg)| **fg == g)
-                .flat_map(|(t, _)| t.map(|i| mesh.positions()[i as usize]))
-                .collect();
-            geom::mesh::bounds(&pts)
-        };
+        let part_bounds = |name: &str| kind_part_bounds(o.kind, name);
         match o.placement {
             Placement::BelowHand {
                 person,
@@ -700,14 +709,10 @@ impl Ctx<'_> {
             Placement::UnderRightHand { person } => {
                 let r = self.heading(person);
                 let c = self.centroid(person, 0, code::RIGHT_HAND);
-                let low = self
-                    .part(person, 0, code::RIGHT_HAND)
-                    .map(|p| p.y)
-                    .fold(f64::INFINITY, f64::min);
-                // board top = where an iron held under the hand would stand
-                let iron_height = 0.125;
+                // Board top where an iron standing on it has its handle's centre at the hand's
+                // centre (a closed grip, the hoipage contact for a handle), at frame 0.
+                let top = c.y - Self::iron_grip().y;
                 let (_, hi) = part_bounds("board");
-                let top = low - GRIP_GAP - iron_height;
                 let fwd = r * DVec3::Z;
                 let at = DVec3::new(c.x, top - hi.y as f64, c.z) + fwd * 0.45;
                 (o.kind, vec![(r, at); frames])
@@ -721,10 +726,12 @@ impl Ctx<'_> {
                     .iter()
                     .map(|p| (board_rot * p.as_dvec3() + board_at).y)
                     .fold(f64::NEG_INFINITY, f64::max);
+                // On the board, the handle's centre under the hand's centre.
+                let grip = r * Self::iron_grip();
                 let poses = (0..frames)
                     .map(|t| {
                         let c = self.centroid(person, t, code::RIGHT_HAND);
-                        (r, DVec3::new(c.x, top, c.z))
+                        (r, DVec3::new(c.x - grip.x, top, c.z - grip.z))
                     })
                     .collect();
                 (o.kind, poses)

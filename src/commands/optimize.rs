@@ -255,7 +255,10 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         (None, true, _) | (None, _, Some(_)) => InitArg::Yaws,
         (None, false, None) => InitArg::Search,
     };
-    let yaw_list = args.yaw.clone().unwrap_or_else(|| vec![0.0, 90.0, 180.0, 270.0]);
+    let yaw_list = args
+        .yaw
+        .clone()
+        .unwrap_or_else(|| vec![0.0, 90.0, 180.0, 270.0]);
     if args.paths == 0 || args.search_rotations == 0 {
         bail!("--paths and --search-rotations must be at least 1");
     }

@@ -3,7 +3,7 @@
 
 use geom::TriMesh;
 use geom::shapes::{box_mesh, cylinder, merge};
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 /// A procedural object kind.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +38,19 @@ impl ObjectKind {
             ObjectKind::IroningBoard => "ironing board",
             ObjectKind::Iron => "iron",
             ObjectKind::Box { .. } => "box",
+        }
+    }
+
+    /// Where a hand holding the object's handle has its centre, canonical frame: on the axis of
+    /// the part the fingers close around (the straight grip of the umbrella's J, not the J's
+    /// bounding-box centre, which is in the air).
+    pub fn grip_point(&self) -> DVec3 {
+        match self {
+            ObjectKind::Umbrella => DVec3::new(0.0, -0.06, 0.0),
+            _ => {
+                let (lo, hi) = crate::scenes::kind_part_bounds(*self, "handle");
+                ((lo + hi) / 2.0).as_dvec3()
+            }
         }
     }
 

@@ -486,7 +486,7 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
 }
 
 /// Bounds of part `name` of a kind's mesh (its first part when it has no such part).
-fn kind_part_bounds(kind: ObjectKind, name: &str) -> (Vec3, Vec3) {
+pub(crate) fn kind_part_bounds(kind: ObjectKind, name: &str) -> (Vec3, Vec3) {
     let mesh = kind.mesh();
     let g = kind.parts().iter().position(|p| *p == name).unwrap_or(0) as u32;
     let pts: Vec<Vec3> = mesh
@@ -534,8 +534,7 @@ impl Ctx<'_> {
 
     /// The iron's handle centre in its canonical frame (it stands on its soleplate at y = 0).
     fn iron_grip() -> DVec3 {
-        let (lo, hi) = kind_part_bounds(ObjectKind::Iron, "handle");
-        ((lo + hi) / 2.0).as_dvec3()
+        ObjectKind::Iron.grip_point()
     }
 
     fn place(
@@ -551,8 +550,7 @@ impl Ctx<'_> {
                 hand,
                 yaw_deg,
             } => {
-                let (lo, hi) = part_bounds("handle");
-                let grip = ((lo + hi) / 2.0).as_dvec3();
+                let grip = o.kind.grip_point();
                 let poses = (0..frames)
                     .map(|t| {
                         let r = self.heading_at(person, t) * yaw(yaw_deg);
@@ -564,8 +562,7 @@ impl Ctx<'_> {
             Placement::BesideHand { person, hand } => {
                 let _ = hand;
                 let r = self.heading(person);
-                let (lo, hi) = part_bounds("handle");
-                let grip = ((lo + hi) / 2.0).as_dvec3();
+                let grip = o.kind.grip_point();
                 let poses = (0..frames)
                     .map(|t| (r, self.centroid(person, t, hand) - r * grip))
                     .collect();

@@ -183,6 +183,8 @@ struct Scorer<'a> {
     rho2: f64,
     /// An even subset of the canonical points, for the nearest point along a line of sight.
     front_points: Vec<DVec3>,
+    /// The mean of each part's canonical points.
+    part_centres: Vec<DVec3>,
 }
 
 impl<'a> Scorer<'a> {
@@ -199,6 +201,12 @@ impl<'a> Scorer<'a> {
             centre: problem.objects[object].centre(),
             rho2: rho * rho,
             front_points: thin(&problem.objects[object].points, 512),
+            part_centres: (0..problem.objects[object].parts.len())
+                .map(|p| {
+                    let pts = problem.objects[object].part_points(p);
+                    pts.iter().copied().sum::<DVec3>() / pts.len().max(1) as f64
+                })
+                .collect(),
         }
     }
 
@@ -273,7 +281,29 @@ impl<'a> Scorer<'a> {
     /// Where the translation starts for rotation `r`: the observed points' centre laterally and,
     /// along the line of sight, the model's nearest point at the observed surface's front (the
     /// camera sees only the near side, so matching centres would put the object too close).
+    ///
+    /// When the frame has contacts, the pose that puts each contact's part centre at its body
+    /// part's centre is a second candidate (a partly seen object's observed centre can be half
+    /// its size away; a held object's handle is in the hand); the one the coarse score prefers
+    /// wins.
     fn start(&self, data: &FrameData, r: DMat3) -> DVec3 {
+        let seen = self.start_from_observations(data, r);
+        let mut best = (self.score(data, r, seen, 0, true).0, seen);
+        for c in &data.contacts {
+            let Some(side) = c.sides.iter().find(|s| !s.is_empty()) else {
+                continue;
+            };
+            let hand = side.iter().copied().sum::<DVec3>() / side.len() as f64;
+            let t = hand - r * self.part_centres[c.part];
+            let score = self.score(data, r, t, 0, true).0;
+            if score < best.0 {
+                best = (score, t);
+            }
+        }
+        best.1
+    }
+
+    fn start_from_observations(&self, data: &FrameData, r: DMat3) -> DVec3 {
         let lateral = data.centre - r * self.centre;
         let dir = data.view;
         let local = r.transpose() * dir;

@@ -607,7 +607,7 @@ impl Ctx<'_> {
                 // Width: the box's sides (or handles) stop GRIP_GAP short of the nearest hand
                 // vertex over all held frames.
                 let two = people[1].is_some();
-                let mut inner = f64::INFINITY;
+                let mut nearest: Vec<f64> = Vec::new();
                 let mut handle_reach = f64::INFINITY;
                 let hold = grab.min(frames.saturating_sub(1))..frames;
                 for t in hold.clone() {
@@ -616,17 +616,25 @@ impl Ctx<'_> {
                         for h in [code::LEFT_HAND, code::RIGHT_HAND] {
                             handle_reach = handle_reach
                                 .min((self.centroid(p, t, h) - c).dot(right_axis).abs());
-                            for v in self.part(p, t, h) {
-                                inner = inner.min((v - c).dot(right_axis).abs());
-                            }
+                            nearest.push(
+                                self.part(p, t, h)
+                                    .map(|v| (v - c).dot(right_axis).abs())
+                                    .fold(f64::INFINITY, f64::min),
+                            );
                         }
                     }
                 }
+                // Two people's hands sway apart and together; a rigid box can touch all four
+                // palms only on average: its sides are at the median over frames and hands of
+                // each palm's nearest vertex (palms press in by the sway's half amplitude, as
+                // hands pressing a box do, rather than hovering over it).
+                nearest.sort_by(f64::total_cmp);
+                let inner = nearest.get(nearest.len() / 2).copied().unwrap_or(0.1);
                 let mut half = half;
                 // One person grips the side handles (their centres at the hands); two people
-                // press their palms on the sides (GRIP_GAP short of the nearest hand vertex).
+                // press their palms on the sides.
                 half[0] = if two {
-                    (inner - GRIP_GAP) as f32
+                    inner as f32
                 } else {
                     (handle_reach - 0.03) as f32
                 }

@@ -76,11 +76,22 @@ fn optimize_recovers_the_true_poses_and_writes_the_result() {
     assert_eq!(poses.shape, vec![1, opts.frames, 4, 4]);
     let v = poses.to_f64();
     for t in 0..opts.frames {
-        let (r, tr) = truth(&opts, t);
-        let (dt, angle) = pose_error(&v[t * 16..t * 16 + 16], r, tr);
+        let (_, tr) = truth(&opts, t);
+        let (dt, _) = pose_error(&v[t * 16..t * 16 + 16], glam::DMat3::IDENTITY, tr);
         assert!(dt < 0.02, "frame {t}: translation off by {dt:.3} m");
-        assert!(angle < 3.0, "frame {t}: rotation off by {angle:.2}°");
     }
+    // The test object is symmetric under a half turn (its handle is centred): the rotation is
+    // judged modulo its symmetry, as `hoipage eval` reports it.
+    let (json, err, code) = hoipage(&["eval", out.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let m: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let e = &m["results"][0]["metrics"]["pose_errors"][0];
+    assert!(
+        !e["symmetry"].as_array().unwrap().is_empty(),
+        "the half turn is detected: {e}"
+    );
+    let worst = e["rotation_sym_max_deg"].as_f64().unwrap();
+    assert!(worst < 3.0, "rotation off by {worst:.2}° modulo symmetry");
     assert!(Path::new(&out.join("restarts/poses_1.npy")).exists());
 }
 

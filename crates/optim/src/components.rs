@@ -185,13 +185,13 @@ mod tests {
 
     #[test]
     fn each_component_takes_its_own_best_restart() {
-        let (problem, truth) = random_problem(3, 2, 4, IndexSettings::default());
+        let (mut problem, truth) = random_problem(3, 2, 4, IndexSettings::default());
+        // No object–object edge: two independent objects.
+        problem
+            .edges
+            .retain(|e| !matches!(e.other, ContactOther::ObjectPart { .. }));
         let objective = Objective::standard(ObjectiveSettings::default());
-        let components = interaction_components(&problem);
-        if components.len() < 2 {
-            // The random scene joins its objects; nothing to split.
-            return;
-        }
+        assert_eq!(interaction_components(&problem).len(), 2);
         // Restart 0 has object 0 right and object 1 turned away; restart 1 the reverse.
         let turn = |p: &Vec<crate::so3::Pose>| -> Vec<crate::so3::Pose> {
             p.iter()

@@ -405,35 +405,6 @@ pub fn frame_scores(
         .collect()
 }
 
-/// Debug: the score at each frame's rotation with the translation found from the observed
-/// points' centre by `iterations` steps, and how far that translation is from the given one.
-pub fn frame_scores_from_centre(
-    problem: &Problem,
-    settings: &ObjectiveSettings,
-    search: &SearchSettings,
-    o: usize,
-    poses: &[Pose],
-    iterations: usize,
-) -> Vec<Option<(f64, f64)>> {
-    let data = frame_data(problem, settings, search, o);
-    let scorer = Scorer::new(problem, settings, o);
-    data.iter()
-        .zip(poses)
-        .map(|(d, p)| {
-            d.as_ref().map(|d| {
-                let (c, t) = scorer.score(
-                    d,
-                    p.rotation,
-                    scorer.start(d, p.rotation),
-                    iterations,
-                    false,
-                );
-                (c, (t - p.translation).length())
-            })
-        })
-        .collect()
-}
-
 /// Searches every object's poses. Returns `None` when cancelled.
 pub fn search_poses(
     problem: &Problem,
@@ -1026,11 +997,7 @@ mod tests {
         let found = search_poses(
             &problem,
             &ObjectiveSettings::default(),
-            &SearchSettings {
-                rotations: std::env::var("ROT").map_or(2048, |v| v.parse().unwrap()),
-                rescored: std::env::var("RESC").map_or(128, |v| v.parse().unwrap()),
-                ..Default::default()
-            },
+            &SearchSettings::default(),
             true,
             &cancel,
         )
@@ -1087,11 +1054,7 @@ mod tests {
         let found = search_poses(
             &problem,
             &ObjectiveSettings::default(),
-            &SearchSettings {
-                rotations: std::env::var("ROT").map_or(2048, |v| v.parse().unwrap()),
-                rescored: std::env::var("RESC").map_or(128, |v| v.parse().unwrap()),
-                ..Default::default()
-            },
+            &SearchSettings::default(),
             true,
             &cancel,
         )

@@ -2,6 +2,7 @@
 
 mod commands;
 mod fsutil;
+mod progress;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -111,6 +112,7 @@ fn main() -> ExitCode {
     // Like other command-line tools, end quietly when a reader closes the pipe
     // (`hoipage … | head`) instead of panicking on the failed write.
     #[cfg(unix)]
+    #[allow(unsafe_code)]
     // SAFETY: restoring the default action of one signal before any thread starts.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);

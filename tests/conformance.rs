@@ -1,5 +1,5 @@
 //! Conformance with the authors' code on the shipped reference scene (`tests/data/refscene`,
-//! copied from `shared/conformance/refscene`; its README describes every array): with the
+//! its README describes every array): with the
 //! reference settings, every unweighted term at the initial parameters matches the reference's
 //! float64 value within 1e-4 relative, and its gradient with respect to the 6D rotations and the
 //! translations within 1e-3 relative.
@@ -17,7 +17,7 @@ fn data(name: &str) -> PathBuf {
 
 fn reference_problem() -> (Problem, Poses) {
     let exact = IndexSettings::exact();
-    bundle::refscene::load(&data(""), exact).unwrap()
+    optim::refscene::load(&data(""), exact).unwrap()
 }
 
 fn rel(a: f64, b: f64) -> f64 {

@@ -32,7 +32,14 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
 
     let bundle = bundle::LoadedBundle::load(&scene, &bundle::LoadOptions::default()).unwrap();
     let (m, _) = bundle::read_result(&res).unwrap();
-    let poses = bundle::load::read_poses(&res, &m.poses, 1, 49, &bundle.axes).unwrap();
+    let poses = bundle::load::read_poses(
+        bundle::BundleFiles::on_disk(&res),
+        &m.poses,
+        1,
+        49,
+        &bundle.axes,
+    )
+    .unwrap();
 
     let (doc, buffers, _) = gltf::import(&glb).unwrap();
     let names: Vec<String> = doc

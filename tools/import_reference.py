@@ -4,7 +4,7 @@
 Usage:
     python3 tools/import_reference.py RUN_DIR -o BUNDLE [--objects DIR ...] [--smplx SMPLX_NEUTRAL.npz]
 
-Reads (reference-implementation.md §1):
+Reads (the reference pipeline's run folder, docs/reference.md §1):
     affordance/affordance_output.json                the PAG
     affordance/segment_<obj>/part_segment3d.pkl      part label per pcd point (P = unlabeled)
     gen_video/*_processed/video_processed.pkl        masks, MoGe points, intrinsics, GVHMR poses

@@ -3,8 +3,6 @@
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
-use std::process::Command;
-use std::time::Instant;
 
 /// Flags of `hoipage demo`.
 #[derive(Args, Debug)]
@@ -25,50 +23,32 @@ pub struct DemoArgs {
     pub seed: u64,
 }
 
-/// Runs the command: each stage is the same code as its own subcommand.
+/// Runs the command: each stage is the same library call as its own subcommand.
 pub fn run(args: DemoArgs) -> Result<u8> {
-    let start = Instant::now();
-    // The whole folder is written beside its target and moved into place at the end.
-    let out = crate::fsutil::open_output(&args.output, bundle::OutputKind::Demo, args.force, &[])?;
-    let bundle_dir = out.path("bundle");
-    let result_dir = out.path("result");
-    eprintln!(
-        "1/3 synthesizing scene {:?} (seed {})",
-        args.scene, args.seed
-    );
-    synth::synthesize(
-        &args.scene,
-        &bundle_dir,
-        args.seed,
-        &synth::NoiseSettings::default(),
-    )
-    .map_err(|e| anyhow::anyhow!(e))?;
-    eprintln!("2/3 optimizing");
-    // The optimiser runs as its own process so that Ctrl-C keeps its best-so-far behaviour.
-    let exe = std::env::current_exe()?;
-    let status = Command::new(exe)
-        .arg("optimize")
-        .arg(&bundle_dir)
-        .arg("-o")
-        .arg(&result_dir)
-        .status()?;
-    if !status.success() {
-        anyhow::bail!("the optimisation failed ({status})");
-    }
-    eprintln!("3/3 evaluating");
-    let (e, _) = super::eval::evaluate_result(&result_dir, None)?;
-    let dir = out.commit()?;
-    let bundle_dir = dir.join("bundle");
-    let result_dir = dir.join("result");
+    let progress = crate::progress::Bars::new(false, false);
+    let o = pipeline::demo(
+        &args.output,
+        &pipeline::DemoOptions {
+            scene: args.scene.clone(),
+            seed: args.seed,
+            force: args.force,
+        },
+        &progress,
+        crate::progress::cancel_flag(),
+    )?;
+    super::optimize::print_outcome(
+        &o.optimized,
+        pipeline::OptimizeOptions::default().steps,
+        false,
+    )?;
     println!(
         "scene {} (known ground truth), {:.1} s in all:",
-        args.scene,
-        start.elapsed().as_secs_f64()
+        args.scene, o.seconds
     );
-    print!("{}", super::eval::table(&e.metrics));
+    print!("{}", super::eval::table(&o.evaluated.metrics));
     println!();
-    println!("bundle:  {}", bundle_dir.display());
-    println!("result:  {} (poses.npy, result.json)", result_dir.display());
-    println!("metrics: hoipage eval {} --json", result_dir.display());
+    println!("bundle:  {}", o.bundle.display());
+    println!("result:  {} (poses.npy, result.json)", o.result.display());
+    println!("metrics: hoipage eval {} --json", o.result.display());
     Ok(crate::exit::OK)
 }

@@ -1,12 +1,10 @@
 //! `hoipage eval`: the paper's metrics of one or more results (docs/metrics.md).
 
-use anyhow::{Context, Result, bail};
-use bundle::{LoadOptions, LoadedBundle, read_result};
+use anyhow::Result;
 use clap::Args;
-use eval::{Metrics, ObjectGeometry, evaluate, object_diversity};
-use optim::{IndexSettings, Poses};
+use eval::Metrics;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Flags of `hoipage eval`.
 #[derive(Args, Debug)]
@@ -22,100 +20,6 @@ pub struct EvalArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// One evaluated result.
-pub struct Evaluated {
-    /// The result folder.
-    pub result: PathBuf,
-    /// Its metrics.
-    pub metrics: Metrics,
-    /// Its poses (internal frame).
-    pub poses: Poses,
-    /// Its bundle's manifest path.
-    pub bundle: PathBuf,
-}
-
-/// Evaluates one result folder.
-pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, optim::Problem)> {
-    // A bundle instead of a result: evaluate its ground truth (what a perfect fit scores).
-    let is_bundle = result.join("scene.json").is_file() && !result.join("result.json").is_file()
-        || result.file_name().is_some_and(|n| n == "scene.json");
-    if is_bundle {
-        let bundle = LoadedBundle::load(result, &LoadOptions::default())?;
-        let Some(poses) = bundle.ground_truth.clone() else {
-            bail!(
-                "{}: a bundle without \"ground_truth\" has nothing to evaluate; give a result folder",
-                result.display()
-            );
-        };
-        let problem = bundle.problem(IndexSettings::exact())?;
-        let metrics = metrics_of(&bundle, &problem, &poses, Some(&poses));
-        let manifest = bundle.dir.join("scene.json");
-        return Ok((
-            Evaluated {
-                result: result.to_path_buf(),
-                metrics,
-                poses,
-                bundle: manifest,
-            },
-            problem,
-        ));
-    }
-    let (manifest, bundle_path) = read_result(result)?;
-    let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())
-        .with_context(|| format!("loading the bundle of {}", result.display()))?;
-    let problem = bundle.problem(IndexSettings::exact())?;
-    let poses = bundle::result::read_result_poses(result, &manifest, &bundle)?;
-    let truth = match gt {
-        Some(g) => {
-            let b = LoadedBundle::load(g, &LoadOptions::default())?;
-            let Some(t) = b.ground_truth else {
-                bail!("{}: the bundle has no \"ground_truth\"", g.display());
-            };
-            if t.len() != poses.len() || t.first().map(Vec::len) != poses.first().map(Vec::len) {
-                bail!(
-                    "{}: its ground truth has {} objects × {} frames; the result has {} × {}",
-                    g.display(),
-                    t.len(),
-                    t.first().map_or(0, Vec::len),
-                    poses.len(),
-                    poses.first().map_or(0, Vec::len)
-                );
-            }
-            Some(t)
-        }
-        None => bundle.ground_truth.clone(),
-    };
-    let metrics = metrics_of(&bundle, &problem, &poses, truth.as_ref());
-    Ok((
-        Evaluated {
-            result: result.to_path_buf(),
-            metrics,
-            poses,
-            bundle: bundle_path,
-        },
-        problem,
-    ))
-}
-
-fn metrics_of(
-    bundle: &LoadedBundle,
-    problem: &optim::Problem,
-    poses: &Poses,
-    truth: Option<&Poses>,
-) -> Metrics {
-    let geometry: Vec<ObjectGeometry> = bundle
-        .objects
-        .iter()
-        .zip(&bundle.manifest.objects)
-        .map(|(o, spec)| ObjectGeometry {
-            mesh: &o.mesh,
-            up: o.up,
-            symmetry: declared_symmetry(spec),
-        })
-        .collect();
-    evaluate(problem, &geometry, poses, truth)
 }
 
 /// The readable table of one result's metrics.
@@ -196,20 +100,8 @@ pub fn table(m: &Metrics) -> String {
 
 /// Runs the command.
 pub fn run(args: EvalArgs) -> Result<u8> {
-    let mut all = Vec::new();
-    let mut problem = None;
-    for r in &args.results {
-        let (e, p) = evaluate_result(r, args.gt.as_deref())?;
-        all.push(e);
-        problem.get_or_insert(p);
-    }
-    let same_bundle = all.iter().all(|e| e.bundle == all[0].bundle);
-    let diversity = match (&problem, same_bundle) {
-        (Some(p), true) => {
-            object_diversity(p, &all.iter().map(|e| e.poses.clone()).collect::<Vec<_>>())
-        }
-        _ => None,
-    };
+    let outcome = pipeline::evaluate_results(&args.results, args.gt.as_deref())?;
+    let (all, diversity) = (&outcome.results, outcome.diversity);
     if args.json {
         let out = serde_json::json!({
             "results": all.iter().map(|e| serde_json::json!({
@@ -220,7 +112,7 @@ pub fn run(args: EvalArgs) -> Result<u8> {
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        for e in &all {
+        for e in all {
             println!("{}", e.result.display());
             print!("{}", table(&e.metrics));
         }
@@ -236,32 +128,4 @@ pub fn run(args: EvalArgs) -> Result<u8> {
         }
     }
     Ok(crate::exit::OK)
-}
-
-/// The symmetry group a manifest object declares, in its mesh's canonical axes (the world's
-/// declared axes do not touch them); `None`: detect it.
-fn declared_symmetry(spec: &bundle::manifest::ObjectSpec) -> Option<eval::symmetry::SymmetryGroup> {
-    use bundle::manifest::{SymmetryGeneratorSpec as G, SymmetrySpec as S};
-    use eval::symmetry::{SymmetryGenerator, SymmetryGroup};
-    let axis = |a: &[f64; 3]| *a;
-    match spec.symmetry.as_ref()? {
-        S::Keyword(k) if k == "none" => Some(SymmetryGroup::trivial()),
-        S::Keyword(_) => None,
-        S::Generators(list) => {
-            let gens: Vec<SymmetryGenerator> = list
-                .iter()
-                .map(|g| match g {
-                    G::Revolution { revolution } => SymmetryGenerator::Revolution {
-                        revolution: axis(revolution),
-                    },
-                    G::Discrete { axis: a, fold } => SymmetryGenerator::Discrete {
-                        axis: axis(a),
-                        fold: *fold,
-                    },
-                })
-                .collect();
-            // Checked at load: the generators are valid.
-            SymmetryGroup::from_generators(&gens).ok()
-        }
-    }
 }

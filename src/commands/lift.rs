@@ -1,12 +1,10 @@
 //! `hoipage lift`: raw observations (point maps or depth, masks) → lifted point and pixel sets,
 //! written into the bundle (docs/lift.md).
 
-use crate::fsutil::write_atomic;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lift::{LiftSettings, Lifted};
-use std::path::{Path, PathBuf};
+use lift::LiftSettings;
+use std::path::PathBuf;
 
 /// Flags of `hoipage lift`.
 #[derive(Args, Debug)]
@@ -46,103 +44,35 @@ pub struct LiftFlags {
 impl LiftFlags {
     /// The settings the flags ask for.
     pub fn settings(&self) -> Result<LiftSettings> {
-        if !(self.edge_rtol.is_finite() && self.edge_rtol > 0.0) {
-            anyhow::bail!("--edge-rtol {}: expected a positive number", self.edge_rtol);
-        }
-        if !(self.depth_window.is_finite() && self.depth_window >= 0.0) {
-            anyhow::bail!(
-                "--depth-window {}: expected a number ≥ 0",
-                self.depth_window
-            );
-        }
-        Ok(LiftSettings {
+        let settings = LiftSettings {
             point_budget: self.points,
             pixel_budget: self.pixels,
             edge_rtol: self.edge_rtol,
             erode: !self.no_erode,
             depth_window: self.depth_window,
             ..LiftSettings::default()
-        })
+        };
+        pipeline::lift::check_lift_settings(&settings)?;
+        Ok(settings)
     }
-}
-
-/// Lifts a bundle in memory with a progress bar.
-pub fn lift_bundle(
-    dir: &Path,
-    manifest_path: &Path,
-    manifest: &bundle::Manifest,
-    settings: &LiftSettings,
-    quiet: bool,
-) -> Result<Lifted> {
-    let bar = ProgressBar::with_draw_target(
-        Some(manifest.frame_count as u64),
-        if quiet {
-            ProgressDrawTarget::hidden()
-        } else {
-            ProgressDrawTarget::stderr()
-        },
-    );
-    bar.set_style(
-        ProgressStyle::with_template("lifting [{bar:30}] {pos}/{len} frames  {elapsed}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    let lifted = lift::lift(dir, manifest_path, manifest, settings, &|| bar.inc(1))?;
-    bar.finish_and_clear();
-    Ok(lifted)
 }
 
 /// Runs the command.
 pub fn run(args: LiftArgs) -> Result<u8> {
     let settings = args.settings.settings()?;
-    let (dir, manifest_path) = bundle::manifest_location(&args.bundle);
-    let mut manifest = bundle::read_manifest(&manifest_path)?;
-    if !manifest.observations.has_raw() {
-        anyhow::bail!(
-            "{}: observations give no raw form (point_maps or depth, with masks or label_masks); nothing to lift",
-            manifest_path.display()
-        );
-    }
-    let lifted = lift_bundle(
-        &dir,
-        &manifest_path,
-        &manifest,
-        &settings,
-        args.quiet || args.json,
-    )?;
-    // Every file goes into place atomically; the manifest, which makes them visible, goes last.
-    for f in lifted.objects.iter().chain(&lifted.humans) {
-        let path = dir.join(&f.path);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("cannot create {}", parent.display()))?;
-        }
-        write_atomic(&path, &f.npz.finish())?;
-    }
-    let report = serde_json::to_string_pretty(&lifted.report)? + "\n";
-    write_atomic(&dir.join("lift_report.json"), report.as_bytes())?;
-    lifted.apply_to(&mut manifest);
-    let text = serde_json::to_string_pretty(&manifest)? + "\n";
-    write_atomic(&manifest_path, text.as_bytes())?;
-    let mut written: Vec<&str> = lifted
-        .objects
-        .iter()
-        .chain(&lifted.humans)
-        .map(|f| f.path.as_str())
-        .collect();
-    written.push("lift_report.json");
-    crate::fsutil::record_written(&dir, &written);
+    let progress = crate::progress::Bars::new(args.quiet, args.json);
+    let o = pipeline::lift_bundle(&args.bundle, &settings, &progress)?;
     if args.json {
-        print!("{report}");
+        println!("{}", serde_json::to_string_pretty(&o.lifted.report)?);
     } else {
-        print!("{}", lifted.report.summary());
-        for w in lifted.report.warnings() {
+        print!("{}", o.lifted.report.summary());
+        for w in o.lifted.report.warnings() {
             eprintln!("warning: {w}");
         }
         eprintln!(
             "wrote {} lifted file(s), lift_report.json and the updated {}",
-            lifted.objects.len() + lifted.humans.len(),
-            manifest_path.display()
+            o.written.len() - 1,
+            o.manifest_path.display()
         );
     }
     Ok(crate::exit::OK)

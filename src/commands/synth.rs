@@ -99,37 +99,22 @@ pub fn run(args: SynthArgs) -> Result<u8> {
     let (Some(scene), Some(out)) = (&args.scene, &args.output) else {
         return Err(anyhow!("give a SCENE and -o DIR (or --list)"));
     };
-    let noise = args.noise();
-    for (name, v) in [
-        ("--depth-noise", noise.depth_noise),
-        ("--scale-drift", noise.scale_drift),
-        ("--offset-drift", noise.offset_drift),
-        ("--part-confusion", noise.part_confusion),
-        ("--missing-frames", noise.missing_frames),
-        ("--rotation-drift-deg", noise.rotation_drift_deg),
-    ] {
-        if !(v.is_finite() && v >= 0.0)
-            || (name.ends_with("confusion") || name.ends_with("frames")) && v > 1.0
-        {
-            return Err(anyhow!(
-                "{name} {v}: expected a non-negative number (a probability for --part-confusion and --missing-frames)"
-            ));
-        }
-    }
     let form = if args.raw {
         synth::ObservationForm::Raw
     } else {
         synth::ObservationForm::Lifted
     };
-    if synth::scenes::scene(scene).is_none() {
-        return Err(anyhow!(
-            "unknown scene {scene:?}; the scenes are: {}",
-            synth::scenes::SUITE.join(", ")
-        ));
-    }
-    let out = crate::fsutil::open_output(out, bundle::OutputKind::Bundle, args.force, &[])?;
-    let manifest =
-        synth::synthesize_as(scene, out, args.seed, &noise, form).map_err(|e| anyhow!(e))?;
+    let manifest = pipeline::synthesize(
+        out,
+        &pipeline::SynthOptions {
+            scene: scene.clone(),
+            seed: args.seed,
+            noise: args.noise(),
+            form,
+            force: args.force,
+        },
+        &crate::progress::Bars::new(false, false),
+    )?;
     eprintln!("wrote {}", manifest.display());
     Ok(crate::exit::OK)
 }

@@ -1,4 +1,4 @@
-//! Point-map alignment (seed appendix "Point Map Alignment"; reference §5a, §7): monocular point
+//! Point-map alignment (HOI-PAGE appendix "Point Map Alignment"; docs/reference.md §7): monocular point
 //! maps come in their own, per-frame-drifting scale and frame. A per-frame similarity
 //! `M_t = [e^σ·R | τ]` maps each frame's point map onto the fixed human meshes, by
 //!

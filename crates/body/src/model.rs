@@ -1,4 +1,4 @@
-//! Skinned body models with SMPL-X's layout (body-models.md §2): a template, optional shape and
+//! Skinned body models with SMPL-X's layout (docs/bodies.md §2): a template, optional shape and
 //! pose-corrective blend shapes, a joint regressor, skin weights and a kinematic tree; the
 //! forward pass (shape → joints → rotations → pose correctives → linear blend skinning →
 //! translation), batched over frames; and the 12 PAG body parts from the skin weights.
@@ -450,7 +450,9 @@ impl BodyModel {
 
 /// The pose-corrective product `posed[b][i] += Σ_k dirs[i][k] · features[b][k]`, in batches of
 /// 8 frames that share each row of `dirs`; with AVX2 and FMA when the CPU has them (checked at
-/// run time, so the binary stays portable).
+/// run time, so the binary stays portable). The one place in the library crates that needs
+/// `unsafe`: calling a function compiled for CPU features detected at run time.
+#[allow(unsafe_code)]
 mod corrective {
     /// Adds the correctives of every frame in `features` to the matching `posed` vector.
     pub fn add(dirs: &[f32], n: usize, features: &[Vec<f32>], posed: &mut [Vec<f32>]) {

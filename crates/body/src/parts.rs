@@ -1,5 +1,5 @@
 //! The PAG's 12 body parts (plus torso) for every vertex, from skin weights: each vertex takes
-//! the part whose joints carry the largest summed weight (body-models.md §1.4, §4.2). A joint's
+//! the part whose joints carry the largest summed weight (docs/bodies.md §4). A joint's
 //! weight moves the bone *below* it, so SMPL-X joint 16 "left_shoulder" labels the upper arm.
 //!
 //! Two choices, the same for every skeleton:

@@ -7,7 +7,7 @@ use crate::parts::code;
 /// A known joint layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Skeleton {
-    /// SMPL-X: 55 joints in `smplx`'s `JOINT_NAMES` order (body-models.md §2.1).
+    /// SMPL-X: 55 joints in `smplx`'s `JOINT_NAMES` order (docs/bodies.md §2).
     Smplx,
     /// The shipped CC0 body: 53 joints of MakeHuman's `game_engine` rig, `Root` first.
     HoipageBody,

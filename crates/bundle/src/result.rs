@@ -4,7 +4,7 @@
 use crate::load::{BundleError, LoadedBundle};
 use crate::manifest::RESULT_VERSION;
 use crate::write::AtomicDir;
-use optim::{Poses, RestartResult};
+use geom::Poses;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -101,6 +101,26 @@ pub struct RestartHistory {
     pub terms: BTreeMap<String, Vec<f64>>,
 }
 
+/// One restart as the result records it: its final poses, final loss and terms, and the loss
+/// history (the solver's `RestartResult`, seen by the file format).
+#[derive(Debug, Clone, Copy)]
+pub struct RestartRecord<'a> {
+    /// Restart index.
+    pub index: usize,
+    /// Final poses (internal frame).
+    pub poses: &'a Poses,
+    /// The weighted total at the final poses.
+    pub final_loss: f64,
+    /// Each term's unweighted value at the final poses, in objective order.
+    pub final_terms: &'a [(&'static str, f64, f64)],
+    /// The weighted total per step.
+    pub history_total: &'a [f64],
+    /// Each term's unweighted value per step.
+    pub history_terms: &'a [(&'static str, Vec<f64>)],
+    /// Steps taken.
+    pub steps: usize,
+}
+
 /// Everything `write_result` needs besides the bundle and restarts.
 #[derive(Debug, Clone)]
 pub struct ResultInfo {
@@ -147,7 +167,7 @@ fn pose_array(bundle: &LoadedBundle, poses: &Poses) -> (Vec<usize>, Vec<f64>) {
 pub fn write_result(
     dir: AtomicDir,
     bundle: &LoadedBundle,
-    restarts: &[RestartResult],
+    restarts: &[RestartRecord],
     info: &ResultInfo,
 ) -> Result<PathBuf, BundleError> {
     let out = dir.target().to_path_buf();
@@ -155,14 +175,14 @@ pub fn write_result(
         .iter()
         .position(|r| r.index == info.chosen)
         .unwrap_or(0)];
-    let (shape, data) = pose_array(bundle, info.combined.as_ref().unwrap_or(&chosen.poses));
+    let (shape, data) = pose_array(bundle, info.combined.as_ref().unwrap_or(chosen.poses));
     dir.write_npy("poses.npy", &shape, &data)?;
     let names: Vec<String> = bundle.objects.iter().map(|o| o.name.clone()).collect();
     let mut entries = Vec::new();
     let mut histories = Vec::new();
     for r in restarts {
         let rel = format!("restarts/poses_{}.npy", r.index);
-        let (shape, data) = pose_array(bundle, &r.poses);
+        let (shape, data) = pose_array(bundle, r.poses);
         dir.write_npy(&rel, &shape, &data)?;
         let yaw_deg = info
             .yaws
@@ -175,20 +195,18 @@ pub fn write_result(
             yaw_deg,
             start: info.starts.get(r.index).cloned(),
             poses: rel,
-            final_loss: r.final_evaluation.total,
+            final_loss: r.final_loss,
             final_terms: r
-                .final_evaluation
-                .terms
+                .final_terms
                 .iter()
                 .map(|(n, v, _)| (n.to_string(), *v))
                 .collect(),
-            steps: r.steps_done,
+            steps: r.steps,
         });
         histories.push(RestartHistory {
-            total: r.history.total.clone(),
+            total: r.history_total.to_vec(),
             terms: r
-                .history
-                .terms
+                .history_terms
                 .iter()
                 .map(|(n, v)| (n.to_string(), v.clone()))
                 .collect(),
@@ -276,7 +294,7 @@ pub fn read_result_poses(
     result: &Path,
     m: &ResultManifest,
     bundle: &LoadedBundle,
-) -> Result<optim::Poses, BundleError> {
+) -> Result<Poses, BundleError> {
     let json = result_json(result);
     let dir = json.parent().unwrap_or(Path::new(".")).to_path_buf();
     let names: Vec<&str> = bundle.objects.iter().map(|o| o.name.as_str()).collect();
@@ -305,7 +323,7 @@ pub fn read_result_poses(
         });
     }
     crate::load::read_poses(
-        &dir,
+        crate::BundleFiles::on_disk(&dir),
         &m.poses,
         bundle.objects.len(),
         bundle.manifest.frame_count,

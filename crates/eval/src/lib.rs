@@ -1,4 +1,4 @@
-//! The paper's evaluation metrics (seed §4 "Evaluation Metrics", appendix "Part-level Contact
+//! The paper's evaluation metrics (HOI-PAGE §4 "Evaluation Metrics", appendix "Part-level Contact
 //! Metrics") and pose errors against ground truth. Definitions, formulas and the choices made
 //! where the paper is ambiguous: `docs/metrics.md`.
 //!

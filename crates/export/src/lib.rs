@@ -8,8 +8,8 @@
 
 use body::parts::PART_PALETTE as PALETTE;
 use bundle::LoadedBundle;
+use geom::Poses;
 use glam::{DMat3, DQuat, DVec3};
-use optim::Poses;
 
 /// Options of the glTF exporter.
 #[derive(Debug, Clone, Copy, PartialEq)]

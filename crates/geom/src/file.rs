@@ -98,6 +98,7 @@ pub fn escapes_folder(rel: &str) -> Option<&'static str> {
 }
 
 #[cfg(test)]
+#[allow(unsafe_code)] // mkfifo, to test that pipes are refused
 mod tests {
     use super::*;
 

@@ -6,6 +6,7 @@
 //!   nearest neighbours;
 //! - [`grid`]: precomputed signed and unsigned distance grids with exact trilinear gradients;
 //! - [`principal`]: principal axes and extents of point sets;
+//! - [`rigid`]: rotations, rigid poses and similarities, and their row-major 4×4 layout;
 //! - [`camera`]: the pinhole camera, projection Jacobians and back-projection;
 //! - [`mod@file`]: reading input files safely (regular files only, paths that stay in their folder).
 //!
@@ -20,6 +21,7 @@ pub mod grid;
 pub mod mesh;
 pub mod principal;
 pub mod query;
+pub mod rigid;
 pub mod rng;
 pub mod sample;
 pub mod shapes;
@@ -28,5 +30,6 @@ pub use camera::PinholeCamera;
 pub use grid::{DistanceGrid, Outside};
 pub use mesh::{Labels, MeshError, PointCloud, TriMesh};
 pub use query::{ClosestPoint, KdTree, MeshBvh, MeshSdf, SignMethod};
+pub use rigid::{Pose, Poses, Similarity};
 pub use rng::Rng;
 pub use sample::{SurfaceSample, sample_surface, sample_surface_even};

@@ -1,6 +1,6 @@
 //! `hoipage lift`: from raw per-frame observations (point maps or depth maps, and masks) to the
 //! lifted per-object, per-part and per-person point and pixel sets that the objective and the
-//! point-map alignment read (docs/lift.md, docs/bundle.md §6; seed §3.2, reference §7).
+//! point-map alignment read (docs/lift.md, docs/bundle.md §6; HOI-PAGE §3.2, docs/reference.md §7).
 //!
 //! Data flow: manifest → per frame ([`images`]: geometry and masks → [`filter`]: erosion,
 //! flying-pixel removal) → across frames (depth window around the people, point budget) →
@@ -244,7 +244,12 @@ pub fn lift(
     let people: Vec<String> = m.humans.iter().map(|h| h.name.clone()).collect();
     let sources = mask_sources(mp, m, &objects, &people)?;
     let cameras = if m.observations.depth.is_some() {
-        Some(bundle::load::load_cameras(dir, mp, m, t)?)
+        Some(bundle::load::load_cameras(
+            bundle::BundleFiles::on_disk(dir),
+            mp,
+            m,
+            t,
+        )?)
     } else {
         None
     };

@@ -1,14 +1,17 @@
 //! Optimisation of object poses for HOI-PAGE: the problem ([`problem`]), the objective's terms
 //! with analytic gradients ([`terms`]), their weights and ramps ([`objective`]), rotations and
 //! their tangent spaces ([`so3`]), and a hand-written Adam ([`adam`]) that steps per-frame SE(3)
-//! poses through local so(3) updates ([`solver`]).
+//! poses through local so(3) updates ([`solver`]). A loaded bundle becomes a problem in
+//! [`from_bundle`]; the authors' conformance scene in [`refscene`].
 //!
 //! Everything is f64: gradients are checked against finite differences at 1e-4 relative error.
 
 pub mod adam;
 pub mod components;
+pub mod from_bundle;
 pub mod objective;
 pub mod problem;
+pub mod refscene;
 pub mod rotation6d;
 pub mod search;
 pub mod settings;

@@ -35,7 +35,7 @@ pub struct Evaluation {
     pub terms: Vec<(&'static str, f64, f64)>,
 }
 
-/// The paper's ablations (seed Table 3).
+/// The paper's ablations (HOI-PAGE Table 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Ablation {
     /// "w/o PF": no part-level fitting (`object_part_cd3d`, `object_part_cd2d`).
@@ -47,7 +47,7 @@ pub enum Ablation {
 }
 
 impl Objective {
-    /// Every term of the reference with its weights (reference-implementation.md §10).
+    /// Every term of the reference with its weights (docs/reference.md §5).
     pub fn standard(settings: ObjectiveSettings) -> Objective {
         let w = |start: f64, end: f64| TermWeight { start, end };
         let terms: Vec<(Box<dyn Term>, TermWeight)> = vec![

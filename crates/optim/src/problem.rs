@@ -5,9 +5,10 @@
 //! points, chunk spheres over each person's vertices) are built once here; the objective then
 //! moves queries into each object's canonical frame and never moves geometry.
 
+pub use geom::Similarity;
 use geom::query::KdTree;
 use geom::{DistanceGrid, PinholeCamera};
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DVec2, DVec3};
 use pag::BodyPart;
 
 /// Per-frame observations of one object, in the world frame (point-map alignment applied).
@@ -170,31 +171,6 @@ pub struct ContactEdge {
     pub is_continuous: bool,
     /// The two ends keep still relative to each other.
     pub is_rel_static: bool,
-}
-
-/// A similarity transform `y = s·R·x + τ` (the point-map alignment of one frame).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Similarity {
-    /// Scale.
-    pub scale: f64,
-    /// Rotation.
-    pub rotation: DMat3,
-    /// Translation.
-    pub translation: DVec3,
-}
-
-impl Similarity {
-    /// The identity.
-    pub const IDENTITY: Similarity = Similarity {
-        scale: 1.0,
-        rotation: DMat3::IDENTITY,
-        translation: DVec3::ZERO,
-    };
-
-    /// Applies the transform.
-    pub fn apply(&self, x: DVec3) -> DVec3 {
-        self.rotation * x * self.scale + self.translation
-    }
 }
 
 /// Everything the objective needs.

@@ -1,71 +1,14 @@
-//! Rotations: the exponential and logarithm maps of SO(3), and rigid poses with left-multiplied
-//! tangent updates, so that each frame's rotation is stepped as `R ← exp(δ)·R`.
+//! Rotations for the solver: left-multiplied tangent updates, so that each frame's rotation is
+//! stepped as `R ← exp(δ)·R`, and the Jacobians of SO(3). The maps themselves and [`Pose`] live in
+//! [`geom::rigid`], below the file formats, and are re-exported here.
 //!
 //! With a left update, the gradient of a loss `L(R·x + t)` with respect to δ at δ = 0 is
 //! `(R·x) × ∂L/∂y`, summed over the points: world-space quantities only, no Jacobian of a
 //! rotation parameterisation. Adam then works in a well-conditioned 3-vector space whatever the
 //! current rotation.
 
+pub use geom::rigid::{Pose, angle_between, exp, hat, log};
 use glam::{DMat3, DVec3};
-
-/// The skew-symmetric matrix `[v]×` with `[v]× · w = v × w`.
-pub fn hat(v: DVec3) -> DMat3 {
-    DMat3::from_cols(
-        DVec3::new(0.0, v.z, -v.y),
-        DVec3::new(-v.z, 0.0, v.x),
-        DVec3::new(v.y, -v.x, 0.0),
-    )
-}
-
-/// The rotation by angle |v| about v/|v| (Rodrigues), exact and smooth near zero.
-pub fn exp(v: DVec3) -> DMat3 {
-    let theta2 = v.length_squared();
-    let theta = theta2.sqrt();
-    // a = sin θ / θ, b = (1 − cos θ) / θ², with Taylor series near 0.
-    let (a, b) = if theta < 1e-4 {
-        (1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0)
-    } else {
-        (theta.sin() / theta, (1.0 - theta.cos()) / theta2)
-    };
-    let k = hat(v);
-    DMat3::IDENTITY + k * a + (k * k) * b
-}
-
-/// The rotation vector of a rotation matrix: the inverse of [`exp`] for angles in [0, π].
-///
-/// At exactly π the axis sign is arbitrary; the result is still a valid rotation vector.
-pub fn log(r: DMat3) -> DVec3 {
-    let cos = ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let theta = cos.acos();
-    // Off-diagonal antisymmetric part: 2 sin θ · axis.
-    let w = DVec3::new(
-        r.y_axis.z - r.z_axis.y,
-        r.z_axis.x - r.x_axis.z,
-        r.x_axis.y - r.y_axis.x,
-    );
-    if theta < 1e-4 {
-        // sin θ / θ ≈ 1 − θ²/6.
-        return w * (0.5 / (1.0 - theta * theta / 6.0));
-    }
-    if std::f64::consts::PI - theta > 1e-4 {
-        return w * (0.5 * theta / theta.sin());
-    }
-    // Near π: R + Rᵀ = 2·cos θ·I + 2(1 − cos θ)·n·nᵀ; take the best-conditioned column.
-    let s = r + r.transpose();
-    let m = (s - DMat3::IDENTITY * (2.0 * cos)) * (1.0 / (2.0 * (1.0 - cos)));
-    let cols = [m.x_axis, m.y_axis, m.z_axis];
-    let diag = [m.x_axis.x, m.y_axis.y, m.z_axis.z];
-    let i = (0..3)
-        .max_by(|&a, &b| diag[a].total_cmp(&diag[b]))
-        .unwrap_or(0);
-    let mut axis = cols[i] / diag[i].max(1e-300).sqrt();
-    axis = axis.normalize_or_zero();
-    // Fix the sign with the antisymmetric part when it carries any information.
-    if w.dot(axis) < 0.0 {
-        axis = -axis;
-    }
-    axis * theta
-}
 
 /// The right Jacobian of SO(3): `exp(φ + ε) ≈ exp(φ)·exp(J_r(φ)·ε)`.
 pub fn right_jacobian(phi: DVec3) -> DMat3 {
@@ -97,62 +40,6 @@ pub fn right_jacobian_inverse(phi: DVec3) -> DMat3 {
 pub fn left_jacobian_inverse(phi: DVec3) -> DMat3 {
     right_jacobian_inverse(phi).transpose()
 }
-
-/// The geodesic angle between two rotations, in radians, in [0, π].
-pub fn angle_between(a: DMat3, b: DMat3) -> f64 {
-    let r = a.transpose() * b;
-    ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5)
-        .clamp(-1.0, 1.0)
-        .acos()
-}
-
-/// A rigid pose `x ↦ R·x + t` (object canonical frame → world).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
-    /// Rotation.
-    pub rotation: DMat3,
-    /// Translation, metres.
-    pub translation: DVec3,
-}
-
-impl Pose {
-    /// The identity pose.
-    pub const IDENTITY: Pose = Pose {
-        rotation: DMat3::IDENTITY,
-        translation: DVec3::ZERO,
-    };
-
-    /// Applies the pose to a point.
-    pub fn apply(&self, x: DVec3) -> DVec3 {
-        self.rotation * x + self.translation
-    }
-
-    /// Applies the inverse pose (world → canonical) to a point.
-    pub fn apply_inverse(&self, y: DVec3) -> DVec3 {
-        self.rotation.transpose() * (y - self.translation)
-    }
-
-    /// The pose after a tangent step: `R ← exp(δr)·R`, `t ← t + δt`.
-    pub fn retract(&self, delta_rotation: DVec3, delta_translation: DVec3) -> Pose {
-        Pose {
-            rotation: exp(delta_rotation) * self.rotation,
-            translation: self.translation + delta_translation,
-        }
-    }
-
-    /// Row-major 4×4 matrix `[[R, t], [0, 1]]`.
-    pub fn to_rows(&self) -> [[f64; 4]; 4] {
-        let r = self.rotation;
-        let t = self.translation;
-        [
-            [r.x_axis.x, r.y_axis.x, r.z_axis.x, t.x],
-            [r.x_axis.y, r.y_axis.y, r.z_axis.y, t.y],
-            [r.x_axis.z, r.y_axis.z, r.z_axis.z, t.z],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    }
-}
-
 /// Gradient of a loss with respect to the left tangent step δ of the rotation, given the
 /// rotated point `R·x` (without translation) and `∂L/∂y` at `y = R·x + t`.
 pub fn rotation_gradient(rotated: DVec3, grad_world: DVec3) -> DVec3 {
@@ -168,29 +55,7 @@ mod tests {
         (-max..max, -max..max, -max..max).prop_map(|(x, y, z)| DVec3::new(x, y, z))
     }
 
-    fn is_rotation(r: DMat3) -> bool {
-        (r.transpose() * r).abs_diff_eq(DMat3::IDENTITY, 1e-12)
-            && (r.determinant() - 1.0).abs() < 1e-12
-    }
-
     proptest! {
-        #[test]
-        fn exp_gives_rotations_and_log_inverts_it(v in vec3(1.8)) {
-            // |v| < π·(√3·1.8 ≈ 3.1): inside the ball where log is the inverse.
-            prop_assume!(v.length() < std::f64::consts::PI - 1e-3);
-            let r = exp(v);
-            prop_assert!(is_rotation(r));
-            prop_assert!((log(r) - v).length() < 1e-9, "{:?} vs {:?}", log(r), v);
-        }
-
-        #[test]
-        fn log_near_pi_and_zero_round_trips_the_rotation(axis in vec3(1.0), angle in prop_oneof![0.0..1e-5, (std::f64::consts::PI - 1e-5)..std::f64::consts::PI]) {
-            prop_assume!(axis.length() > 1e-3);
-            let r = exp(axis.normalize() * angle);
-            let back = exp(log(r));
-            prop_assert!(back.abs_diff_eq(r, 1e-7), "{back:?} vs {r:?}");
-        }
-
         #[test]
         fn rotation_gradient_matches_finite_differences(v in vec3(1.0), x in vec3(1.0), target in vec3(1.0)) {
             // L = ½‖exp(δ)·R·x − target‖².
@@ -235,33 +100,5 @@ mod tests {
                     .abs_diff_eq(DMat3::IDENTITY, 1e-9)
             );
         }
-    }
-
-    #[test]
-    fn hat_is_the_cross_product() {
-        let v = DVec3::new(0.3, -1.2, 2.0);
-        let w = DVec3::new(-0.7, 0.4, 1.1);
-        assert!((hat(v) * w - v.cross(w)).length() < 1e-15);
-    }
-
-    #[test]
-    fn pose_inverse_undoes_the_pose() {
-        let p = Pose {
-            rotation: exp(DVec3::new(0.2, 0.5, -0.4)),
-            translation: DVec3::new(1.0, -2.0, 3.0),
-        };
-        let x = DVec3::new(0.1, 0.2, 0.3);
-        assert!((p.apply_inverse(p.apply(x)) - x).length() < 1e-14);
-        let rows = p.to_rows();
-        assert_eq!(rows[0][3], 1.0);
-        assert_eq!(rows[3], [0.0, 0.0, 0.0, 1.0]);
-        assert!(
-            (angle_between(
-                p.rotation,
-                p.retract(DVec3::new(0.0, 0.0, 0.25), DVec3::ZERO).rotation
-            ) - 0.25)
-                .abs()
-                < 1e-12
-        );
     }
 }

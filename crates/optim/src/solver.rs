@@ -165,7 +165,7 @@ impl InitialRotations {
     }
 }
 
-/// Initial poses for one restart (reference-implementation.md §6): R_t = R for every frame and
+/// Initial poses for one restart (docs/reference.md §6): R_t = R for every frame and
 /// t_t = c_t − R·S, with S the bounding-box centre of the object's canonical points and c_t that
 /// of its observed points in frame t (frames without points copy the nearest frame with some;
 /// an object never observed starts at S mapped to the origin's 2 m ahead).

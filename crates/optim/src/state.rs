@@ -3,10 +3,8 @@
 //! canonical frame), with their gradients for the left tangent update `R ← exp(δ)·R`.
 
 use crate::so3::Pose;
+pub use geom::Poses;
 use glam::DVec3;
-
-/// Poses of every object in every frame: `poses[object][frame]`.
-pub type Poses = Vec<Vec<Pose>>;
 
 /// Gradient of a loss with respect to every pose: the rotation tangent δ and the translation.
 #[derive(Debug, Clone, PartialEq)]

@@ -30,7 +30,7 @@ pub enum BodyPartKind {
     Hips,
 }
 
-/// One of the 12 body parts of the paper's vocabulary (seed §3.1).
+/// One of the 12 body parts of the paper's vocabulary (HOI-PAGE §3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum BodyPart {
     /// "left hand"

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// A part affordance graph in the paper's on-disk schema (seed §3.1 and its appendix prompt).
+/// A part affordance graph in the paper's on-disk schema (HOI-PAGE §3.1 and its appendix prompt).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PagDocument {
     /// Object-part nodes, each `"<object>, <part>"`.

@@ -1,4 +1,4 @@
-//! Part affordance graphs from any OpenAI-compatible LLM (seed §3.1): our system prompt, the
+//! Part affordance graphs from any OpenAI-compatible LLM (HOI-PAGE §3.1): our system prompt, the
 //! reply through `pag`'s parse → (repair) → validate, the validation report sent back to the
 //! model when the reply is invalid, and a cache that keeps only replies that validated (so a
 //! rerun is free and offline, and a broken reply is never served again).

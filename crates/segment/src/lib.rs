@@ -1,4 +1,4 @@
-//! Grounding PAG part names on a 3D object (seed §3.2; reference §4): the object is seen from 8
+//! Grounding PAG part names on a 3D object (HOI-PAGE §3.2; docs/reference.md §4): the object is seen from 8
 //! views ([`mod@views`]); a detector + SAM2 give one mask per part and view; the masks vote onto the
 //! object's sampled surface points ([`mod@vote`]). Meshes that already carry named parts skip the
 //! detector ([`mod@names`]).

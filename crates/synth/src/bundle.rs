@@ -299,7 +299,7 @@ pub fn point_map_drift(
     (0..frames)
         .map(|t| PointMapDrift {
             scale: (noise.scale_drift * scale[t]).exp(),
-            rotation: optim::so3::exp(
+            rotation: geom::rigid::exp(
                 DVec3::new(rot[0][t], rot[1][t], rot[2][t]) * noise.rotation_drift_deg.to_radians(),
             ),
             offset: DVec3::new(off[0][t], off[1][t], off[2][t]) * noise.offset_drift,

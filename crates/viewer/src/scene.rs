@@ -206,8 +206,7 @@ impl ViewScene {
                 bundle_path.display()
             ));
         }
-        let problem = bundle
-            .problem(IndexSettings::exact())
+        let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())
             .map_err(|e| e.to_string())?;
         let sdfs = bundle
             .objects

@@ -1,5 +1,5 @@
 //! `nocontact` (part-level contact continuity) and `contact_drift` (contact dynamics), driven by
-//! the PAG's edges (seed §3.4 "Part-Level Contact", reference-implementation.md §5c).
+//! the PAG's edges (HOI-PAGE §3.4 "Part-Level Contact", docs/reference.md §5c).
 //!
 //! Each edge becomes a [`ContactGroup`]: an object part and either a set of body vertices or
 //! another object's part. Per frame, d_t = reduction over the query points of NN² to the object

@@ -1,5 +1,5 @@
 //! `object_smooth_trans` and `object_smooth_rot`: temporal smoothness gated by the PAG's motion
-//! flags (seed §3.4, "Temporal Smoothness").
+//! flags (HOI-PAGE §3.4, "Temporal Smoothness").
 //!
 //! Translation: a translating object pays mean‖t_t − ½(t_{t−1} + t_{t+1})‖² (acceleration); a
 //! non-translating one 10·mean‖t_{t+1} − t_t‖² (velocity). Rotation: a rotating object pays the

@@ -1,15 +1,17 @@
-//! The reference's conformance scene (`shared/conformance/refscene`: `scene.npz` and
+//! The reference's conformance scene (`tests/data/refscene`: `scene.npz` and
 //! `pag.json`), read straight into a [`Problem`] with the scene's initial poses. It is the
 //! standard benchmark scene too: 49 frames, a 5,000-point object, a 10,475-vertex person and
 //! 2,000 observed points per frame.
 
-use crate::npy::Npz;
+use crate::problem::{
+    ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectFrame, ObjectModel, Problem,
+    Similarity,
+};
+use crate::rotation6d;
+use crate::{Pose, Poses};
+use bundle::npy::Npz;
 use geom::{DistanceGrid, PinholeCamera};
 use glam::{DVec2, DVec3};
-use optim::{
-    ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectFrame, ObjectModel, Pose, Poses,
-    Problem, Similarity, rotation6d,
-};
 use pag::BodyPart;
 use std::path::Path;
 
@@ -26,7 +28,7 @@ fn vec2s(v: &[f64]) -> Vec<DVec2> {
 /// Loads the scene in `dir`. `index` chooses the fast structures to build (none for an exact,
 /// reference-conformant problem).
 pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String> {
-    let e = |x: crate::npy::NpyError| x.to_string();
+    let e = |x: bundle::npy::NpyError| x.to_string();
     let z = Npz::read(&dir.join("scene.npz")).map_err(e)?;
     let t = z.i64("num_frames", &[]).map_err(e)?.1[0] as usize;
     let (_, pcd) = z.f64("object_pcd_canonical", &[None, Some(3)]).map_err(e)?;

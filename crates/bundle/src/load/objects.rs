@@ -1,0 +1,189 @@
+//! An object entry: mesh, canonical points and their part labels, the signed distance grid, and
+//! the object's lifted observations.
+
+use super::arrays::{floats, ints, rows3, shaped};
+use super::observations::{ObjectObservation, load_lifted};
+use super::{BundleError, LoadContext, LoadedObject};
+use crate::axes::parse_up;
+use crate::manifest::{ObjectSpec, PartsSpec};
+use geom::mesh::TriMesh;
+use geom::{DistanceGrid, MeshSdf, Similarity};
+use glam::DVec3;
+
+/// Object `i` of the manifest: its mesh in metres, canonical points and part labels, signed
+/// distance grid and lifted observations (aligned, internal frame).
+pub(crate) fn load_object(
+    ctx: &LoadContext,
+    i: usize,
+    spec: &ObjectSpec,
+    pag_parts: &[String],
+    alignment: &[Similarity],
+) -> Result<LoadedObject, BundleError> {
+    let (files, mp, m, options) = (ctx.files, ctx.manifest_path, ctx.manifest, ctx.options);
+    let key = |k: &str| Some(format!("objects[{i}].{k}"));
+    if !(spec.scale.is_finite() && spec.scale > 0.0) {
+        return Err(BundleError::new(
+            mp,
+            key("scale"),
+            format!("is {}; expected a positive number", spec.scale),
+        ));
+    }
+    let up = parse_up(&spec.up).ok_or_else(|| {
+        BundleError::new(
+            mp,
+            key("up"),
+            format!("{:?}; expected one of +x -x +y -y +z -z", spec.up),
+        )
+    })?;
+    let mesh_path = files.dir.join(&spec.mesh);
+    let mut mesh = TriMesh::load_with(&mesh_path, m.allow_outside_paths)
+        .map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
+    mesh.scale(spec.scale as f32);
+    let part_index = |name: &str| {
+        pag_parts
+            .iter()
+            .position(|p| p == name)
+            .map_or(-1, |p| p as i32)
+    };
+
+    // Face labels (PAG part indices), when the parts come from the mesh.
+    let face_labels: Option<Vec<i32>> = match &spec.parts {
+        None | Some(PartsSpec::PointLabels) => None,
+        Some(PartsSpec::Names) => {
+            let mut labelled = mesh.clone();
+            labelled.label_faces_from_groups(pag_parts);
+            labelled.face_labels()
+        }
+        Some(PartsSpec::FaceLabels { labels, parts }) => {
+            let (p, a) = files.array(labels)?;
+            shaped(&p, &a, &[Some(mesh.triangles().len())])?;
+            let v = ints(&p, &a)?;
+            let map: Vec<i32> = parts.iter().map(|n| part_index(n)).collect();
+            Some(
+                v.iter()
+                    .map(|&l| {
+                        if l < 0 || l as usize >= map.len() {
+                            -1
+                        } else {
+                            map[l as usize]
+                        }
+                    })
+                    .collect(),
+            )
+        }
+    };
+    let (points, point_part) = match &spec.points {
+        Some(ps) => {
+            let (p, a) = files.array(&ps.positions)?;
+            shaped(&p, &a, &[None, Some(3)])?;
+            let v = floats(&p, &a)?;
+            let pts: Vec<DVec3> = rows3(&v).into_iter().map(|x| x * spec.scale).collect();
+            if pts.is_empty() {
+                return Err(BundleError::new(&p, None, "holds no points"));
+            }
+            let labels = match &ps.labels {
+                None => vec![-1; pts.len()],
+                Some(rel) => {
+                    let (lp, la) = files.array(rel)?;
+                    shaped(&lp, &la, &[Some(pts.len())])?;
+                    let map: Vec<i32> = ps.parts.iter().map(|n| part_index(n)).collect();
+                    ints(&lp, &la)?
+                        .iter()
+                        .map(|&l| {
+                            if l < 0 || l as usize >= map.len() {
+                                -1
+                            } else {
+                                map[l as usize]
+                            }
+                        })
+                        .collect()
+                }
+            };
+            (pts, labels)
+        }
+        None => {
+            if matches!(spec.parts, Some(PartsSpec::PointLabels)) {
+                return Err(BundleError::new(
+                    mp,
+                    key("parts"),
+                    "\"from\": \"point_labels\" needs a \"points\" entry with labels",
+                ));
+            }
+            let samples = geom::sample_surface_even(&mesh, options.points_per_object, options.seed);
+            let labels = samples
+                .iter()
+                .map(|s| face_labels.as_ref().map_or(-1, |f| f[s.triangle as usize]))
+                .collect();
+            (
+                samples.iter().map(|s| s.position.as_dvec3()).collect(),
+                labels,
+            )
+        }
+    };
+    let (sdf, sdf_source) = match &spec.sdf {
+        Some(s) => {
+            let (p, a) = files.array(&s.path)?;
+            if a.shape.len() != 3 {
+                return Err(BundleError::new(
+                    &p,
+                    None,
+                    format!("has shape {:?}, expected (D, D, D)", a.shape),
+                ));
+            }
+            let grid = DistanceGrid::from_values(
+                DVec3::from_array(s.min),
+                DVec3::from_array(s.max),
+                [a.shape[0], a.shape[1], a.shape[2]],
+                a.to_f32(),
+            )
+            .map_err(|e| BundleError::new(&p, None, e.to_string()))?;
+            (grid, format!("from {}", s.path))
+        }
+        None => {
+            let sdf = MeshSdf::new(&mesh);
+            let (lo, hi) = points.iter().fold(
+                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), &p| (lo.min(p), hi.max(p)),
+            );
+            let (lo, hi) = (
+                lo - DVec3::splat(options.sdf_margin),
+                hi + DVec3::splat(options.sdf_margin),
+            );
+            let n = options.sdf_nodes.max(2);
+            let (grid, report) = DistanceGrid::signed_from_mesh(&sdf, lo, hi, [n, n, n])
+                .map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
+            (
+                grid,
+                format!("built {n}³ in {:.2} s; {}", report.seconds, sdf.report()),
+            )
+        }
+    };
+    // Observations (lifted form).
+    let t = m.frame_count;
+    let frames = match m.observations.objects.get(&spec.name) {
+        // No lifted sets (or raw ones only, which `hoipage optimize` lifts before loading, and
+        // which evaluation and viewing do not need): no observations.
+        None => {
+            vec![
+                ObjectObservation {
+                    part_points: vec![Vec::new(); pag_parts.len()],
+                    part_pixels: vec![Vec::new(); pag_parts.len()],
+                    ..Default::default()
+                };
+                t
+            ]
+        }
+        Some(lifted) => load_lifted(files, lifted, pag_parts, t, &ctx.axes, alignment)?,
+    };
+    Ok(LoadedObject {
+        name: spec.name.clone(),
+        mesh,
+        up,
+        parts: pag_parts.to_vec(),
+        points,
+        point_part,
+        sdf,
+        sdf_source,
+        frames,
+    })
+}

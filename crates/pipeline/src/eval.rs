@@ -1,0 +1,171 @@
+//! The paper's metrics of results (docs/metrics.md): each result against its bundle (and the
+//! bundle's ground truth when it has one), and the motion diversity of several results of one
+//! bundle.
+
+use crate::error::{PipelineError, Result};
+use bundle::{LoadOptions, LoadedBundle, read_result};
+use eval::{Metrics, ObjectGeometry, evaluate, object_diversity};
+use optim::{IndexSettings, Poses};
+use std::path::{Path, PathBuf};
+
+/// The metrics of several results.
+#[derive(Debug)]
+pub struct EvalOutcome {
+    /// One entry per result, in the order given.
+    pub results: Vec<Evaluated>,
+    /// The object motion diversity (m) when there are several results of one bundle.
+    pub diversity: Option<f64>,
+    /// Whether every result comes from the same bundle.
+    pub same_bundle: bool,
+}
+
+/// Evaluates result folders (or bundles, whose ground truth is then evaluated); `gt` is a
+/// bundle whose ground truth to compare with instead of each result's own.
+pub fn evaluate_results(results: &[PathBuf], gt: Option<&Path>) -> Result<EvalOutcome> {
+    let mut all = Vec::new();
+    let mut problem = None;
+    for r in results {
+        let (e, p) = evaluate_result(r, gt)?;
+        all.push(e);
+        problem.get_or_insert(p);
+    }
+    let same_bundle = all.iter().all(|e| e.bundle == all[0].bundle);
+    let diversity = match (&problem, same_bundle) {
+        (Some(p), true) => {
+            object_diversity(p, &all.iter().map(|e| e.poses.clone()).collect::<Vec<_>>())
+        }
+        _ => None,
+    };
+    Ok(EvalOutcome {
+        results: all,
+        diversity,
+        same_bundle,
+    })
+}
+
+/// One evaluated result.
+#[derive(Debug)]
+pub struct Evaluated {
+    /// The result folder.
+    pub result: PathBuf,
+    /// Its metrics.
+    pub metrics: Metrics,
+    /// Its poses (internal frame).
+    pub poses: Poses,
+    /// Its bundle's manifest path.
+    pub bundle: PathBuf,
+}
+
+/// Evaluates one result folder.
+pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, optim::Problem)> {
+    // A bundle instead of a result: evaluate its ground truth (what a perfect fit scores).
+    let is_bundle = result.join("scene.json").is_file() && !result.join("result.json").is_file()
+        || result.file_name().is_some_and(|n| n == "scene.json");
+    if is_bundle {
+        let bundle = LoadedBundle::load(result, &LoadOptions::default())?;
+        let Some(poses) = bundle.ground_truth.clone() else {
+            return Err(PipelineError::NothingToDo {
+                path: result.to_path_buf(),
+                message: "a bundle without \"ground_truth\" has nothing to evaluate; give a result folder".into(),
+            });
+        };
+        let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
+        let metrics = metrics_of(&bundle, &problem, &poses, Some(&poses));
+        let manifest = bundle.dir.join("scene.json");
+        return Ok((
+            Evaluated {
+                result: result.to_path_buf(),
+                metrics,
+                poses,
+                bundle: manifest,
+            },
+            problem,
+        ));
+    }
+    let (manifest, bundle_path) = read_result(result)?;
+    let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())?;
+    let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
+    let poses = bundle::result::read_result_poses(result, &manifest, &bundle)?;
+    let truth = match gt {
+        Some(g) => {
+            let b = LoadedBundle::load(g, &LoadOptions::default())?;
+            let Some(t) = b.ground_truth else {
+                return Err(PipelineError::NothingToDo {
+                    path: g.to_path_buf(),
+                    message: "the bundle has no \"ground_truth\"".into(),
+                });
+            };
+            if t.len() != poses.len() || t.first().map(Vec::len) != poses.first().map(Vec::len) {
+                return Err(PipelineError::Options(format!(
+                    "{}: its ground truth has {} objects × {} frames; the result has {} × {}",
+                    g.display(),
+                    t.len(),
+                    t.first().map_or(0, Vec::len),
+                    poses.len(),
+                    poses.first().map_or(0, Vec::len)
+                )));
+            }
+            Some(t)
+        }
+        None => bundle.ground_truth.clone(),
+    };
+    let metrics = metrics_of(&bundle, &problem, &poses, truth.as_ref());
+    Ok((
+        Evaluated {
+            result: result.to_path_buf(),
+            metrics,
+            poses,
+            bundle: bundle_path,
+        },
+        problem,
+    ))
+}
+
+fn metrics_of(
+    bundle: &LoadedBundle,
+    problem: &optim::Problem,
+    poses: &Poses,
+    truth: Option<&Poses>,
+) -> Metrics {
+    let geometry: Vec<ObjectGeometry> = bundle
+        .objects
+        .iter()
+        .zip(&bundle.manifest.objects)
+        .map(|(o, spec)| ObjectGeometry {
+            mesh: &o.mesh,
+            up: o.up,
+            symmetry: declared_symmetry(spec),
+        })
+        .collect();
+    evaluate(problem, &geometry, poses, truth)
+}
+
+/// The symmetry group a manifest object declares, in its mesh's canonical axes (the world's
+/// declared axes do not touch them); `None`: detect it.
+pub fn declared_symmetry(
+    spec: &bundle::manifest::ObjectSpec,
+) -> Option<eval::symmetry::SymmetryGroup> {
+    use bundle::manifest::{SymmetryGeneratorSpec as G, SymmetrySpec as S};
+    use eval::symmetry::{SymmetryGenerator, SymmetryGroup};
+    let axis = |a: &[f64; 3]| *a;
+    match spec.symmetry.as_ref()? {
+        S::Keyword(k) if k == "none" => Some(SymmetryGroup::trivial()),
+        S::Keyword(_) => None,
+        S::Generators(list) => {
+            let gens: Vec<SymmetryGenerator> = list
+                .iter()
+                .map(|g| match g {
+                    G::Revolution { revolution } => SymmetryGenerator::Revolution {
+                        revolution: axis(revolution),
+                    },
+                    G::Discrete { axis: a, fold } => SymmetryGenerator::Discrete {
+                        axis: axis(a),
+                        fold: *fold,
+                    },
+                })
+                .collect();
+            // Checked at load: the generators are valid.
+            SymmetryGroup::from_generators(&gens).ok()
+        }
+    }
+}

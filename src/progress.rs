@@ -1,0 +1,96 @@
+//! The command line's [`pipeline::Progress`]: notes on stderr and indicatif bars, hidden when
+//! asked to be quiet (or when stdout carries JSON); and the one Ctrl-C handler of the process.
+
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by Ctrl-C; every long stage polls it (a fit keeps its best so far, others stop with
+/// nothing written).
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// The process's cancel flag, with the Ctrl-C handler installed on first use.
+pub fn cancel_flag() -> &'static AtomicBool {
+    static INSTALL: std::sync::Once = std::sync::Once::new();
+    INSTALL.call_once(|| {
+        let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
+    });
+    &CANCEL
+}
+
+/// Progress on stderr.
+pub struct Bars {
+    notes: bool,
+    multi: MultiProgress,
+    bars: Mutex<Vec<ProgressBar>>,
+}
+
+impl Bars {
+    /// Notes and bars on stderr: no notes with `quiet`, no bars with `quiet` or `json` (errors
+    /// still reach stderr).
+    pub fn new(quiet: bool, json: bool) -> Bars {
+        Bars {
+            notes: !quiet,
+            multi: MultiProgress::with_draw_target(if quiet || json {
+                ProgressDrawTarget::hidden()
+            } else {
+                ProgressDrawTarget::stderr()
+            }),
+            bars: Mutex::new(Vec::new()),
+        }
+    }
+
+    fn bars(&self) -> std::sync::MutexGuard<'_, Vec<ProgressBar>> {
+        self.bars.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl pipeline::Progress for Bars {
+    fn note(&self, text: &str) {
+        if self.notes {
+            self.multi.suspend(|| eprintln!("{text}"));
+        }
+    }
+
+    fn warn(&self, text: &str) {
+        self.multi.suspend(|| eprintln!("{text}"));
+    }
+
+    fn begin(&self, task: &pipeline::Task) {
+        let numbered = if task.bars > 1 || task.label == "restart" {
+            " {prefix}"
+        } else {
+            ""
+        };
+        let template = format!(
+            "{}{numbered} [{{bar:30}}] {{pos}}/{{len}} {}  {{msg}}  {{elapsed}}",
+            task.label, task.unit
+        );
+        let style = ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
+        let mut bars = self.bars();
+        bars.clear();
+        for k in 0..task.bars {
+            let b = self.multi.add(ProgressBar::new(task.length));
+            b.set_style(style.clone());
+            b.set_prefix(k.to_string());
+            bars.push(b);
+        }
+    }
+
+    fn advance(&self, bar: usize, position: u64, status: Option<&str>) {
+        if let Some(b) = self.bars().get(bar) {
+            b.set_position(position);
+            if let Some(s) = status {
+                b.set_message(format!("loss {s}"));
+            }
+        }
+    }
+
+    fn end(&self) {
+        for b in self.bars().drain(..) {
+            b.finish_and_clear();
+        }
+    }
+}

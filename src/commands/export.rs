@@ -3,7 +3,7 @@
 use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
 use bundle::npy::NpzWriter;
-use bundle::{LoadOptions, LoadedBundle, read_result};
+use bundle::{LoadOptions, LoadedBundle};
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -41,11 +41,8 @@ pub struct ExportArgs {
 }
 
 fn load(result: &Path) -> Result<(LoadedBundle, optim::Poses)> {
-    let (manifest, bundle_path) = read_result(result)?;
-    let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())
-        .with_context(|| format!("loading the bundle of {}", result.display()))?;
-    let poses = bundle::result::read_result_poses(result, &manifest, &bundle)?;
-    Ok((bundle, poses))
+    let r = bundle::open_result(result, &LoadOptions::default())?;
+    Ok((r.bundle, r.poses))
 }
 
 /// Runs the command.
@@ -90,19 +87,8 @@ pub fn run(args: ExportArgs) -> Result<u8> {
         Format::Npz => {
             let t = bundle.manifest.frame_count;
             let mut w = NpzWriter::new();
-            let mut flat = Vec::new();
-            for o in &poses {
-                for p in o {
-                    let r = bundle.axes.rotation_out(p.rotation);
-                    let x = bundle.axes.point_out(p.translation);
-                    flat.extend_from_slice(&[
-                        r.x_axis.x, r.y_axis.x, r.z_axis.x, x.x, r.x_axis.y, r.y_axis.y,
-                        r.z_axis.y, x.y, r.x_axis.z, r.y_axis.z, r.z_axis.z, x.z, 0.0, 0.0, 0.0,
-                        1.0,
-                    ]);
-                }
-            }
-            w.add("object_poses", &[poses.len(), t, 4, 4], &flat);
+            let (shape, flat) = bundle::result::pose_array(&bundle, &poses);
+            w.add("object_poses", &shape, &flat);
             w.add("mocap_framerate", &[], &[bundle.manifest.fps]);
             let mut bytes = w.finish();
             write_atomic(&args.output, &bytes)?;

@@ -360,11 +360,7 @@ fn write_into_bundle(
     let (dir, manifest_path) = bundle::manifest_location(b);
     let mut manifest = bundle::read_manifest(&manifest_path)?;
     let pag_path = dir.join(&manifest.pag);
-    let pag = pag::from_json_str(
-        &geom::file::read_to_string(&pag_path)
-            .with_context(|| format!("cannot read {}", pag_path.display()))?,
-    )
-    .map_err(|_| anyhow!("{}: invalid PAG", pag_path.display()))?;
+    let pag = bundle::read_pag(&pag_path)?;
     let pag_parts = pag
         .objects
         .iter()
@@ -411,10 +407,7 @@ fn write_into_bundle(
         parts: parts.to_vec(),
     });
     entry.parts = Some(bundle::manifest::PartsSpec::PointLabels);
-    write_atomic(
-        &manifest_path,
-        (serde_json::to_string_pretty(&manifest)? + "\n").as_bytes(),
-    )?;
+    pipeline::fs::write_manifest(&manifest_path, &manifest)?;
     eprintln!(
         "wrote the labelled points of {name:?} into {}",
         manifest_path.display()

@@ -121,7 +121,7 @@ fn skinning(c: &mut Criterion) {
 }
 
 fn shipped_body(c: &mut Criterion) {
-    let b = bundle::body::Body::shipped();
+    let b = body::Body::shipped();
     let m = body::clips::Clip::Walk.motion();
     let mut g = c.benchmark_group("skinned_frames_shipped_body");
     g.throughput(Throughput::Elements(m.frame_count() as u64));

@@ -2,7 +2,7 @@
 //! `game_engine` rig), their names, which PAG part each joint's weight belongs to, and how an
 //! SMPL-X joint maps to the shipped body's.
 
-use crate::parts::code;
+use crate::code;
 
 /// A known joint layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

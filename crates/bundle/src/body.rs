@@ -7,174 +7,12 @@
 //! - Motions: an `.npz` with GVHMR's `global_orient` (T,3), `body_pose` (T,63), `betas` (T,10)
 //!   or (10,), `transl` (T,3).
 
-use crate::load::BundleError;
+use crate::error::BundleError;
 use crate::npy::{Npz, NpzWriter};
-use body::{BodyModel, RestJoints, Skeleton, SmplxMotion};
-use glam::{DVec3, Vec3};
+use body::SmplxMotion;
+pub use body::file::{Body, SHIPPED_BODY_PATH, load_body_model};
+use glam::DVec3;
 use std::path::Path;
-
-/// The shipped body's file, built into the binary.
-const SHIPPED_BODY: &[u8] = include_bytes!("../../../assets/bodies/hoipage_body.npz");
-
-/// Where the shipped body's file is in the source tree (named in messages).
-pub const SHIPPED_BODY_PATH: &str = "assets/bodies/hoipage_body.npz";
-
-/// A body model with its joint layout and the part code of every vertex.
-#[derive(Debug, Clone)]
-pub struct Body {
-    /// The skinned model.
-    pub model: BodyModel,
-    /// Its joint layout.
-    pub skeleton: Skeleton,
-    /// Body-part code of every vertex (`docs/bundle.md` §1).
-    pub part_labels: Vec<u8>,
-    /// SMPL-X's mean hand pose (`hands_meanl`, `hands_meanr`), added to the fingers as GVHMR's
-    /// body model does (`flat_hand_mean=False`); `None` when the file has none.
-    pub hand_mean: Option<[DVec3; 30]>,
-}
-
-impl Body {
-    /// The shipped CC0 body (MakeHuman via anny; see NOTICE).
-    pub fn shipped() -> Body {
-        let npz = Npz::from_bytes(Path::new(SHIPPED_BODY_PATH), SHIPPED_BODY)
-            .expect("the built-in body is a valid npz");
-        let model = model_from_npz(&npz).expect("the built-in body is a valid model");
-        Body::new(model, Skeleton::HoipageBody).expect("the built-in body has 53 joints")
-    }
-
-    /// A body model read from `path`, with the layout `skeleton`.
-    pub fn load(path: &Path, skeleton: Skeleton) -> Result<Body, BundleError> {
-        let npz = Npz::read(path)?;
-        let model = model_from_npz(&npz)?;
-        let mut body = Body::new(model, skeleton).map_err(|e| BundleError {
-            file: path.into(),
-            key: Some("kintree_table".into()),
-            message: e.to_string(),
-        })?;
-        if skeleton == Skeleton::Smplx
-            && npz.arrays.contains_key("hands_meanl")
-            && npz.arrays.contains_key("hands_meanr")
-        {
-            let (_, l) = npz.f64("hands_meanl", &[Some(45)])?;
-            let (_, r) = npz.f64("hands_meanr", &[Some(45)])?;
-            let mut mean = [DVec3::ZERO; 30];
-            for (m, c) in mean
-                .iter_mut()
-                .zip(l.chunks_exact(3).chain(r.chunks_exact(3)))
-            {
-                *m = DVec3::new(c[0], c[1], c[2]);
-            }
-            body.hand_mean = Some(mean);
-        }
-        Ok(body)
-    }
-
-    fn new(model: BodyModel, skeleton: Skeleton) -> Result<Body, body::PartLabelError> {
-        let part_labels = body::part_labels(&model, skeleton)?;
-        Ok(Body {
-            model,
-            skeleton,
-            part_labels,
-            hand_mean: None,
-        })
-    }
-
-    /// Vertices in every frame of `motion`.
-    pub fn pose_motion(&self, motion: &SmplxMotion) -> Vec<Vec<Vec3>> {
-        let mut rt = body::Retarget::new(&self.model, self.skeleton);
-        if let Some(mean) = &self.hand_mean {
-            rt = rt.with_hand_mean(mean);
-        }
-        body::motion::pose_motion_with(&self.model, &rt, motion)
-    }
-}
-
-/// Reads a body model; every error names the file and the array.
-pub fn load_body_model(path: &Path) -> Result<BodyModel, BundleError> {
-    model_from_npz(&Npz::read(path)?)
-}
-
-fn model_from_npz(z: &Npz) -> Result<BodyModel, BundleError> {
-    let path = z.path.as_path();
-    let (vs, v) = z.f64("v_template", &[None, Some(3)])?;
-    let n = vs[0];
-    let template: Vec<Vec3> = v
-        .chunks_exact(3)
-        .map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32))
-        .collect();
-    let faces = if z.arrays.contains_key("f") {
-        let (_, f) = z.i64("f", &[None, Some(3)])?;
-        f.chunks_exact(3)
-            .map(|c| [c[0].max(0) as u32, c[1].max(0) as u32, c[2].max(0) as u32])
-            .collect()
-    } else {
-        Vec::new()
-    };
-    let (ks, kin) = z.i64("kintree_table", &[Some(2), None])?;
-    let j = ks[1];
-    let parents = &kin[..j];
-    let joint_values: Vec<f32>;
-    let joints = if z.arrays.contains_key("J_regressor") || !z.arrays.contains_key("joints") {
-        let (_, r) = z.f64("J_regressor", &[Some(j), Some(n)])?;
-        joint_values = r.iter().map(|&x| x as f32).collect();
-        RestJoints::Regressor(&joint_values)
-    } else {
-        let (_, p) = z.f64("joints", &[Some(j), Some(3)])?;
-        joint_values = p.iter().map(|&x| x as f32).collect();
-        RestJoints::Positions(&joint_values)
-    };
-    let (_, weights) = z.f64("weights", &[Some(n), Some(j)])?;
-    let shapes = if z.arrays.contains_key("shapedirs") {
-        let (s, d) = z.f64("shapedirs", &[Some(n), Some(3), None])?;
-        Some((d.iter().map(|&x| x as f32).collect::<Vec<f32>>(), s[2]))
-    } else {
-        None
-    };
-    let pose = if z.arrays.contains_key("posedirs") {
-        // SMPL-X stores (V, 3, 486); some exports store the transposed (486, 3V).
-        let a = z.get("posedirs")?;
-        let expect = 9 * (j - 1);
-        let d = a.to_f32();
-        if a.shape == [n, 3, expect] {
-            Some(d)
-        } else if a.shape == [expect, n * 3] {
-            let mut t = vec![0.0f32; d.len()];
-            for k in 0..expect {
-                for i in 0..n * 3 {
-                    t[i * expect + k] = d[k * n * 3 + i];
-                }
-            }
-            Some(t)
-        } else {
-            return Err(BundleError {
-                file: path.into(),
-                key: Some("posedirs".into()),
-                message: format!(
-                    "has shape {:?}, expected ({n}, 3, {expect}) or ({expect}, {})",
-                    a.shape,
-                    n * 3
-                ),
-            });
-        }
-    } else {
-        None
-    };
-    let weights: Vec<f32> = weights.iter().map(|&x| x as f32).collect();
-    BodyModel::new(
-        template,
-        faces,
-        shapes.as_ref().map(|(d, k)| (&d[..], *k)),
-        pose.as_deref(),
-        joints,
-        &weights,
-        parents,
-    )
-    .map_err(|e| BundleError {
-        file: path.into(),
-        key: Some(e.array.to_string()),
-        message: e.message,
-    })
-}
 
 /// Reads a GVHMR-style motion; every error names the file and the array.
 pub fn read_motion(path: &Path) -> Result<SmplxMotion, BundleError> {
@@ -383,6 +221,8 @@ mod tests {
 #[cfg(test)]
 mod hand_mean_tests {
     use super::*;
+    use body::Skeleton;
+    use glam::Vec3;
 
     #[test]
     fn smplx_mean_hands_bend_the_fingers_of_a_motion_without_hand_parameters() {
@@ -432,8 +272,10 @@ mod hand_mean_tests {
 #[cfg(test)]
 mod shipped_body_tests {
     use super::*;
+    use body::Skeleton;
     use body::clips::{CLIP_FRAMES, Clip, grounded};
     use body::parts::code;
+    use glam::Vec3;
 
     #[test]
     fn the_shipped_body_has_mirrored_usable_parts() {

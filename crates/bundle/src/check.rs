@@ -2,7 +2,7 @@
 //! allocated, every name in a map naming a real object or person, path templates that can be
 //! filled, and every path staying inside the bundle (docs/bundle.md §2).
 
-use crate::load::BundleError;
+use crate::error::BundleError;
 use crate::manifest::*;
 use std::path::Path;
 

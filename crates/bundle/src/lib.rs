@@ -8,9 +8,10 @@
 pub mod axes;
 pub mod body;
 pub mod check;
+pub mod error;
 pub mod load;
 pub mod manifest;
-pub mod npy;
+pub use npy;
 pub mod output;
 pub mod result;
 pub mod write;
@@ -23,6 +24,7 @@ pub use load::{
 pub use manifest::Manifest;
 pub use output::{OutputKind, OutputRules};
 pub use result::{
-    ComponentEntry, RestartRecord, ResultInfo, ResultManifest, read_result, write_result,
+    ComponentEntry, OpenedResult, RestartRecord, ResultInfo, ResultManifest, open_result,
+    read_result, write_result,
 };
 pub use write::AtomicDir;

@@ -6,7 +6,7 @@
 //! file hoipage put in it. A folder without one, or holding a file the marker does not list (a
 //! user's notes, masks added by hand), is never replaced.
 
-use crate::load::BundleError;
+use crate::error::BundleError;
 use serde::{Deserialize, Serialize};
 use std::path::{Component, Path, PathBuf};
 

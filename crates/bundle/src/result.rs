@@ -1,7 +1,8 @@
 //! The result folder hoipage writes (docs/bundle.md §8): `result.json`, `poses.npy` and one
 //! pose file per restart, all in the bundle's declared axes.
 
-use crate::load::{BundleError, LoadedBundle};
+use crate::error::BundleError;
+use crate::load::LoadedBundle;
 use crate::manifest::RESULT_VERSION;
 use crate::write::AtomicDir;
 use geom::Poses;
@@ -145,17 +146,17 @@ pub struct ResultInfo {
     pub object_terms: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
-fn pose_array(bundle: &LoadedBundle, poses: &Poses) -> (Vec<usize>, Vec<f64>) {
+/// Poses (internal frame) as the (O, T, 4, 4) row-major array of the bundle's declared axes,
+/// the layout of `poses.npy` and of every pose file hoipage writes.
+pub fn pose_array(bundle: &LoadedBundle, poses: &Poses) -> (Vec<usize>, Vec<f64>) {
     let t = bundle.manifest.frame_count;
     let mut out = Vec::with_capacity(poses.len() * t * 16);
     for object in poses {
         for p in object {
-            let r = bundle.axes.rotation_out(p.rotation);
-            let tr = bundle.axes.point_out(p.translation);
-            out.extend_from_slice(&[
-                r.x_axis.x, r.y_axis.x, r.z_axis.x, tr.x, r.x_axis.y, r.y_axis.y, r.z_axis.y, tr.y,
-                r.x_axis.z, r.y_axis.z, r.z_axis.z, tr.z, 0.0, 0.0, 0.0, 1.0,
-            ]);
+            out.extend_from_slice(&geom::rigid::join_rows(
+                bundle.axes.rotation_out(p.rotation),
+                bundle.axes.point_out(p.translation),
+            ));
         }
     }
     (vec![poses.len(), t, 4, 4], out)
@@ -347,4 +348,32 @@ mod tests {
             "../../b/scene.json"
         );
     }
+}
+
+/// A result folder, opened: its `result.json`, its bundle (loaded) and its chosen poses.
+#[derive(Debug, Clone)]
+pub struct OpenedResult {
+    /// `result.json`.
+    pub manifest: ResultManifest,
+    /// The bundle it was fitted to.
+    pub bundle: LoadedBundle,
+    /// The chosen (or combined) poses, internal frame.
+    pub poses: Poses,
+}
+
+/// Opens the result at `result` (its folder or `result.json`): reads `result.json`, loads the
+/// bundle it names with `options`, and reads its poses after checking that they belong to that
+/// bundle. The one way eval, export and the viewer open results.
+pub fn open_result(
+    result: &Path,
+    options: &crate::LoadOptions,
+) -> Result<OpenedResult, BundleError> {
+    let (manifest, bundle_path) = read_result(result)?;
+    let bundle = LoadedBundle::load(&bundle_path, options)?;
+    let poses = read_result_poses(result, &manifest, &bundle)?;
+    Ok(OpenedResult {
+        manifest,
+        bundle,
+        poses,
+    })
 }

@@ -15,7 +15,8 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// What a grid returns outside its box.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Outside {
     /// The value at the nearest box point plus the distance to the box (continuous, growing).
     #[default]

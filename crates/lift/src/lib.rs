@@ -224,10 +224,7 @@ pub fn lift(
     let size = [m.image_size[0] as usize, m.image_size[1] as usize];
     let axes = Axes::from_spec(&m.axes).map_err(|e| LiftError::file(mp, format!("(axes) {e}")))?;
     let pag_path = dir.join(&m.pag);
-    let pag_text = geom::file::read_to_string(&pag_path)
-        .map_err(|e| LiftError::file(&pag_path, format!("cannot read: {e}")))?;
-    let pag = pag::from_json_str(&pag_text)
-        .map_err(|_| LiftError::file(&pag_path, "invalid PAG; run `hoipage pag check` on it"))?;
+    let pag = bundle::read_pag(&pag_path).map_err(|e| LiftError::file(&pag_path, e.message))?;
     let objects: Vec<(String, Vec<String>)> = m
         .objects
         .iter()

@@ -5,7 +5,7 @@
 //! the manifold ([`crate::so3::Pose::retract`]) and translation entries be added.
 
 /// Adam's constants.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AdamSettings {
     /// Step size (the reference uses 1e-2).
     pub learning_rate: f64,

@@ -28,7 +28,7 @@ pub use problem::{
     ProblemError, Similarity,
 };
 pub use search::{SearchOutcome, SearchSettings, search_poses};
-pub use settings::ObjectiveSettings;
+pub use settings::{ObjectiveSettings, SettingsError};
 pub use so3::{Pose, exp, hat, log};
 pub use solver::{
     InitialRotations, LossHistory, RestartResult, SolverSettings, best_restart, initial_poses,

@@ -191,20 +191,40 @@ pub struct Problem {
     pub edges: Vec<ContactEdge>,
 }
 
-/// Why a problem cannot be built.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ProblemError(pub String);
-
-impl std::fmt::Display for ProblemError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
+/// Why a problem cannot be built, by what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProblemError {
+    /// An object's model or observations are inconsistent.
+    #[error("object \"{name}\": {message}")]
+    Object {
+        /// The object.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A person's vertices or labels are inconsistent.
+    #[error("person \"{name}\": {message}")]
+    Person {
+        /// The person.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A contact edge names something that is not there.
+    #[error("edge {index}: {message}")]
+    Edge {
+        /// The edge, in problem order.
+        index: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// Per-frame arrays disagree on the number of frames.
+    #[error("{0}")]
+    FrameCount(String),
 }
 
-impl std::error::Error for ProblemError {}
-
 /// Settings for the static structures.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IndexSettings {
     /// Resolution (nodes along the longest axis) of the squared-distance grids of the fast
     /// backend; 0 builds none (exact k-d tree queries only).
@@ -251,7 +271,10 @@ impl ObjectModel {
         frames: Vec<ObjectFrame>,
         settings: IndexSettings,
     ) -> Result<ObjectModel, ProblemError> {
-        let err = |m: String| ProblemError(format!("object \"{name}\": {m}"));
+        let err = |m: String| ProblemError::Object {
+            name: name.clone(),
+            message: m,
+        };
         if points.is_empty() {
             return Err(err("has no canonical points".into()));
         }
@@ -431,7 +454,10 @@ impl HumanTrack {
         vertex_count: usize,
         part_labels: Vec<u8>,
     ) -> Result<HumanTrack, ProblemError> {
-        let err = |m: String| ProblemError(format!("person \"{name}\": {m}"));
+        let err = |m: String| ProblemError::Person {
+            name: name.clone(),
+            message: m,
+        };
         if vertex_count == 0 || vertices.is_empty() {
             return Err(err("has no vertices".into()));
         }
@@ -525,10 +551,12 @@ impl Problem {
     pub fn validate(&self) -> Result<(), ProblemError> {
         let t = self.frame_count;
         if t == 0 {
-            return Err(ProblemError("the problem has zero frames".into()));
+            return Err(ProblemError::FrameCount(
+                "the problem has zero frames".into(),
+            ));
         }
         if self.cameras.len() != t || self.alignment.len() != t {
-            return Err(ProblemError(format!(
+            return Err(ProblemError::FrameCount(format!(
                 "{} cameras and {} alignments for {t} frames",
                 self.cameras.len(),
                 self.alignment.len()
@@ -536,7 +564,7 @@ impl Problem {
         }
         for o in &self.objects {
             if o.frames.len() != t {
-                return Err(ProblemError(format!(
+                return Err(ProblemError::FrameCount(format!(
                     "object \"{}\" has observations for {} frames, expected {t}",
                     o.name,
                     o.frames.len()
@@ -545,7 +573,7 @@ impl Problem {
         }
         for h in &self.humans {
             if h.frame_count() != t {
-                return Err(ProblemError(format!(
+                return Err(ProblemError::FrameCount(format!(
                     "person \"{}\" has vertices for {} frames, expected {t}",
                     h.name,
                     h.frame_count()
@@ -556,39 +584,48 @@ impl Problem {
             let obj = self
                 .objects
                 .get(e.object)
-                .ok_or_else(|| ProblemError(format!("edge {i}: no object {}", e.object)))?;
+                .ok_or_else(|| ProblemError::Edge {
+                    index: i,
+                    message: format!("no object {}", e.object),
+                })?;
             if e.part >= obj.parts.len() || obj.part_points(e.part).is_empty() {
-                return Err(ProblemError(format!(
-                    "edge {i}: object \"{}\" has no points labelled with part \"{}\"",
-                    obj.name,
-                    obj.parts.get(e.part).map_or("?", |s| s.as_str())
-                )));
+                return Err(ProblemError::Edge {
+                    index: i,
+                    message: format!(
+                        "object \"{}\" has no points labelled with part \"{}\"",
+                        obj.name,
+                        obj.parts.get(e.part).map_or("?", |s| s.as_str())
+                    ),
+                });
             }
             match e.other {
                 ContactOther::Body { human, part } => {
-                    let h = self
-                        .humans
-                        .get(human)
-                        .ok_or_else(|| ProblemError(format!("edge {i}: no person {human}")))?;
+                    let h = self.humans.get(human).ok_or_else(|| ProblemError::Edge {
+                        index: i,
+                        message: format!("no person {human}"),
+                    })?;
                     if h.part_vertices(part).is_empty()
                         && h.part_vertices(part.mirrored()).is_empty()
                     {
-                        return Err(ProblemError(format!(
-                            "edge {i}: person \"{}\" has no vertices labelled \"{part}\"",
-                            h.name
-                        )));
+                        return Err(ProblemError::Edge {
+                            index: i,
+                            message: format!(
+                                "person \"{}\" has no vertices labelled \"{part}\"",
+                                h.name
+                            ),
+                        });
                     }
                 }
                 ContactOther::ObjectPart { object, part } => {
-                    let o = self
-                        .objects
-                        .get(object)
-                        .ok_or_else(|| ProblemError(format!("edge {i}: no object {object}")))?;
+                    let o = self.objects.get(object).ok_or_else(|| ProblemError::Edge {
+                        index: i,
+                        message: format!("no object {object}"),
+                    })?;
                     if part >= o.parts.len() || o.part_points(part).is_empty() {
-                        return Err(ProblemError(format!(
-                            "edge {i}: object \"{}\" has no points of part {part}",
-                            o.name
-                        )));
+                        return Err(ProblemError::Edge {
+                            index: i,
+                            message: format!("object \"{}\" has no points of part {part}", o.name),
+                        });
                     }
                 }
             }

@@ -131,17 +131,7 @@ pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String
                 .map_err(|x| x.to_string())
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let pag_text = geom::file::read_to_string(dir.join("pag.json"))
-        .map_err(|x| format!("{}: {x}", dir.join("pag.json").display()))?;
-    let pag = pag::from_json_str(&pag_text).map_err(|d| {
-        format!(
-            "pag.json: {}",
-            d.iter()
-                .map(|x| x.to_string())
-                .collect::<Vec<_>>()
-                .join("; ")
-        )
-    })?;
+    let pag = bundle::read_pag(&dir.join("pag.json")).map_err(|e| e.to_string())?;
     let edges = pag
         .edges
         .iter()

@@ -3,9 +3,11 @@
 //! reproduces the reference term by term (checked by the conformance test).
 
 use geom::Outside;
+use serde::{Deserialize, Serialize};
 
 /// How nearest-neighbour distances to an object's points are computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum DistanceBackend {
     /// Exact nearest neighbour (k-d tree in the canonical frame), as the reference.
     Exact,
@@ -15,7 +17,8 @@ pub enum DistanceBackend {
 }
 
 /// Which hand (or foot, arm, …) a contact edge uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ContactSide {
     /// The side the PAG names.
     Named,
@@ -25,7 +28,8 @@ pub enum ContactSide {
 }
 
 /// How a posed object point is projected for the 2D terms.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Projection {
     /// World points are camera-frame points: project them as they are.
     Direct,
@@ -34,7 +38,8 @@ pub enum Projection {
 }
 
 /// How term weights move from their start to their end value over the steps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum WeightRamp {
     /// `w0 + (w1 − w0)·i/(n − 1)`: the last step gets `w1`.
     EndInclusive,
@@ -43,7 +48,8 @@ pub enum WeightRamp {
 }
 
 /// The rotation smoothness of objects the PAG says do not rotate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum RotationVelocity {
     /// Squared geodesic angle between consecutive rotations (the paper's formula).
     Geodesic,
@@ -52,7 +58,8 @@ pub enum RotationVelocity {
 }
 
 /// The robust kernel of the 3D fitting terms.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FitKernel {
     /// Geman–McClure on each point's squared distance, ρ²d²/(d² + ρ²) with ρ in metres, then
     /// the mean: quadratic near the optimum like a plain Chamfer distance, bounded for outliers.
@@ -66,7 +73,7 @@ pub enum FitKernel {
 }
 
 /// All switches of the objective.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ObjectiveSettings {
     /// Distance computation.
     pub distance: DistanceBackend,
@@ -119,7 +126,67 @@ impl Default for ObjectiveSettings {
     }
 }
 
+/// A setting out of its range: which one, and what it must be.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{setting} is {value}; expected {expected}")]
+pub struct SettingsError {
+    /// The setting's name (as in result.json).
+    pub setting: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must be.
+    pub expected: &'static str,
+}
+
+/// `Err` naming `setting` unless `ok`.
+pub(crate) fn check(
+    ok: bool,
+    setting: &'static str,
+    value: f64,
+    expected: &'static str,
+) -> Result<(), SettingsError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(SettingsError {
+            setting,
+            value,
+            expected,
+        })
+    }
+}
+
 impl ObjectiveSettings {
+    /// Checks every numeric switch (settings from flags or files reach the objective only
+    /// through this).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let f = self.contact_fraction;
+        check(
+            f > 0.0 && f <= 1.0,
+            "contact_fraction",
+            f,
+            "a fraction in (0, 1]",
+        )?;
+        let g = self.grip_ratio;
+        check(g.is_finite() && g >= 0.0, "grip_ratio", g, "a number ≥ 0")?;
+        let r = self.robust_rho;
+        check(
+            r.is_finite() && r > 0.0,
+            "robust_rho",
+            r,
+            "a positive number",
+        )?;
+        if let FitKernel::PointwiseGemanMcClure { rho } = self.fit_kernel {
+            check(
+                rho.is_finite() && rho > 0.0,
+                "fit_kernel.rho",
+                rho,
+                "a positive length",
+            )?;
+        }
+        Ok(())
+    }
+
     /// The reference code's behaviour in every switch.
     pub fn reference() -> ObjectiveSettings {
         ObjectiveSettings {

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// How long and how fast to optimise.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolverSettings {
     /// Adam steps per restart (the reference: 600).
     pub steps: usize,
@@ -30,7 +30,8 @@ pub struct SolverSettings {
 }
 
 /// The learning rate over the steps.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum LearningRateSchedule {
     /// Constant (the reference).
     Constant,
@@ -82,6 +83,50 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
+    /// Checks the step count, Adam's constants and the schedule.
+    pub fn validate(&self) -> Result<(), crate::settings::SettingsError> {
+        use crate::settings::check;
+        check(self.steps >= 1, "steps", self.steps as f64, "at least 1")?;
+        let a = &self.adam;
+        let lr = a.learning_rate;
+        check(
+            lr.is_finite() && lr > 0.0,
+            "learning_rate",
+            lr,
+            "a positive number",
+        )?;
+        for (name, b) in [("adam.beta1", a.beta1), ("adam.beta2", a.beta2)] {
+            check((0.0..1.0).contains(&b), name, b, "a number in [0, 1)")?;
+        }
+        let e = a.epsilon;
+        check(
+            e.is_finite() && e > 0.0,
+            "adam.epsilon",
+            e,
+            "a positive number",
+        )?;
+        if let LearningRateSchedule::CosineTail {
+            start,
+            final_factor,
+        } = self.schedule
+        {
+            check(
+                (0.0..=1.0).contains(&start),
+                "schedule.start",
+                start,
+                "a fraction in [0, 1]",
+            )?;
+            let f = final_factor;
+            check(
+                f.is_finite() && f > 0.0,
+                "schedule.final_factor",
+                f,
+                "a positive number",
+            )?;
+        }
+        Ok(())
+    }
+
     /// The reference's solver: 600 steps of Adam at a constant 1e-2.
     pub fn reference() -> SolverSettings {
         SolverSettings {
@@ -451,6 +496,51 @@ pub fn best_restart(results: &[RestartResult]) -> Option<usize> {
                 .total_cmp(&b.final_evaluation.total)
         })
         .map(|r| r.index)
+}
+
+#[cfg(test)]
+mod settings_tests {
+    use super::*;
+    use crate::settings::ObjectiveSettings;
+
+    #[test]
+    fn settings_validate_and_name_the_bad_one() {
+        assert!(SolverSettings::default().validate().is_ok());
+        assert!(SolverSettings::reference().validate().is_ok());
+        assert!(ObjectiveSettings::default().validate().is_ok());
+        assert!(ObjectiveSettings::reference().validate().is_ok());
+        let mut s = SolverSettings::default();
+        s.adam.learning_rate = f64::NAN;
+        let e = s.validate().expect_err("NaN learning rate");
+        assert_eq!(e.setting, "learning_rate");
+        s = SolverSettings {
+            steps: 0,
+            ..SolverSettings::default()
+        };
+        assert_eq!(s.validate().expect_err("no steps").setting, "steps");
+        let o = ObjectiveSettings {
+            contact_fraction: 1.5,
+            ..ObjectiveSettings::default()
+        };
+        let e = o.validate().expect_err("fraction above 1");
+        assert_eq!(e.setting, "contact_fraction");
+        assert!(e.to_string().contains("(0, 1]"), "{e}");
+    }
+
+    #[test]
+    fn settings_serialise_with_names_a_reader_can_parse_back() {
+        let s = ObjectiveSettings::default();
+        let v = serde_json::to_value(s).expect("serialisable");
+        assert_eq!(v["distance"], "grid");
+        assert_eq!(v["fit_kernel"]["pointwise_geman_mc_clure"]["rho"], 0.05);
+        let back: ObjectiveSettings = serde_json::from_value(v).expect("round trip");
+        assert_eq!(back, s);
+        let solver = SolverSettings::default();
+        let back: SolverSettings =
+            serde_json::from_value(serde_json::to_value(solver).expect("serialisable"))
+                .expect("round trip");
+        assert_eq!(back, solver);
+    }
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! bundle.
 
 use crate::error::{PipelineError, Result};
-use bundle::{LoadOptions, LoadedBundle, read_result};
+use bundle::{LoadOptions, LoadedBundle};
 use eval::{Metrics, ObjectGeometry, evaluate, object_diversity};
 use optim::{IndexSettings, Poses};
 use std::path::{Path, PathBuf};
@@ -82,10 +82,13 @@ pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, o
             problem,
         ));
     }
-    let (manifest, bundle_path) = read_result(result)?;
-    let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())?;
+    let bundle::OpenedResult {
+        manifest: _,
+        bundle,
+        poses,
+    } = bundle::open_result(result, &LoadOptions::default())?;
+    let bundle_path = bundle.dir.join("scene.json");
     let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
-    let poses = bundle::result::read_result_poses(result, &manifest, &bundle)?;
     let truth = match gt {
         Some(g) => {
             let b = LoadedBundle::load(g, &LoadOptions::default())?;

@@ -215,14 +215,12 @@ pub fn optimize(
         settings.contact_side = side;
     }
     if let Some(f) = opts.contact_fraction {
-        if !(f > 0.0 && f <= 1.0) {
-            return Err(PipelineError::Options(format!(
-                "--contact-fraction {f}: expected a fraction in (0, 1]"
-            )));
-        }
         settings.contact_fraction = f;
         settings.grip_ratio = 0.0;
     }
+    settings
+        .validate()
+        .map_err(|e| PipelineError::Options(format!("objective: {e}")))?;
     let problem = optim::from_bundle::problem(&bundle, index)?;
     let load_s = start.elapsed().as_secs_f64();
     let mut objective = Objective::standard(settings);
@@ -269,6 +267,9 @@ pub fn optimize(
         },
         ..base
     };
+    solver
+        .validate()
+        .map_err(|e| PipelineError::Options(format!("solver: {e}")))?;
 
     if cancel.load(Ordering::Relaxed) {
         return Err(PipelineError::Interrupted("while loading"));
@@ -405,31 +406,19 @@ pub fn optimize(
     timings.insert("search_s".to_string(), search_s);
     timings.insert("optimize_s".to_string(), optimize_s);
     timings.insert("total_s".to_string(), start.elapsed().as_secs_f64());
+    // Every setting the fit used, serialised from the typed settings (docs/bundle.md §9).
     let settings_json = serde_json::json!({
         "steps": opts.steps,
         "learning_rate": opts.learning_rate,
-        "learning_rate_schedule": format!("{:?}", solver.schedule),
-        "tie_static_motion": solver.tie_static_motion,
-        "fit_kernel": format!("{:?}", objective.settings.fit_kernel),
-        "adam": {"beta1": solver.adam.beta1, "beta2": solver.adam.beta2, "epsilon": solver.adam.epsilon},
         "seed": opts.seed,
         "reference": opts.reference,
-        "distance": format!("{:?}", objective.settings.distance),
-        "contact_side": format!("{:?}", objective.settings.contact_side),
-        "projection": format!("{:?}", objective.settings.projection),
-        "ramp": format!("{:?}", objective.settings.ramp),
-        "rotation_velocity": format!("{:?}", objective.settings.rotation_velocity),
-        "sdf_outside": format!("{:?}", objective.settings.sdf_outside),
-        "ignore_motion_flags": objective.settings.ignore_motion_flags,
-        "max_2d_pixels": objective.settings.max_2d_pixels,
-        "robust_rho": objective.settings.robust_rho,
-        "contact_fraction": objective.settings.contact_fraction,
-        "grip_ratio": objective.settings.grip_ratio,
         "init": format!("{init:?}").to_lowercase(),
-        "search": (init != Start::Yaws).then(|| optim::SearchSettings { rotations: opts.search_rotations, paths: opts.paths, ..Default::default() }),
-        "index": {"distance_grid_nodes": index.distance_grid_nodes, "distance_grid_margin": index.distance_grid_margin, "max_projected_points": index.max_projected_points},
-        "terms": objective.terms.iter().map(|(t, w)| (t.name().to_string(), serde_json::json!({"start": w.start, "end": w.end}))).collect::<serde_json::Map<_, _>>(),
         "ablation": opts.ablation.map(ablation_name),
+        "objective": objective.settings,
+        "solver": solver,
+        "index": index,
+        "search": (init != Start::Yaws).then(|| optim::SearchSettings { rotations: opts.search_rotations, paths: opts.paths, ..Default::default() }),
+        "terms": objective.terms.iter().map(|(t, w)| (t.name().to_string(), serde_json::json!({"start": w.start, "end": w.end}))).collect::<serde_json::Map<_, _>>(),
         "sdf": bundle.objects.iter().map(|o| (o.name.clone(), serde_json::Value::String(o.sdf_source.clone()))).collect::<serde_json::Map<_, _>>(),
         "lifted_in_memory": lifted_in_memory,
         "aligned_in_memory": opts.align,

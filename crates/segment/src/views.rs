@@ -42,14 +42,11 @@ impl ObjectView {
 
     /// Camera-from-object as a row-major 4×4.
     pub fn camera_from_object(&self) -> [[f64; 4]; 4] {
-        let r = self.rotation;
-        let t = -(r * self.eye);
-        [
-            [r.x_axis.x, r.y_axis.x, r.z_axis.x, t.x],
-            [r.x_axis.y, r.y_axis.y, r.z_axis.y, t.y],
-            [r.x_axis.z, r.y_axis.z, r.z_axis.z, t.z],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
+        geom::Pose {
+            rotation: self.rotation,
+            translation: -(self.rotation * self.eye),
+        }
+        .to_rows()
     }
 
     /// The clip-from-object matrix a wgpu rasteriser needs so that its pixels are this pinhole

@@ -84,13 +84,6 @@ pub fn scene_camera(scene: &PosedScene) -> SceneCamera {
     SceneCamera::looking_at(target, facing, distance, azimuth)
 }
 
-fn pose_rows(r: DMat3, t: DVec3) -> [f64; 16] {
-    [
-        r.x_axis.x, r.y_axis.x, r.z_axis.x, t.x, r.x_axis.y, r.y_axis.y, r.z_axis.y, t.y,
-        r.x_axis.z, r.y_axis.z, r.z_axis.z, t.z, 0.0, 0.0, 0.0, 1.0,
-    ]
-}
-
 /// Body-part names by code (the PAG vocabulary).
 fn body_part_name(code: u8) -> &'static str {
     pag::BodyPart::from_code(code).map_or("torso", |b| b.name())
@@ -141,7 +134,7 @@ pub fn write_bundle(
             "name": o.name, "mesh": rel, "up": "+y", "parts": {"from": "names"}
         }));
         for &(r, t) in &o.poses {
-            gt.extend_from_slice(&pose_rows(cam.rotation * r, cam.point(t)));
+            gt.extend_from_slice(&geom::rigid::join_rows(cam.rotation * r, cam.point(t)));
         }
         let (r0, t0) = o.poses[0];
         let translates = o.poses.iter().any(|(_, t)| t.distance(t0) > 0.01);
@@ -200,7 +193,7 @@ pub fn write_bundle(
     let mut gt_alignment = Vec::with_capacity(frames * 16);
     for d in &drift_only {
         let r = d.rotation.transpose() * (1.0 / d.scale);
-        gt_alignment.extend_from_slice(&pose_rows(r, -(r * d.offset)));
+        gt_alignment.extend_from_slice(&geom::rigid::join_rows(r, -(r * d.offset)));
     }
     out.write_npy("gt/alignment.npy", &[frames, 4, 4], &gt_alignment)?;
 
@@ -222,8 +215,10 @@ pub fn write_bundle(
         ObservationForm::Raw => write_raw_observations(scene, &cam, noise, seed, shipped, &out)?,
     };
 
-    let manifest = serde_json::json!({
-        "hoipage_bundle": 1,
+    // Written through the typed manifest, the one writer of `scene.json` (its version, its key
+    // order): a synthetic bundle is what a user's bundle would be.
+    let manifest: ::bundle::Manifest = serde_json::from_value(serde_json::json!({
+        "hoipage_bundle": ::bundle::manifest::BUNDLE_VERSION,
         "name": format!("synth {}", scene.spec.name),
         "frame_count": frames,
         "fps": body::clips::CLIP_FPS,
@@ -235,7 +230,14 @@ pub fn write_bundle(
         "humans": humans,
         "observations": observations,
         "ground_truth": {"poses": "gt/poses.npy", "alignment": "gt/alignment.npy"},
-    });
+    }))
+    .map_err(|e| {
+        ::bundle::BundleError::new(
+            &out.path("scene.json"),
+            None,
+            format!("the synthetic manifest is not a valid bundle manifest: {e}"),
+        )
+    })?;
     out.write_json("scene.json", &manifest)?;
     out.write_json(
         "synth.json",

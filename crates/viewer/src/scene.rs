@@ -3,7 +3,7 @@
 //! origin looking down −z: an OpenCV camera point `(x, y, z)` is `(x, −y, −z)` here).
 
 use body::parts::PART_PALETTE as PALETTE;
-use bundle::{LoadOptions, LoadedBundle, read_result};
+use bundle::{LoadOptions, LoadedBundle};
 use geom::{KdTree, MeshSdf};
 use glam::{DVec3, Vec3};
 use optim::problem::{ContactOther, Problem};
@@ -129,14 +129,16 @@ pub fn to_display(p: DVec3) -> Vec3 {
 }
 
 fn load_poses(result: &Path) -> Result<(PathBuf, Sequence), String> {
-    let (m, bundle_path) = read_result(result).map_err(|e| e.to_string())?;
+    let bundle::OpenedResult {
+        manifest: m,
+        bundle: b,
+        poses,
+    } = bundle::open_result(result, &LoadOptions::default()).map_err(|e| e.to_string())?;
     let dir = if result.is_dir() {
         result.to_path_buf()
     } else {
         result.parent().unwrap_or(Path::new(".")).to_path_buf()
     };
-    let b = LoadedBundle::load(&bundle_path, &LoadOptions::default()).map_err(|e| e.to_string())?;
-    let poses = bundle::result::read_result_poses(result, &m, &b).map_err(|e| e.to_string())?;
     let mut curves = Vec::new();
     if let Some(h) = m.loss_history.restarts.get(m.chosen_restart) {
         curves.push(("total (weighted)".to_string(), h.total.clone()));
@@ -149,7 +151,7 @@ fn load_poses(result: &Path) -> Result<(PathBuf, Sequence), String> {
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "result".into());
     Ok((
-        bundle_path,
+        b.dir.join("scene.json"),
         Sequence {
             label,
             poses,
@@ -540,11 +542,13 @@ impl ViewScene {
     }
 }
 
+/// The PAG as the user wrote it, for the PAG panel. The bundle loaded, so its PAG passed
+/// `bundle::read_pag` (errors refuse the bundle); nothing is repaired behind the user's back.
 fn pag_document(bundle: &LoadedBundle) -> serde_json::Value {
     geom::file::read_to_string(bundle.dir.join(&bundle.manifest.pag))
         .ok()
         .and_then(|t| {
-            let o = pag::check(&t, &pag::CheckOptions { repair: true });
+            let o = pag::check(&t, &pag::CheckOptions { repair: false });
             o.document.and_then(|d| serde_json::to_value(d).ok())
         })
         .unwrap_or(serde_json::Value::Null)

@@ -5,7 +5,6 @@
 
 mod arrays;
 mod cameras;
-mod error;
 mod graph;
 mod humans;
 mod objects;
@@ -14,9 +13,9 @@ mod poses;
 #[cfg(test)]
 mod tests;
 
+pub use crate::error::BundleError;
 pub use arrays::{BundleFiles, InMemoryFiles};
 pub use cameras::{load_cameras, read_similarities};
-pub use error::BundleError;
 pub use graph::read_pag;
 pub use observations::{HumanObservation, ObjectObservation, read_lifted_human};
 pub use poses::{InitialCandidates, read_poses};

@@ -1,5 +1,10 @@
 //! NumPy `.npy` and `.npz` files: reading any numeric dtype into f64/f32/i64 vectors with shape
 //! checks, and writing f32/f64/i64/i32/u8 arrays. Pickled object arrays are refused by name.
+//! Its own crate so that the body models (the shipped body is an `.npz`) and the bundle formats
+//! read arrays the same way.
+
+// User data never reaches a panic: no `unwrap` outside tests (docs/robustness.md).
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
 use std::collections::BTreeMap;
 use std::io::{Read, Write};

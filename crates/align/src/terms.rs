@@ -97,11 +97,9 @@ pub fn frame_terms(
             for p in &person.points {
                 let rp = r * *p;
                 let y = rp * s + x.translation;
-                let (v, _, d2) = tree
-                    .nearest_point(&y.to_array())
-                    .expect("tree is not empty");
-                mean += d2;
-                let g = (y - DVec3::from_array(v)) * 2.0;
+                let hit = tree.closest(y).expect("tree is not empty");
+                mean += hit.distance_squared;
+                let g = (y - hit.position()) * 2.0;
                 acc_sigma += g.dot(rp * s);
                 acc_phi += p.cross(r.transpose() * g) * s;
                 acc_tau += g;

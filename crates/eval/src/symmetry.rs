@@ -119,8 +119,8 @@ impl SymmetryGroup {
                 .iter()
                 .map(|p| {
                     let q = pa.centre + r * (*p - pa.centre);
-                    tree.nearest_point(&q.to_array())
-                        .map_or(f64::INFINITY, |h| h.2.sqrt())
+                    tree.closest(q)
+                        .map_or(f64::INFINITY, |h| h.distance_squared.sqrt())
                 })
                 .sum::<f64>()
                 / sample.len().max(1) as f64;
@@ -203,8 +203,8 @@ pub fn add_s(points: &[DVec3], tree: &KdTree<3>, truth: &Pose, estimate: &Pose) 
         .iter()
         .map(|x| {
             let q = truth.apply_inverse(estimate.apply(*x));
-            tree.nearest_point(&q.to_array())
-                .map_or(f64::NAN, |h| h.2.sqrt())
+            tree.closest(q)
+                .map_or(f64::NAN, |h| h.distance_squared.sqrt())
         })
         .sum::<f64>()
         / points.len() as f64

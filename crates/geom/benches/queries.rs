@@ -201,6 +201,34 @@ fn nearest_neighbours(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // kiddo (a well-kept k-d tree crate) on the same points and queries: the justification
+    // for keeping our own tree (crates/geom/README.md).
+    let kiddo_tree: kiddo::ImmutableKdTree<f64, 3> =
+        kiddo::ImmutableKdTree::new_from_slice(&cloud).expect("kiddo builds");
+    g.bench_function("kiddo_immutable", |b| {
+        b.iter(|| {
+            qs.iter()
+                .map(|q| {
+                    kiddo_tree
+                        .query(q)
+                        .nearest_one::<kiddo::SquaredEuclidean<f64>>()
+                        .execute()
+                        .distance
+                })
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("kiddo_build", |b| {
+        b.iter_batched(
+            || cloud.clone(),
+            |c| {
+                black_box(
+                    kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&c).expect("kiddo builds"),
+                )
+            },
+            BatchSize::LargeInput,
+        )
+    });
     g.finish();
 }
 
@@ -219,6 +247,21 @@ fn nearest_neighbours_2d(c: &mut Criterion) {
     g.throughput(Throughput::Elements(pix.len() as u64));
     g.bench_function("kd_tree", |b| {
         b.iter(|| pix.iter().map(|q| tree.nearest(q).unwrap().1).sum::<f64>())
+    });
+    let kiddo_tree: kiddo::ImmutableKdTree<f64, 2> =
+        kiddo::ImmutableKdTree::new_from_slice(&flat).expect("kiddo builds");
+    g.bench_function("kiddo_immutable", |b| {
+        b.iter(|| {
+            pix.iter()
+                .map(|q| {
+                    kiddo_tree
+                        .query(q)
+                        .nearest_one::<kiddo::SquaredEuclidean<f64>>()
+                        .execute()
+                        .distance
+                })
+                .sum::<f64>()
+        })
     });
     g.bench_function("brute_force", |b| {
         b.iter(|| {

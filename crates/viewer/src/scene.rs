@@ -470,10 +470,10 @@ impl ViewScene {
             let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO);
             for y in &others {
                 let x = p.rotation.transpose() * (*y - p.translation);
-                if let Some((c, _, d2)) = self.trees[e].nearest_point(&x.to_array())
-                    && d2 < best.0
+                if let Some(hit) = self.trees[e].closest(x)
+                    && hit.distance_squared < best.0
                 {
-                    best = (d2, p.rotation * DVec3::from_array(c) + p.translation, *y);
+                    best = (hit.distance_squared, p.apply(hit.position()), *y);
                 }
             }
             if best.0.is_finite() {

@@ -51,6 +51,31 @@ pub enum Reduction {
     Min,
 }
 
+/// The answer of a nearest-neighbour query: which point, where, and how far.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NearestHit<const D: usize> {
+    /// The nearest point's coordinates.
+    pub point: [f64; D],
+    /// Its index in the slice the tree was built from.
+    pub index: usize,
+    /// The squared distance from the query to it.
+    pub distance_squared: f64,
+}
+
+impl NearestHit<3> {
+    /// The nearest point as a glam vector.
+    pub fn position(&self) -> glam::DVec3 {
+        glam::DVec3::from_array(self.point)
+    }
+}
+
+impl KdTree<3> {
+    /// [`KdTree::nearest_point`] for a glam query point.
+    pub fn closest(&self, q: glam::DVec3) -> Option<NearestHit<3>> {
+        self.nearest_point(&q.to_array())
+    }
+}
+
 impl<const D: usize> KdTree<D> {
     /// Builds the tree; an empty set gives a tree whose queries return `None`.
     pub fn new(points: &[[f64; D]]) -> KdTree<D> {
@@ -87,18 +112,19 @@ impl<const D: usize> KdTree<D> {
         Some((self.index[best.0 as usize] as usize, best.1))
     }
 
-    /// The nearest point itself (coordinates), with its input index and squared distance.
-    pub fn nearest_point(&self, q: &[f64; D]) -> Option<([f64; D], usize, f64)> {
+    /// The nearest point itself, with its input index and squared distance; `None` for an
+    /// empty tree.
+    pub fn nearest_point(&self, q: &[f64; D]) -> Option<NearestHit<D>> {
         if self.points.is_empty() {
             return None;
         }
         let mut best = (u32::MAX, f64::INFINITY);
         self.search(0, q, &mut best);
-        Some((
-            self.points[best.0 as usize],
-            self.index[best.0 as usize] as usize,
-            best.1,
-        ))
+        Some(NearestHit {
+            point: self.points[best.0 as usize],
+            index: self.index[best.0 as usize] as usize,
+            distance_squared: best.1,
+        })
     }
 
     fn search(&self, n: usize, q: &[f64; D], best: &mut (u32, f64)) {

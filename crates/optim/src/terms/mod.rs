@@ -76,8 +76,8 @@ pub(crate) fn squared_distance(
     match (settings.distance, grid) {
         (DistanceBackend::Grid, Some(g)) => Some(g.sample_with_gradient(q)),
         _ => {
-            let (x, _, d) = tree.nearest_point(&q.to_array())?;
-            Some((d, (q - DVec3::from_array(x)) * 2.0))
+            let hit = tree.closest(q)?;
+            Some((hit.distance_squared, (q - hit.position()) * 2.0))
         }
     }
 }

@@ -1,11 +1,8 @@
 //! `hoipage export`: a result into glTF, an OBJ sequence or npz (docs/export.md).
 
-use crate::fsutil::write_atomic;
-use anyhow::{Context, Result};
-use bundle::npy::NpzWriter;
-use bundle::{LoadOptions, LoadedBundle};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// Output formats.
@@ -40,98 +37,28 @@ pub struct ExportArgs {
     pub part_colours: bool,
 }
 
-fn load(result: &Path) -> Result<(LoadedBundle, optim::Poses)> {
-    let r = bundle::open_result(result, &LoadOptions::default())?;
-    Ok((r.bundle, r.poses))
-}
-
 /// Runs the command.
 pub fn run(args: ExportArgs) -> Result<u8> {
     let start = Instant::now();
-    let inputs = [args.result.clone()];
-    // The output is checked before the work; the folder of an OBJ sequence is claimed too.
-    let obj_out = if args.format == Format::Obj {
-        Some(crate::fsutil::open_output(
-            &args.output,
-            bundle::OutputKind::ObjSequence,
-            args.force,
-            &inputs,
-        )?)
-    } else {
-        crate::fsutil::check_output_file(&args.output, &inputs)?;
-        None
+    let options = pipeline::ExportOptions {
+        format: match args.format {
+            Format::Glb => pipeline::ExportFormat::Glb,
+            Format::Obj => pipeline::ExportFormat::Obj,
+            Format::Npz => pipeline::ExportFormat::Npz,
+        },
+        part_colours: args.part_colours,
+        force: args.force,
     };
-    let (bundle, poses) = load(&args.result)?;
-    let size = match args.format {
-        Format::Glb => {
-            let bytes = export::glb(
-                &bundle,
-                &poses,
-                export::GlbOptions {
-                    part_colours: args.part_colours,
-                },
-            );
-            write_atomic(&args.output, &bytes)?;
-            bytes.len()
-        }
-        Format::Obj => {
-            let out = obj_out.context("the OBJ folder was opened above")?;
-            let mut total = 0;
-            for (name, text) in export::obj_sequence(&bundle, &poses) {
-                total += text.len();
-                out.write(&name, text.as_bytes())?;
-            }
-            out.commit()?;
-            total
-        }
-        Format::Npz => {
-            let t = bundle.manifest.frame_count;
-            let mut w = NpzWriter::new();
-            let (shape, flat) = bundle::result::pose_array(&bundle, &poses);
-            w.add("object_poses", &shape, &flat);
-            w.add("mocap_framerate", &[], &[bundle.manifest.fps]);
-            let mut bytes = w.finish();
-            write_atomic(&args.output, &bytes)?;
-            // People with motion parameters: one AMASS-like file each, next to it.
-            for h in &bundle.manifest.humans {
-                let Some(rel) = &h.motion else { continue };
-                let m = bundle::body::read_motion(&bundle.dir.join(rel))?;
-                let mut poses165 = vec![0.0f64; t * 165];
-                for f in 0..t {
-                    let a = m.global_orient[f];
-                    poses165[f * 165..f * 165 + 3].copy_from_slice(&a.to_array());
-                    for (j, b) in m.body_pose[f].iter().enumerate() {
-                        poses165[f * 165 + 3 + 3 * j..f * 165 + 6 + 3 * j]
-                            .copy_from_slice(&b.to_array());
-                    }
-                }
-                let trans: Vec<f64> = m.transl.iter().flat_map(|v| v.to_array()).collect();
-                let root: Vec<f64> = m.global_orient.iter().flat_map(|v| v.to_array()).collect();
-                let betas: Vec<f64> = m.betas.first().cloned().unwrap_or_else(|| vec![0.0; 10]);
-                let mut pw = NpzWriter::new();
-                pw.add("trans", &[t, 3], &trans)
-                    .add("root_orient", &[t, 3], &root)
-                    .add("poses", &[t, 165], &poses165)
-                    .add("betas", &[betas.len()], &betas)
-                    .add("mocap_framerate", &[], &[bundle.manifest.fps]);
-                let stem = args.output.with_extension("");
-                let name = format!(
-                    "{}_{}.npz",
-                    stem.display(),
-                    h.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
-                );
-                let pb = pw.finish();
-                crate::fsutil::check_output_file(Path::new(&name), &inputs)?;
-                write_atomic(Path::new(&name), &pb)?;
-                bytes.extend_from_slice(&pb);
-            }
-            bytes.len()
-        }
-    };
+    let o = pipeline::export(
+        &args.result,
+        &args.output,
+        &options,
+        &crate::progress::Bars::new(false, false),
+    )?;
     eprintln!(
         "wrote {} ({:.1} MB) in {:.2} s",
         args.output.display(),
-        size as f64 / 1e6,
+        o.bytes as f64 / 1e6,
         start.elapsed().as_secs_f64()
     );
     Ok(crate::exit::OK)

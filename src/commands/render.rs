@@ -4,9 +4,6 @@ use anyhow::{Result, anyhow, bail};
 use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
-use viewer::headless::{RenderSettings, render_to_dir};
-use viewer::render::Renderer;
-use viewer::scene::{ViewOptions, ViewScene};
 
 /// Flags of `hoipage render`.
 #[derive(Args, Debug)]
@@ -55,50 +52,27 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
 /// Runs the command.
 pub fn run(args: RenderArgs) -> Result<u8> {
     let start = Instant::now();
-    let size = parse_size(&args.size)?;
-    let out = crate::fsutil::open_output(
-        &args.output,
-        bundle::OutputKind::Render,
-        args.force,
-        std::slice::from_ref(&args.path),
-    )?;
-    let scene = ViewScene::load(std::slice::from_ref(&args.path)).map_err(|e| anyhow!(e))?;
-    let sequence = if args.ground_truth {
-        scene
-            .sequences
-            .iter()
-            .position(|s| s.label == "ground truth")
-            .ok_or_else(|| anyhow!("{}: no ground truth to show", args.path.display()))?
-    } else {
-        0
-    };
-    if let Some(bad) = args.frames.iter().find(|&&f| f >= scene.frame_count()) {
-        bail!(
-            "--frames {bad}: the sequence has {} frames",
-            scene.frame_count()
-        );
-    }
-    let mut renderer = Renderer::headless().map_err(|e| anyhow!(e))?;
-    let settings = RenderSettings {
-        size,
+    let options = pipeline::RenderOptions {
+        size: parse_size(&args.size)?,
         views: args.views,
         frames: (!args.frames.is_empty()).then(|| args.frames.clone()),
         gif: args.gif,
-        sequence,
-        options: ViewOptions {
-            part_colours: !args.no_part_colours,
-            ..Default::default()
-        },
+        ground_truth: args.ground_truth,
+        part_colours: !args.no_part_colours,
+        force: args.force,
     };
-    let files =
-        render_to_dir(&scene, &mut renderer, out.root(), &settings).map_err(|e| anyhow!(e))?;
-    out.commit()?;
+    let o = pipeline::render(
+        &args.path,
+        &args.output,
+        &options,
+        &crate::progress::Bars::new(false, false),
+    )?;
     eprintln!(
         "rendered {} files to {} in {:.1} s on {}",
-        files.len(),
+        o.files.len(),
         args.output.display(),
         start.elapsed().as_secs_f64(),
-        renderer.adapter
+        o.adapter
     );
     Ok(crate::exit::OK)
 }

@@ -4,7 +4,7 @@
 //! - [`model`]: skinned body models in SMPL-X's layout and their forward pass, batched;
 //! - [`skeleton`]: the joint layouts hoipage knows (SMPL-X, the shipped CC0 body) and how they map;
 //! - [`parts`]: the 12 PAG body parts for every vertex, from skin weights ([`code`]: their codes);
-//! - [`file`]: body model files and the shipped CC0 body;
+//! - [`mod@file`]: body model files and the shipped CC0 body;
 //! - [`motion`]: GVHMR-style per-frame parameters and how one motion drives either body;
 //! - [`clips`]: five procedural motions for synthetic scenes.
 //!

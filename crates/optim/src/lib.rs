@@ -5,6 +5,33 @@
 //! [`from_bundle`]; the authors' conformance scene in [`refscene`].
 //!
 //! Everything is f64: gradients are checked against finite differences at 1e-4 relative error.
+//!
+//! ```no_run
+//! use optim::{IndexSettings, Objective, ObjectiveSettings, SolverSettings};
+//! use std::sync::atomic::AtomicBool;
+//!
+//! // Files → bundle → problem → solver: fit a loaded bundle from its own initial rotations.
+//! let bundle = bundle::LoadedBundle::load("my_bundle".as_ref(), &Default::default())?;
+//! let problem = optim::from_bundle::problem(&bundle, IndexSettings::default())?;
+//! let inits = optim::from_bundle::initial_rotations(&bundle, &[0.0, 90.0, 180.0, 270.0])?;
+//! let starts = inits
+//!     .rotations
+//!     .iter()
+//!     .map(|r| optim::initial_poses(&problem, r))
+//!     .collect();
+//! let objective = Objective::standard(ObjectiveSettings::default());
+//! let results = optim::optimize_starts(
+//!     &problem,
+//!     &objective,
+//!     starts,
+//!     &SolverSettings::default(),
+//!     &AtomicBool::new(false),
+//!     &|_, _, _| {},
+//! );
+//! let best = optim::best_restart(&results).expect("a finite restart");
+//! println!("restart {best}: loss {}", results[best].final_evaluation.total);
+//! # Ok::<(), bundle::BundleError>(())
+//! ```
 
 pub mod adam;
 pub mod components;

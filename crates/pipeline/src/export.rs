@@ -1,0 +1,143 @@
+//! A result into files animation tools read (docs/export.md): one glTF binary, an OBJ sequence
+//! folder, or npz poses with AMASS-like body files.
+
+use crate::error::{PipelineError, Result};
+use crate::fs::{check_output_file, open_output, write_atomic};
+use crate::progress::Progress;
+use bundle::LoadOptions;
+use bundle::npy::NpzWriter;
+use std::path::{Path, PathBuf};
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExportFormat {
+    /// One glTF 2.0 binary: animated object nodes, people as morph-target meshes, the camera.
+    Glb,
+    /// A folder with one OBJ per frame (objects and people).
+    Obj,
+    /// Object poses, and for people with motion parameters AMASS-like files beside them.
+    Npz,
+}
+
+/// What to export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ExportOptions {
+    /// The format.
+    pub format: ExportFormat,
+    /// Colour vertices by object part and body part (glb).
+    pub part_colours: bool,
+    /// Replace an earlier OBJ sequence folder hoipage wrote at the output.
+    pub force: bool,
+}
+
+/// What [`export()`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExportOutcome {
+    /// Every file or folder written, the main output first.
+    pub written: Vec<PathBuf>,
+    /// Bytes written in all.
+    pub bytes: usize,
+}
+
+/// Exports the result at `result` (its folder or `result.json`) to `output`. The output is
+/// checked (and an OBJ folder claimed) before the work; every file goes into place atomically.
+pub fn export(
+    result: &Path,
+    output: &Path,
+    options: &ExportOptions,
+    progress: &dyn Progress,
+) -> Result<ExportOutcome> {
+    let inputs = [result.to_path_buf()];
+    let obj_out = if options.format == ExportFormat::Obj {
+        Some(open_output(
+            output,
+            bundle::OutputKind::ObjSequence,
+            options.force,
+            &inputs,
+            progress,
+        )?)
+    } else {
+        check_output_file(output, &inputs)?;
+        None
+    };
+    let opened = bundle::open_result(result, &LoadOptions::default())?;
+    let (bundle, poses) = (&opened.bundle, &opened.poses);
+    let mut written = vec![output.to_path_buf()];
+    let bytes = match options.format {
+        ExportFormat::Obj => {
+            let out = obj_out
+                .ok_or_else(|| PipelineError::Failed("the OBJ folder was not opened".into()))?;
+            let mut total = 0;
+            for (name, text) in export::obj_sequence(bundle, poses) {
+                total += text.len();
+                out.write(&name, text.as_bytes())?;
+            }
+            out.commit()?;
+            total
+        }
+        ExportFormat::Glb => {
+            let bytes = export::glb(
+                bundle,
+                poses,
+                export::GlbOptions {
+                    part_colours: options.part_colours,
+                },
+            );
+            write_atomic(output, &bytes)?;
+            bytes.len()
+        }
+        ExportFormat::Npz => {
+            let t = bundle.manifest.frame_count;
+            let mut w = NpzWriter::new();
+            let (shape, flat) = bundle::result::pose_array(bundle, poses);
+            w.add("object_poses", &shape, &flat);
+            w.add("mocap_framerate", &[], &[bundle.manifest.fps]);
+            let main = w.finish();
+            let mut total = main.len();
+            // People with motion parameters: one AMASS-like file each, checked before any is
+            // written.
+            let mut people = Vec::new();
+            for h in &bundle.manifest.humans {
+                let Some(rel) = &h.motion else { continue };
+                let m = bundle::body::read_motion(&bundle.dir.join(rel))?;
+                let name = PathBuf::from(format!(
+                    "{}_{}.npz",
+                    output.with_extension("").display(),
+                    h.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
+                ));
+                check_output_file(&name, &inputs)?;
+                people.push((name, amass_like(&m, t, bundle.manifest.fps)));
+            }
+            write_atomic(output, &main)?;
+            for (name, bytes) in people {
+                total += bytes.len();
+                write_atomic(&name, &bytes)?;
+                written.push(name);
+            }
+            total
+        }
+    };
+    Ok(ExportOutcome { written, bytes })
+}
+
+/// A motion as an AMASS-like npz: `trans`, `root_orient`, `poses` (T × 165, body joints after
+/// the root, hands and face zero), `betas`, `mocap_framerate`.
+fn amass_like(m: &body::SmplxMotion, t: usize, fps: f64) -> Vec<u8> {
+    let mut poses165 = vec![0.0f64; t * 165];
+    for f in 0..t.min(m.frame_count()) {
+        poses165[f * 165..f * 165 + 3].copy_from_slice(&m.global_orient[f].to_array());
+        for (j, b) in m.body_pose[f].iter().enumerate() {
+            poses165[f * 165 + 3 + 3 * j..f * 165 + 6 + 3 * j].copy_from_slice(&b.to_array());
+        }
+    }
+    let trans: Vec<f64> = m.transl.iter().flat_map(|v| v.to_array()).collect();
+    let root: Vec<f64> = m.global_orient.iter().flat_map(|v| v.to_array()).collect();
+    let betas: Vec<f64> = m.betas.first().cloned().unwrap_or_else(|| vec![0.0; 10]);
+    let mut pw = NpzWriter::new();
+    pw.add("trans", &[t, 3], &trans)
+        .add("root_orient", &[t, 3], &root)
+        .add("poses", &[t, 165], &poses165)
+        .add("betas", &[betas.len()], &betas)
+        .add("mocap_framerate", &[], &[fps]);
+    pw.finish()
+}

@@ -1,0 +1,98 @@
+//! The stages called from Rust, without the command line: synthesize → optimize → evaluate, and
+//! the error kinds a caller branches on.
+
+use pipeline::{OptimizeOptions, PipelineError, Silent, SynthOptions};
+use std::sync::atomic::AtomicBool;
+
+fn quick() -> OptimizeOptions {
+    OptimizeOptions {
+        steps: 20,
+        search_rotations: 128,
+        ..OptimizeOptions::default()
+    }
+}
+
+#[test]
+fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let bundle = tmp.path().join("bundle");
+    let manifest = pipeline::synthesize(&bundle, &SynthOptions::default(), &Silent)
+        .expect("the default scene synthesizes");
+    assert!(manifest.ends_with("scene.json") && manifest.is_file());
+
+    let result = tmp.path().join("result");
+    let options = OptimizeOptions {
+        output: Some(result.clone()),
+        ..quick()
+    };
+    let o = pipeline::optimize(&bundle, &options, &Silent, &AtomicBool::new(false))
+        .expect("the fit runs");
+    assert_eq!(o.written, result);
+    assert!(result.join("result.json").is_file() && result.join("poses.npy").is_file());
+    assert_eq!(o.restarts.len(), 2, "two search paths by default");
+    assert!(o.restarts.iter().all(|r| r.steps_done == 20));
+    assert!(o.best().final_evaluation.total.is_finite());
+    assert!(!o.interrupted);
+    assert!(o.timings["total_s"] >= o.timings["optimize_s"]);
+
+    let (evaluated, problem) = pipeline::evaluate_result(&result, None).expect("evaluates");
+    assert_eq!(problem.objects.len(), 1);
+    let errors = evaluated
+        .metrics
+        .pose_errors
+        .expect("the bundle has ground truth");
+    assert_eq!(errors.len(), 1);
+    assert!(errors[0].translation_median_cm.is_finite());
+}
+
+#[test]
+fn interruptions_and_bad_options_are_kinds_not_messages() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let bundle = tmp.path().join("bundle");
+    pipeline::synthesize(&bundle, &SynthOptions::default(), &Silent).expect("synthesizes");
+
+    let cancelled = AtomicBool::new(true);
+    let result = tmp.path().join("result");
+    let options = OptimizeOptions {
+        output: Some(result.clone()),
+        ..quick()
+    };
+    let e = pipeline::optimize(&bundle, &options, &Silent, &cancelled).expect_err("cancelled");
+    assert!(e.is_interrupted(), "{e}");
+    assert!(
+        !result.exists(),
+        "nothing written when interrupted before the fit"
+    );
+
+    let bad = OptimizeOptions {
+        contact_fraction: Some(1.5),
+        ..options.clone()
+    };
+    let e = pipeline::optimize(&bundle, &bad, &Silent, &AtomicBool::new(false))
+        .expect_err("a fraction above 1");
+    assert!(matches!(e, PipelineError::Options(_)), "{e:?}");
+    assert!(e.to_string().contains("contact_fraction"), "{e}");
+
+    let e = pipeline::optimize(
+        &tmp.path().join("missing"),
+        &options,
+        &Silent,
+        &AtomicBool::new(false),
+    )
+    .expect_err("no bundle there");
+    assert!(matches!(e, PipelineError::Bundle(_)), "{e:?}");
+
+    let e = pipeline::synthesize(
+        &tmp.path().join("other"),
+        &SynthOptions {
+            scene: "no-such-scene".into(),
+            ..SynthOptions::default()
+        },
+        &Silent,
+    )
+    .expect_err("unknown scene");
+    assert!(
+        e.to_string().contains("suitcase-carry"),
+        "lists the scenes: {e}"
+    );
+}

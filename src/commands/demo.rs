@@ -40,6 +40,7 @@ pub fn run(args: DemoArgs) -> Result<u8> {
         &o.optimized,
         pipeline::OptimizeOptions::default().steps,
         false,
+        false,
     )?;
     println!(
         "scene {} (known ground truth), {:.1} s in all:",

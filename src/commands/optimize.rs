@@ -160,12 +160,18 @@ pub fn run(args: OptimizeArgs) -> Result<u8> {
         &progress,
         crate::progress::cancel_flag(),
     )?;
-    print_outcome(&o, args.steps, args.json)?;
+    print_outcome(&o, args.steps, args.json, true)?;
     Ok(exit::OK)
 }
 
-/// The summary of a fit on stdout: JSON, or a few lines for people.
-pub fn print_outcome(o: &pipeline::OptimizeOutcome, steps: usize, json: bool) -> Result<()> {
+/// The summary of a fit on stdout: JSON, or a few lines for people (with the result folder
+/// when `show_written`; the demo names its folders once they are in place).
+pub fn print_outcome(
+    o: &pipeline::OptimizeOutcome,
+    steps: usize,
+    json: bool,
+    show_written: bool,
+) -> Result<()> {
     let best = o.best();
     let search_s = o.timings.get("search_s").copied().unwrap_or(0.0);
     let optimize_s = o.timings.get("optimize_s").copied().unwrap_or(0.0);
@@ -201,7 +207,9 @@ pub fn print_outcome(o: &pipeline::OptimizeOutcome, steps: usize, json: bool) ->
                 println!("  {}: restart {restart}", objects.join(" + "));
             }
         }
-        println!("wrote {}", o.written.display());
+        if show_written {
+            println!("wrote {}", o.written.display());
+        }
     }
     Ok(())
 }

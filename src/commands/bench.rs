@@ -56,7 +56,6 @@ pub fn run(args: BenchArgs) -> Result<u8> {
     ] {
         let t0 = Instant::now();
         let (problem, poses) = optim::refscene::load(&args.scene, index)
-            .map_err(anyhow::Error::msg)
             .with_context(|| format!("loading {}", args.scene.display()))?;
         let build = t0.elapsed().as_secs_f64();
         let objective = Objective::standard(settings);
@@ -83,7 +82,7 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         } else {
             IndexSettings::default()
         };
-        let (problem, _) = optim::refscene::load(&args.scene, index).map_err(anyhow::Error::msg)?;
+        let (problem, _) = optim::refscene::load(&args.scene, index)?;
         // The scene's PAG names the left hand for the wheels although the scene was made with
         // the reference's closer-side rule (its README: the right hand is used for both edges).
         let settings = if args.reference {

@@ -9,6 +9,7 @@ use crate::problem::{
 };
 use crate::rotation6d;
 use crate::{Pose, Poses};
+use bundle::BundleError;
 use bundle::npy::Npz;
 use geom::{DistanceGrid, PinholeCamera};
 use glam::{DVec2, DVec3};
@@ -27,8 +28,10 @@ fn vec2s(v: &[f64]) -> Vec<DVec2> {
 
 /// Loads the scene in `dir`. `index` chooses the fast structures to build (none for an exact,
 /// reference-conformant problem).
-pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String> {
-    let e = |x: bundle::npy::NpyError| x.to_string();
+pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), BundleError> {
+    let npz_path = dir.join("scene.npz");
+    let e = BundleError::from;
+    let bad = |x: String| BundleError::new(&npz_path, None, x);
     let z = Npz::read(&dir.join("scene.npz")).map_err(e)?;
     let t = z.i64("num_frames", &[]).map_err(e)?.1[0] as usize;
     let (_, pcd) = z.f64("object_pcd_canonical", &[None, Some(3)]).map_err(e)?;
@@ -52,7 +55,7 @@ pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String
         [shape[0], shape[1], shape[2]],
         sdf.iter().map(|&v| v as f32).collect(),
     )
-    .map_err(|x| x.to_string())?;
+    .map_err(|x| bad(x.to_string()))?;
     let (_, obs_pts) = z
         .f64("obs_object_points", &[Some(t), None, Some(3)])
         .map_err(e)?;
@@ -96,7 +99,7 @@ pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String
         frames,
         index,
     )
-    .map_err(|x| x.to_string())?;
+    .map_err(|x| bad(x.to_string()))?;
 
     let (hs, hv) = z
         .f64("human_vertices", &[Some(t), None, Some(3)])
@@ -114,12 +117,12 @@ pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String
         for i in idx {
             let slot = part_labels
                 .get_mut(i as usize)
-                .ok_or_else(|| format!("human_part_{key}_idx: vertex {i} out of range"))?;
+                .ok_or_else(|| bad(format!("human_part_{key}_idx: vertex {i} out of range")))?;
             *slot = code;
         }
     }
     let human = HumanTrack::new("person 1".into(), vec3s(&hv), hs[1], part_labels)
-        .map_err(|x| x.to_string())?;
+        .map_err(|x| bad(x.to_string()))?;
 
     let (_, k) = z
         .f64("intrinsics", &[Some(t), Some(3), Some(3)])
@@ -128,10 +131,10 @@ pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String
         .map(|f| {
             let m = &k[f * 9..f * 9 + 9];
             PinholeCamera::from_matrix([[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]])
-                .map_err(|x| x.to_string())
+                .map_err(|x| bad(x.to_string()))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let pag = bundle::read_pag(&dir.join("pag.json")).map_err(|e| e.to_string())?;
+    let pag = bundle::read_pag(&dir.join("pag.json"))?;
     let edges = pag
         .edges
         .iter()
@@ -158,7 +161,7 @@ pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), String
         humans: vec![human],
         edges,
     };
-    problem.validate().map_err(|x| x.to_string())?;
+    problem.validate().map_err(|x| bad(x.to_string()))?;
 
     let (_, r6) = z.f64("init_rotations_6d", &[Some(t), Some(6)]).map_err(e)?;
     let (_, tr) = z.f64("init_translations", &[Some(t), Some(3)]).map_err(e)?;

@@ -10,6 +10,9 @@ pub enum PipelineError {
     /// and the key).
     #[error(transparent)]
     Bundle(#[from] bundle::BundleError),
+    /// A mesh could not be read or is unusable (names the file).
+    #[error(transparent)]
+    Mesh(#[from] geom::MeshError),
     /// Raw observations could not be lifted (names the file and the frame).
     #[error(transparent)]
     Lift(#[from] lift::LiftError),

@@ -1,6 +1,8 @@
-//! hoipage's stages as library calls. Each takes its inputs, an options struct with defaults,
-//! a [`Progress`] to report to and (for long work) a cancel flag, and returns an outcome or a
-//! [`PipelineError`]; the command line only turns flags into options and outcomes into text.
+//! hoipage's stages as library calls: [`optimize()`], [`lift_bundle`], [`align_bundle`],
+//! [`segment()`], [`evaluate_results`], [`synthesize`], [`demo()`], [`export()`] and
+//! [`render()`]. Each takes its inputs, an options struct with defaults, a [`Progress`] to report
+//! to and (for long work) a cancel flag, and returns an outcome or a [`PipelineError`]; the
+//! command line only turns flags into options and outcomes into text.
 //!
 //! Data flows one way: files → [`bundle`] (formats) → [`optim::from_bundle`] (the problem) →
 //! the solver → the result folder → [`eval`](mod@eval), export and the viewer.
@@ -31,6 +33,7 @@ pub mod lift;
 pub mod optimize;
 pub mod progress;
 pub mod render;
+pub mod segment;
 pub mod synth;
 
 pub use align::{AlignOptions, AlignOutcome, align_bundle};
@@ -42,4 +45,5 @@ pub use lift::{LiftOutcome, lift_bundle, lift_in_memory};
 pub use optimize::{OptimizeOptions, OptimizeOutcome, Start, optimize};
 pub use progress::{Progress, Silent, Task};
 pub use render::{RenderOptions, RenderOutcome, render};
+pub use segment::{SegmentOptions, SegmentOutcome, segment};
 pub use synth::{SynthOptions, synthesize};

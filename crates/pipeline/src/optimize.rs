@@ -138,11 +138,113 @@ pub fn ablation_name(a: Ablation) -> &'static str {
     }
 }
 
+/// The objective, the static structures and the solver a fit uses.
+pub struct FitSettings {
+    /// The terms with their weights, and the switches.
+    pub objective: Objective,
+    /// Distance grids and projection budgets.
+    pub index: IndexSettings,
+    /// Steps, Adam, schedule.
+    pub solver: SolverSettings,
+}
+
+impl OptimizeOptions {
+    /// The settings these options ask for, checked: a bad option fails here, before any file
+    /// is read.
+    pub fn fit_settings(&self) -> Result<FitSettings> {
+        let mut settings = if self.reference {
+            ObjectiveSettings::reference()
+        } else {
+            ObjectiveSettings::default()
+        };
+        let mut index = if self.reference {
+            IndexSettings::exact()
+        } else {
+            IndexSettings::default()
+        };
+        if self.exact {
+            settings.distance = DistanceBackend::Exact;
+            index.distance_grid_nodes = 0;
+        }
+        if let Some(side) = self.contact_side {
+            settings.contact_side = side;
+        }
+        if let Some(f) = self.contact_fraction {
+            settings.contact_fraction = f;
+            settings.grip_ratio = 0.0;
+        }
+        settings
+            .validate()
+            .map_err(|e| PipelineError::Options(format!("objective: {e}")))?;
+        let mut objective = Objective::standard(settings);
+        if let Some(a) = self.ablation {
+            objective = objective.ablate(a);
+        }
+        for name in &self.without {
+            if !objective.remove(name) {
+                let known: Vec<&str> = Objective::standard(settings)
+                    .terms
+                    .iter()
+                    .map(|(t, _)| t.name())
+                    .collect();
+                return Err(PipelineError::Options(format!(
+                    "--without {name}: no such term; terms are {}",
+                    known.join(", ")
+                )));
+            }
+        }
+        if self.steps == 0 {
+            return Err(PipelineError::Options("--steps must be at least 1".into()));
+        }
+        if self.paths == 0 || self.search_rotations == 0 {
+            return Err(PipelineError::Options(
+                "--paths and --search-rotations must be at least 1".into(),
+            ));
+        }
+        let base = if self.reference {
+            SolverSettings::reference()
+        } else {
+            SolverSettings::default()
+        };
+        let solver = SolverSettings {
+            steps: self.steps,
+            adam: AdamSettings {
+                learning_rate: self.learning_rate,
+                ..Default::default()
+            },
+            ..base
+        };
+        solver
+            .validate()
+            .map_err(|e| PipelineError::Options(format!("solver: {e}")))?;
+        Ok(FitSettings {
+            objective,
+            index,
+            solver,
+        })
+    }
+
+    /// The yaw list used when the bundle has no `init`.
+    fn yaw_list(&self) -> Vec<f64> {
+        self.yaw
+            .clone()
+            .unwrap_or_else(|| vec![0.0, 90.0, 180.0, 270.0])
+    }
+
+    fn search_settings(&self) -> optim::SearchSettings {
+        optim::SearchSettings {
+            rotations: self.search_rotations,
+            paths: self.paths,
+            ..Default::default()
+        }
+    }
+}
+
 /// Fits the bundle at `bundle_path` (its folder or `scene.json`) and writes the result folder.
 ///
-/// The output is claimed before any work; `cancel` stops every restart at its next step and the
-/// best so far is written (during loading, lifting, aligning and the search it aborts with
-/// [`PipelineError::Interrupted`] and nothing is written).
+/// Options are checked first, then the output is claimed, before any work; `cancel` stops every
+/// restart at its next step and the best so far is written (during loading, lifting, aligning
+/// and the search it aborts with [`PipelineError::Interrupted`] and nothing is written).
 pub fn optimize(
     bundle_path: &Path,
     opts: &OptimizeOptions,
@@ -150,14 +252,10 @@ pub fn optimize(
     cancel: &AtomicBool,
 ) -> Result<OptimizeOutcome> {
     let start = Instant::now();
-    let options = LoadOptions {
-        seed: opts.seed,
-        ..Default::default()
-    };
+    let fit = opts.fit_settings()?;
     let (dir, manifest_path) = bundle::manifest_location(bundle_path);
-    let mut manifest = bundle::read_manifest(&manifest_path)?;
-    // The output is checked and claimed before any work: a forbidden or unwritable location
-    // fails now, not after the optimisation.
+    let manifest = bundle::read_manifest(&manifest_path)?;
+    // A forbidden or unwritable output fails now, not after the optimisation.
     let out = opts.output.clone().unwrap_or_else(|| dir.join("result"));
     let out = open_output(
         &out,
@@ -166,151 +264,22 @@ pub fn optimize(
         &[dir.clone(), manifest_path.clone()],
         progress,
     )?;
-    let mut in_memory = bundle::InMemoryFiles::new();
-    let lifted_in_memory =
-        manifest.observations.has_raw() && manifest.observations.objects.is_empty();
-    if lifted_in_memory {
-        // Raw observations only: lift them here, as `hoipage lift` would, without writing.
-        progress.note(
-            "the bundle has raw observations only; lifting them in memory (`hoipage lift` writes them)",
-        );
-        let lifted =
-            crate::lift::lift_in_memory(&dir, &manifest_path, &manifest, &opts.lift, progress)?;
-        lifted.apply_to(&mut manifest);
-        in_memory = lifted.in_memory();
-    }
-    if manifest.alignment.is_none() && !manifest.observations.humans.is_empty() && !opts.align {
-        progress.note(
-            "note: the bundle has observed people but no alignment; --align (or `hoipage align`) fits one",
-        );
-    }
-    let mut bundle =
-        LoadedBundle::from_manifest(dir.clone(), manifest_path, manifest, &options, &in_memory)?;
-    if opts.align {
-        // Point-map alignment in memory, with `hoipage align`'s defaults.
-        let defaults = crate::align::AlignOptions::default();
-        let problem = crate::align::align_problem(&bundle, &dir, defaults.pixels, &in_memory)?;
-        progress
-            .note("aligning the point maps to the people in memory (`hoipage align` writes them)");
-        let fit = crate::align::fit_alignment(&problem, &defaults.settings, progress, cancel)
-            .ok_or(PipelineError::Interrupted("while aligning"))?;
-        let declared = crate::align::in_bundle_axes(&fit.transforms, &bundle.axes);
-        bundle.set_alignment(declared);
-    }
-    let mut settings = if opts.reference {
-        ObjectiveSettings::reference()
-    } else {
-        ObjectiveSettings::default()
-    };
-    let mut index = if opts.reference {
-        IndexSettings::exact()
-    } else {
-        IndexSettings::default()
-    };
-    if opts.exact {
-        settings.distance = DistanceBackend::Exact;
-        index.distance_grid_nodes = 0;
-    }
-    if let Some(side) = opts.contact_side {
-        settings.contact_side = side;
-    }
-    if let Some(f) = opts.contact_fraction {
-        settings.contact_fraction = f;
-        settings.grip_ratio = 0.0;
-    }
-    settings
-        .validate()
-        .map_err(|e| PipelineError::Options(format!("objective: {e}")))?;
-    let problem = optim::from_bundle::problem(&bundle, index)?;
+    let (bundle, lifted_in_memory) =
+        load_for_fit(dir, manifest_path, manifest, opts, progress, cancel)?;
+    let problem = optim::from_bundle::problem(&bundle, fit.index)?;
+    let inits = optim::from_bundle::initial_rotations(&bundle, &opts.yaw_list())?;
     let load_s = start.elapsed().as_secs_f64();
-    let mut objective = Objective::standard(settings);
-    if let Some(a) = opts.ablation {
-        objective = objective.ablate(a);
-    }
-    for name in &opts.without {
-        if !objective.remove(name) {
-            let known: Vec<&str> = Objective::standard(settings)
-                .terms
-                .iter()
-                .map(|(t, _)| t.name())
-                .collect();
-            return Err(PipelineError::Options(format!(
-                "--without {name}: no such term; terms are {}",
-                known.join(", ")
-            )));
-        }
-    }
-    if opts.steps == 0 {
-        return Err(PipelineError::Options("--steps must be at least 1".into()));
-    }
-    let init = opts.start();
-    let yaw_list = opts
-        .yaw
-        .clone()
-        .unwrap_or_else(|| vec![0.0, 90.0, 180.0, 270.0]);
-    if opts.paths == 0 || opts.search_rotations == 0 {
-        return Err(PipelineError::Options(
-            "--paths and --search-rotations must be at least 1".into(),
-        ));
-    }
-    let inits = optim::from_bundle::initial_rotations(&bundle, &yaw_list)?;
-    let base = if opts.reference {
-        SolverSettings::reference()
-    } else {
-        SolverSettings::default()
-    };
-    let solver = SolverSettings {
-        steps: opts.steps,
-        adam: AdamSettings {
-            learning_rate: opts.learning_rate,
-            ..Default::default()
-        },
-        ..base
-    };
-    solver
-        .validate()
-        .map_err(|e| PipelineError::Options(format!("solver: {e}")))?;
-
     if cancel.load(Ordering::Relaxed) {
         return Err(PipelineError::Interrupted("while loading"));
     }
+
     let search_start = Instant::now();
-    let mut starts: Vec<optim::Poses> = Vec::new();
-    let mut start_labels: Vec<String> = Vec::new();
-    if init != Start::Yaws {
-        progress.note(&format!(
-            "searching {} rotations per frame for every object (--init yaws skips this)",
-            opts.search_rotations
-        ));
-        let search = optim::SearchSettings {
-            rotations: opts.search_rotations,
-            paths: opts.paths,
-            ..Default::default()
-        };
-        let found = optim::search_poses(
-            &problem,
-            &objective.settings,
-            &search,
-            solver.tie_static_motion,
-            cancel,
-        )
-        .ok_or(PipelineError::Interrupted("during the pose search"))?;
-        for k in 0..found.starts() {
-            starts.push(found.start(k));
-            start_labels.push(format!("search path {k}"));
-        }
-    }
+    let starts = starting_poses(&problem, &fit, opts, &inits, progress, cancel)?;
     let search_s = search_start.elapsed().as_secs_f64();
-    let yaw_offset = starts.len();
-    if init != Start::Search {
-        for rotations in &inits.rotations {
-            starts.push(optim::initial_poses(&problem, rotations));
-            start_labels.push("yaws".into());
-        }
-    }
+
     progress.note(&format!(
         "optimizing {} restart(s) × {} steps ({} objects, {} people, {} frames)",
-        starts.len(),
+        starts.poses.len(),
         opts.steps,
         problem.objects.len(),
         problem.humans.len(),
@@ -318,16 +287,16 @@ pub fn optimize(
     ));
     progress.begin(&Task {
         label: "restart",
-        bars: starts.len(),
+        bars: starts.poses.len(),
         length: opts.steps as u64,
         unit: "steps",
     });
     let opt_start = Instant::now();
     let results = optimize_starts(
         &problem,
-        &objective,
-        starts,
-        &solver,
+        &fit.objective,
+        starts.poses,
+        &fit.solver,
         cancel,
         &|k, step, total| {
             if step % 5 == 0 || step + 1 == opts.steps {
@@ -338,19 +307,19 @@ pub fn optimize(
     progress.end();
     let optimize_s = opt_start.elapsed().as_secs_f64();
     let interrupted = cancel.load(Ordering::Relaxed);
+
     let chosen = best_restart(&results)
         .ok_or_else(|| PipelineError::Failed("every restart diverged (non-finite loss)".into()))?;
     // Objects the objective does not couple choose their restart apart (docs/search.md).
-    let (combined, components) = optim::choose_per_component(
-        &problem, &objective, &results, opts.steps,
-    )
-    .ok_or_else(|| {
-        PipelineError::Failed("every restart diverged on some object (non-finite loss)".into())
-    })?;
+    let (combined, components) =
+        optim::choose_per_component(&problem, &fit.objective, &results, opts.steps).ok_or_else(
+            || {
+                PipelineError::Failed(
+                    "every restart diverged on some object (non-finite loss)".into(),
+                )
+            },
+        )?;
     let name = |o: usize| bundle.objects[o].name.clone();
-    let terms_map = |terms: &[(&'static str, f64)]| -> BTreeMap<String, f64> {
-        terms.iter().map(|(n, v)| (n.to_string(), *v)).collect()
-    };
     let component_entries: Vec<bundle::ComponentEntry> = components
         .iter()
         .map(|c| bundle::ComponentEntry {
@@ -364,7 +333,7 @@ pub fn optimize(
         .map(|o| {
             let (_, terms) = optim::components::restricted_loss(
                 &problem,
-                &objective,
+                &fit.objective,
                 &[o],
                 &combined,
                 opts.steps,
@@ -374,62 +343,18 @@ pub fn optimize(
         .collect();
     let combines = components.iter().any(|c| c.restart != chosen);
 
-    let restart_yaws: Option<Vec<Vec<f64>>> = match bundle
-        .manifest
-        .init
-        .as_ref()
-        .and_then(|i| i.yaw_deg.as_ref())
-    {
-        Some(bundle::manifest::YawSpec::PerObject(m)) => Some(
-            (0..inits.rotations.len())
-                .map(|k| bundle.objects.iter().map(|o| m[&o.name][k]).collect())
-                .collect(),
-        ),
-        Some(bundle::manifest::YawSpec::All(l)) => {
-            Some(l.iter().map(|&y| vec![y; bundle.objects.len()]).collect())
-        }
-        None if bundle.manifest.init.is_none() => Some(
-            yaw_list
-                .iter()
-                .map(|&y| vec![y; bundle.objects.len()])
-                .collect(),
-        ),
-        None => None,
-    };
-    let yaws = restart_yaws.filter(|_| init != Start::Search).map(|l| {
-        let mut v = vec![Vec::new(); yaw_offset];
-        v.extend(l);
-        v
-    });
     let mut timings = BTreeMap::new();
     timings.insert("load_s".to_string(), load_s);
     timings.insert("search_s".to_string(), search_s);
     timings.insert("optimize_s".to_string(), optimize_s);
     timings.insert("total_s".to_string(), start.elapsed().as_secs_f64());
-    // Every setting the fit used, serialised from the typed settings (docs/bundle.md §9).
-    let settings_json = serde_json::json!({
-        "steps": opts.steps,
-        "learning_rate": opts.learning_rate,
-        "seed": opts.seed,
-        "reference": opts.reference,
-        "init": format!("{init:?}").to_lowercase(),
-        "ablation": opts.ablation.map(ablation_name),
-        "objective": objective.settings,
-        "solver": solver,
-        "index": index,
-        "search": (init != Start::Yaws).then(|| optim::SearchSettings { rotations: opts.search_rotations, paths: opts.paths, ..Default::default() }),
-        "terms": objective.terms.iter().map(|(t, w)| (t.name().to_string(), serde_json::json!({"start": w.start, "end": w.end}))).collect::<serde_json::Map<_, _>>(),
-        "sdf": bundle.objects.iter().map(|o| (o.name.clone(), serde_json::Value::String(o.sdf_source.clone()))).collect::<serde_json::Map<_, _>>(),
-        "lifted_in_memory": lifted_in_memory,
-        "aligned_in_memory": opts.align,
-    });
     let info = ResultInfo {
         chosen,
-        yaws,
-        settings: settings_json,
+        yaws: restart_yaws(&bundle, opts, inits.rotations.len(), starts.yaw_offset),
+        settings: settings_json(opts, &fit, &bundle, lifted_in_memory),
         timings: timings.clone(),
         interrupted,
-        starts: start_labels,
+        starts: starts.labels,
         combined: combines.then(|| combined.clone()),
         components: component_entries,
         object_terms,
@@ -458,5 +383,186 @@ pub fn optimize(
         interrupted,
         timings,
         restarts: results,
+    })
+}
+
+/// Loads the bundle for a fit: raw-only observations are lifted in memory first (as
+/// `hoipage lift` would, without writing), and with `opts.align` the point-map alignment is
+/// fitted in memory (as `hoipage align` with its defaults). Also says whether it lifted.
+fn load_for_fit(
+    dir: PathBuf,
+    manifest_path: PathBuf,
+    mut manifest: bundle::Manifest,
+    opts: &OptimizeOptions,
+    progress: &dyn Progress,
+    cancel: &AtomicBool,
+) -> Result<(LoadedBundle, bool)> {
+    let mut in_memory = bundle::InMemoryFiles::new();
+    let lifted_in_memory =
+        manifest.observations.has_raw() && manifest.observations.objects.is_empty();
+    if lifted_in_memory {
+        progress.note(
+            "the bundle has raw observations only; lifting them in memory (`hoipage lift` writes them)",
+        );
+        let lifted =
+            crate::lift::lift_in_memory(&dir, &manifest_path, &manifest, &opts.lift, progress)?;
+        lifted.apply_to(&mut manifest);
+        in_memory = lifted.in_memory();
+    }
+    if manifest.alignment.is_none() && !manifest.observations.humans.is_empty() && !opts.align {
+        progress.note(
+            "note: the bundle has observed people but no alignment; --align (or `hoipage align`) fits one",
+        );
+    }
+    let options = LoadOptions {
+        seed: opts.seed,
+        ..Default::default()
+    };
+    let mut bundle =
+        LoadedBundle::from_manifest(dir.clone(), manifest_path, manifest, &options, &in_memory)?;
+    if opts.align {
+        let defaults = crate::align::AlignOptions::default();
+        let problem = crate::align::align_problem(&bundle, &dir, defaults.pixels, &in_memory)?;
+        progress
+            .note("aligning the point maps to the people in memory (`hoipage align` writes them)");
+        let fit = crate::align::fit_alignment(&problem, &defaults.settings, progress, cancel)
+            .ok_or(PipelineError::Interrupted("while aligning"))?;
+        let declared = crate::align::in_bundle_axes(&fit.transforms, &bundle.axes);
+        bundle.set_alignment(declared);
+    }
+    Ok((bundle, lifted_in_memory))
+}
+
+/// Where the restarts start, what each is called in result.json, and where the yaw restarts
+/// begin among them.
+struct Starts {
+    poses: Vec<optim::Poses>,
+    labels: Vec<String>,
+    yaw_offset: usize,
+}
+
+/// The search's paths (docs/search.md), then the yaws, as `opts.start()` asks.
+fn starting_poses(
+    problem: &optim::Problem,
+    fit: &FitSettings,
+    opts: &OptimizeOptions,
+    inits: &optim::InitialRotations,
+    progress: &dyn Progress,
+    cancel: &AtomicBool,
+) -> Result<Starts> {
+    let init = opts.start();
+    let mut starts = Starts {
+        poses: Vec::new(),
+        labels: Vec::new(),
+        yaw_offset: 0,
+    };
+    if init != Start::Yaws {
+        progress.note(&format!(
+            "searching {} rotations per frame for every object (--init yaws skips this)",
+            opts.search_rotations
+        ));
+        let found = optim::search_poses(
+            problem,
+            &fit.objective.settings,
+            &opts.search_settings(),
+            fit.solver.tie_static_motion,
+            cancel,
+        )
+        .ok_or(PipelineError::Interrupted("during the pose search"))?;
+        for k in 0..found.starts() {
+            starts.poses.push(found.start(k));
+            starts.labels.push(format!("search path {k}"));
+        }
+    }
+    starts.yaw_offset = starts.poses.len();
+    if init != Start::Search {
+        for rotations in &inits.rotations {
+            starts.poses.push(optim::initial_poses(problem, rotations));
+            starts.labels.push("yaws".into());
+        }
+    }
+    Ok(starts)
+}
+
+/// Each restart's yaw per object, as result.json records it (empty for search paths); `None`
+/// when no restart started from yaws or the bundle gave whole rotations.
+fn restart_yaws(
+    bundle: &LoadedBundle,
+    opts: &OptimizeOptions,
+    candidates: usize,
+    yaw_offset: usize,
+) -> Option<Vec<Vec<f64>>> {
+    let objects = bundle.objects.len();
+    let per_restart: Option<Vec<Vec<f64>>> = match bundle
+        .manifest
+        .init
+        .as_ref()
+        .and_then(|i| i.yaw_deg.as_ref())
+    {
+        Some(bundle::manifest::YawSpec::PerObject(m)) => Some(
+            (0..candidates)
+                .map(|k| bundle.objects.iter().map(|o| m[&o.name][k]).collect())
+                .collect(),
+        ),
+        Some(bundle::manifest::YawSpec::All(l)) => {
+            Some(l.iter().map(|&y| vec![y; objects]).collect())
+        }
+        None if bundle.manifest.init.is_none() => {
+            Some(opts.yaw_list().iter().map(|&y| vec![y; objects]).collect())
+        }
+        None => None,
+    };
+    per_restart
+        .filter(|_| opts.start() != Start::Search)
+        .map(|l| {
+            let mut v = vec![Vec::new(); yaw_offset];
+            v.extend(l);
+            v
+        })
+}
+
+fn terms_map(terms: &[(&'static str, f64)]) -> BTreeMap<String, f64> {
+    terms.iter().map(|(n, v)| (n.to_string(), *v)).collect()
+}
+
+/// Every setting the fit used, serialised from the typed settings (docs/bundle.md, result.json).
+fn settings_json(
+    opts: &OptimizeOptions,
+    fit: &FitSettings,
+    bundle: &LoadedBundle,
+    lifted_in_memory: bool,
+) -> serde_json::Value {
+    let init = opts.start();
+    let terms: serde_json::Map<String, serde_json::Value> = fit
+        .objective
+        .terms
+        .iter()
+        .map(|(t, w)| {
+            (
+                t.name().to_string(),
+                serde_json::json!({"start": w.start, "end": w.end}),
+            )
+        })
+        .collect();
+    let sdf: serde_json::Map<String, serde_json::Value> = bundle
+        .objects
+        .iter()
+        .map(|o| (o.name.clone(), o.sdf_source.clone().into()))
+        .collect();
+    serde_json::json!({
+        "steps": opts.steps,
+        "learning_rate": opts.learning_rate,
+        "seed": opts.seed,
+        "reference": opts.reference,
+        "init": format!("{init:?}").to_lowercase(),
+        "ablation": opts.ablation.map(ablation_name),
+        "objective": fit.objective.settings,
+        "solver": fit.solver,
+        "index": fit.index,
+        "search": (init != Start::Yaws).then(|| opts.search_settings()),
+        "terms": terms,
+        "sdf": sdf,
+        "lifted_in_memory": lifted_in_memory,
+        "aligned_in_memory": opts.align,
     })
 }

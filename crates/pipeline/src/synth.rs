@@ -83,5 +83,8 @@ pub fn synthesize(
         &options.noise,
         options.form,
     )
-    .map_err(PipelineError::Failed)
+    .map_err(|e| match e {
+        synth::SynthError::Bundle(b) => PipelineError::Bundle(b),
+        other => PipelineError::Options(other.to_string()),
+    })
 }

@@ -86,6 +86,20 @@ pub enum ObservationForm {
     Raw,
 }
 
+/// Why a synthetic bundle was not written.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    /// No scene of that name.
+    #[error("unknown scene {name:?}; the scenes are: {}", scenes::SUITE.join(", "))]
+    UnknownScene {
+        /// The name asked for.
+        name: String,
+    },
+    /// The bundle could not be written.
+    #[error(transparent)]
+    Bundle(#[from] ::bundle::BundleError),
+}
+
 /// Poses scene `name` and writes its bundle to the new folder `dir`; returns the manifest's
 /// path.
 pub fn synthesize(
@@ -93,9 +107,8 @@ pub fn synthesize(
     dir: &std::path::Path,
     seed: u64,
     noise: &NoiseSettings,
-) -> Result<std::path::PathBuf, String> {
-    let out =
-        ::bundle::AtomicDir::new(dir, ::bundle::OutputKind::Bundle).map_err(|e| e.to_string())?;
+) -> Result<std::path::PathBuf, SynthError> {
+    let out = ::bundle::AtomicDir::new(dir, ::bundle::OutputKind::Bundle)?;
     synthesize_as(name, out, seed, noise, ObservationForm::Lifted)
 }
 
@@ -107,14 +120,11 @@ pub fn synthesize_as(
     seed: u64,
     noise: &NoiseSettings,
     form: ObservationForm,
-) -> Result<std::path::PathBuf, String> {
-    let spec = scenes::scene(name).ok_or_else(|| {
-        format!(
-            "unknown scene {name:?}; the scenes are: {}",
-            scenes::SUITE.join(", ")
-        )
+) -> Result<std::path::PathBuf, SynthError> {
+    let spec = scenes::scene(name).ok_or_else(|| SynthError::UnknownScene {
+        name: name.to_string(),
     })?;
     let body = ::bundle::body::Body::shipped();
     let posed = scenes::pose_scene(&spec, &body.model, &body.part_labels);
-    bundle::write_bundle(dir, &posed, noise, seed, &body, form).map_err(|e| e.to_string())
+    Ok(bundle::write_bundle(dir, &posed, noise, seed, &body, form)?)
 }

@@ -2,11 +2,9 @@
 //! input (files → `bundle` → here → [`Problem`] → solver), so that the file formats know nothing
 //! of the solver.
 
-use crate::problem::{
-    ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectFrame, ObjectModel, Problem,
-};
+use crate::problem::{ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectModel, Problem};
 use crate::solver::InitialRotations;
-use bundle::{BundleError, InitialCandidates, LoadedBundle, ObjectObservation};
+use bundle::{BundleError, InitialCandidates, LoadedBundle};
 use glam::DVec3;
 
 /// The optimisation problem of a loaded bundle: each object's model and observations, each
@@ -32,7 +30,7 @@ pub fn problem(bundle: &LoadedBundle, index: IndexSettings) -> Result<Problem, B
                 o.sdf.clone(),
                 flags.is_translational,
                 flags.is_rotational,
-                o.frames.iter().map(object_frame).collect(),
+                o.frames.clone(),
                 index,
             )
             .map_err(|e| {
@@ -117,14 +115,4 @@ pub fn initial_rotations(
             InitialRotations::from_yaws(&yaws, &ups, -DVec3::Y)
         }
     })
-}
-
-/// The solver's view of one observed frame.
-fn object_frame(o: &ObjectObservation) -> ObjectFrame {
-    ObjectFrame {
-        points: o.points.clone(),
-        part_points: o.part_points.clone(),
-        pixels: o.pixels.clone(),
-        part_pixels: o.part_pixels.clone(),
-    }
 }

@@ -8,54 +8,13 @@
 pub use geom::Similarity;
 use geom::query::KdTree;
 use geom::{DistanceGrid, PinholeCamera};
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 use pag::BodyPart;
 
-/// Per-frame observations of one object, in the world frame (point-map alignment applied).
-///
-/// Object-level and part-level sets are kept apart: the reference samples them separately, and
-/// a bundle's lifted points give both (every row is in the object set; rows labelled with a
-/// part are in that part's set too).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct ObjectFrame {
-    /// Observed 3D points of the object.
-    pub points: Vec<DVec3>,
-    /// Observed 3D points of each part (indexed like [`ObjectModel::parts`]).
-    pub part_points: Vec<Vec<DVec3>>,
-    /// Object mask pixels `[column, row]`.
-    pub pixels: Vec<DVec2>,
-    /// Mask pixels of each part.
-    pub part_pixels: Vec<Vec<DVec2>>,
-}
-
-impl ObjectFrame {
-    /// Splits labelled rows (`-1` = object only) into the object set and per-part sets.
-    pub fn from_labelled(
-        parts: usize,
-        points: &[DVec3],
-        points_part: &[i32],
-        pixels: &[DVec2],
-        pixels_part: &[i32],
-    ) -> ObjectFrame {
-        let mut f = ObjectFrame {
-            points: points.to_vec(),
-            part_points: vec![Vec::new(); parts],
-            pixels: pixels.to_vec(),
-            part_pixels: vec![Vec::new(); parts],
-        };
-        for (y, &l) in points.iter().zip(points_part) {
-            if l >= 0 && (l as usize) < parts {
-                f.part_points[l as usize].push(*y);
-            }
-        }
-        for (q, &l) in pixels.iter().zip(pixels_part) {
-            if l >= 0 && (l as usize) < parts {
-                f.part_pixels[l as usize].push(*q);
-            }
-        }
-        f
-    }
-}
+/// Per-frame observations of one object, in the world frame (point-map alignment applied): the
+/// bundle's own type, so that loading hands the solver its observations without a copy into a
+/// look-alike struct.
+pub use bundle::ObjectObservation as ObjectFrame;
 
 /// A rigid object: canonical points with part labels, its SDF, motion flags and observations.
 #[derive(Debug, Clone)]

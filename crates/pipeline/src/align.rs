@@ -114,7 +114,7 @@ pub fn align_bundle(
         &bundle::InMemoryFiles::new(),
     )?;
     let t = manifest.frame_count;
-    let problem = align_problem(&loaded, &dir, options.pixels, &bundle::InMemoryFiles::new())?;
+    let problem = align_problem(&loaded, options.pixels, &bundle::InMemoryFiles::new())?;
     let fit = fit_alignment(&problem, &options.settings, progress, cancel)
         .ok_or(PipelineError::Interrupted("while aligning"))?;
     let declared = in_bundle_axes(&fit.transforms, &loaded.axes);
@@ -187,7 +187,6 @@ pub fn in_bundle_axes(transforms: &[Similarity], axes: &bundle::axes::Axes) -> V
 /// from `in_memory`) and meshes.
 pub fn align_problem(
     loaded: &LoadedBundle,
-    dir: &std::path::Path,
     pixels: usize,
     in_memory: &bundle::InMemoryFiles,
 ) -> Result<AlignProblem> {
@@ -197,7 +196,10 @@ pub fn align_problem(
     for h in &loaded.humans {
         observed.push(match m.observations.humans.get(&h.name) {
             Some(spec) => Some(bundle::read_lifted_human(
-                bundle::BundleFiles { dir, in_memory },
+                bundle::BundleFiles {
+                    dir: &loaded.dir,
+                    in_memory,
+                },
                 spec,
                 t,
                 &loaded.axes,

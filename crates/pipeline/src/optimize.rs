@@ -422,7 +422,7 @@ fn load_for_fit(
         LoadedBundle::from_manifest(dir.clone(), manifest_path, manifest, &options, &in_memory)?;
     if opts.align {
         let defaults = crate::align::AlignOptions::default();
-        let problem = crate::align::align_problem(&bundle, &dir, defaults.pixels, &in_memory)?;
+        let problem = crate::align::align_problem(&bundle, defaults.pixels, &in_memory)?;
         progress
             .note("aligning the point maps to the people in memory (`hoipage align` writes them)");
         let fit = crate::align::fit_alignment(&problem, &defaults.settings, progress, cancel)

@@ -27,6 +27,35 @@ pub struct ObjectObservation {
     pub part_pixels: Vec<Vec<DVec2>>,
 }
 
+impl ObjectObservation {
+    /// Splits labelled rows (`-1` = object only) into the object set and per-part sets.
+    pub fn from_labelled(
+        parts: usize,
+        points: &[DVec3],
+        points_part: &[i32],
+        pixels: &[DVec2],
+        pixels_part: &[i32],
+    ) -> ObjectObservation {
+        let mut f = ObjectObservation {
+            points: points.to_vec(),
+            part_points: vec![Vec::new(); parts],
+            pixels: pixels.to_vec(),
+            part_pixels: vec![Vec::new(); parts],
+        };
+        for (y, &l) in points.iter().zip(points_part) {
+            if l >= 0 && (l as usize) < parts {
+                f.part_points[l as usize].push(*y);
+            }
+        }
+        for (q, &l) in pixels.iter().zip(pixels_part) {
+            if l >= 0 && (l as usize) < parts {
+                f.part_pixels[l as usize].push(*q);
+            }
+        }
+        f
+    }
+}
+
 /// The ragged point and pixel sets every lifted file holds (docs/bundle.md §6.2), read from
 /// `in_memory` or the disk, with their offsets and values checked.
 struct LiftedSets {

@@ -1,7 +1,6 @@
 //! The `hoipage` command line: parse flags, call the library crates, print for people.
 
 mod commands;
-mod fsutil;
 mod progress;
 
 use clap::{Parser, Subcommand};

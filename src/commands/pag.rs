@@ -1,8 +1,8 @@
 //! `hoipage pag …`: part affordance graph tools.
 
 use crate::exit;
-use crate::fsutil::write_atomic;
 use anyhow::{Context, Result};
+use bundle::{OutputFile, OutputRules};
 use clap::{Args, Subcommand};
 use pag::{CheckOptions, CheckOutcome, Severity};
 use std::fmt::Write as _;
@@ -49,9 +49,13 @@ pub fn run(cmd: PagCommand) -> Result<u8> {
 }
 
 fn check(args: CheckArgs) -> Result<u8> {
-    if let Some(out) = &args.output {
-        crate::fsutil::check_output_file(out, std::slice::from_ref(&args.file))?;
-    }
+    let output = match &args.output {
+        Some(out) => Some(OutputFile::create(
+            out,
+            &OutputRules::new(false, [args.file.clone()]),
+        )?),
+        None => None,
+    };
     let bytes = geom::file::read(&args.file)
         .with_context(|| format!("cannot read {}", args.file.display()))?;
     let text = String::from_utf8(bytes)
@@ -68,10 +72,10 @@ fn check(args: CheckArgs) -> Result<u8> {
     } else {
         print!("{}", text_report(&name, &outcome));
     }
-    if let (Some(out), Some(doc)) = (&args.output, &outcome.document)
+    if let (Some(file), Some(doc)) = (output, &outcome.document)
         && outcome.is_valid()
     {
-        write_atomic(out, doc.to_json_string().as_bytes())?;
+        let out = file.commit(doc.to_json_string().as_bytes())?;
         if !args.json {
             println!("wrote {}", out.display());
         }

@@ -1,8 +1,8 @@
 //! `hoipage plan`: a part affordance graph (and the long video prompt) from any
 //! OpenAI-compatible LLM, validated and repaired in a feedback loop (docs/plan.md).
 
-use crate::fsutil::write_atomic;
 use anyhow::{Context, Result, anyhow, bail};
+use bundle::{OutputFile, OutputRules};
 use clap::Args;
 use plan::client::ChatSettings;
 use plan::{PlanRequest, PlanSettings};
@@ -84,17 +84,19 @@ pub fn run(args: PlanArgs) -> Result<u8> {
         .clone()
         .unwrap_or_else(|| args.output.with_extension("video.txt"));
     // Checked before any request is sent.
-    let inputs: Vec<PathBuf> = args.reply.iter().cloned().collect();
-    crate::fsutil::check_output_file(&args.output, &inputs)?;
-    if args.reply.is_none() && !args.no_video_prompt {
-        crate::fsutil::check_output_file(&video_path, &inputs)?;
-    }
+    let rules = OutputRules::new(false, args.reply.iter().cloned());
+    let output = OutputFile::create(&args.output, &rules)?;
+    let video_output = if args.reply.is_none() && !args.no_video_prompt {
+        Some(OutputFile::create(&video_path, &rules)?)
+    } else {
+        None
+    };
     if let Some(file) = &args.reply {
         let text = geom::file::read_to_string(file)
             .with_context(|| format!("cannot read {}", file.display()))?;
         return match plan::check_reply(&text, repair) {
             Ok(doc) => {
-                write_atomic(&args.output, serde_json::to_string_pretty(&doc)?.as_bytes())?;
+                output.commit(serde_json::to_string_pretty(&doc)?.as_bytes())?;
                 eprintln!("{}: valid; wrote {}", file.display(), args.output.display());
                 Ok(crate::exit::OK)
             }
@@ -171,14 +173,10 @@ pub fn run(args: PlanArgs) -> Result<u8> {
     for line in &outcome.log {
         eprintln!("{line}");
     }
-    write_atomic(
-        &args.output,
-        serde_json::to_string_pretty(&outcome.pag_json)?.as_bytes(),
-    )?;
+    output.commit(serde_json::to_string_pretty(&outcome.pag_json)?.as_bytes())?;
     eprintln!("wrote {}", args.output.display());
-    if let Some(v) = &outcome.video_prompt {
-        let path = video_path;
-        write_atomic(&path, format!("{v}\n").as_bytes())?;
+    if let (Some(v), Some(file)) = (&outcome.video_prompt, video_output) {
+        let path = file.commit(format!("{v}\n").as_bytes())?;
         eprintln!("wrote {}", path.display());
     }
     eprintln!(

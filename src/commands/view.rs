@@ -1,6 +1,6 @@
 //! `hoipage view`: the interactive viewer (docs/viewer.md).
 
-use anyhow::{Result, anyhow};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use viewer::app::WindowOptions;
@@ -30,7 +30,7 @@ pub struct ViewArgs {
 /// Runs the command.
 pub fn run_view(args: ViewArgs) -> Result<u8> {
     let (w, h) = super::render::parse_size(&args.size)?;
-    let scene = ViewScene::load(&args.paths).map_err(|e| anyhow!(e))?;
+    let scene = ViewScene::load(&args.paths)?;
     viewer::app::run(
         scene,
         WindowOptions {
@@ -39,8 +39,7 @@ pub fn run_view(args: ViewArgs) -> Result<u8> {
             play: args.play,
             size: (w as f32, h as f32),
         },
-    )
-    .map_err(|e| anyhow!(e))?;
+    )?;
     Ok(crate::exit::OK)
 }
 

@@ -27,4 +27,4 @@ pub use result::{
     ComponentEntry, OpenedResult, RestartRecord, ResultInfo, ResultManifest, open_result,
     read_result, write_result,
 };
-pub use write::AtomicDir;
+pub use write::{AtomicDir, OutputFile};

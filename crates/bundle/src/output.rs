@@ -129,6 +129,43 @@ fn err(target: &Path, message: impl Into<String>) -> BundleError {
     }
 }
 
+/// Checks that a single output file may be written at `path` under `rules`: it may not be one of
+/// the inputs (or a folder holding one), a folder, a link or a device. An existing regular file
+/// is replaced, as by any command-line tool's `-o`, so `rules.force` plays no part for files
+/// (docs/outputs.md, "Files").
+pub fn check_file_target(path: &Path, rules: &OutputRules) -> Result<(), BundleError> {
+    let resolved =
+        resolve(path).map_err(|e| err(path, format!("cannot resolve the output path: {e}")))?;
+    for input in &rules.inputs {
+        if resolve(input).is_ok_and(|i| i == resolved || i.starts_with(&resolved)) {
+            return Err(err(
+                path,
+                format!(
+                    "is this command's input ({}); hoipage never writes over its input: give another output",
+                    input.display()
+                ),
+            ));
+        }
+    }
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(err(
+            path,
+            format!("cannot inspect the output location: {e}"),
+        )),
+        Ok(m) if m.is_dir() => Err(err(
+            path,
+            "is a folder; this command writes a file: give a file name",
+        )),
+        Ok(m) if m.file_type().is_symlink() => Err(err(
+            path,
+            "is a symbolic link; hoipage does not replace links: give another file name",
+        )),
+        Ok(m) if !m.is_file() => Err(err(path, "is not a regular file; give another file name")),
+        Ok(_) => Ok(()),
+    }
+}
+
 /// `path` made absolute with symbolic links resolved, also when its last components do not exist
 /// yet (they are appended to the nearest existing ancestor, `.` and `..` resolved by name).
 pub fn resolve(path: &Path) -> std::io::Result<PathBuf> {

@@ -1,11 +1,12 @@
-//! Writing folders atomically: everything goes into a temporary sibling folder that is renamed
-//! into place at the end, so a failed or interrupted write never leaves a partial bundle or
-//! result behind.
+//! Writing outputs atomically under the output policy ([`crate::output`]): a folder goes into a
+//! temporary sibling folder that is renamed into place at the end ([`AtomicDir`]), a single file
+//! into a temporary sibling file ([`OutputFile`]), so a failed or interrupted write never leaves
+//! a partial bundle, result or file behind.
 
 use crate::npy::{NpyElement, NpzWriter, encode_npy};
 use crate::output::{
-    Existing, MARKER_FILE, Marker, OutputKind, OutputLock, OutputRules, check_target,
-    files_for_marker, parent_and_name, remove_stale, resolve,
+    Existing, MARKER_FILE, Marker, OutputKind, OutputLock, OutputRules, check_file_target,
+    check_target, files_for_marker, parent_and_name, remove_stale, resolve,
 };
 use std::path::{Path, PathBuf};
 
@@ -194,6 +195,87 @@ impl AtomicDir {
         }
         Ok(self.shown.clone())
     }
+}
+
+/// One file being written; nothing appears at its path until [`OutputFile::commit`].
+///
+/// Opening one checks the file policy ([`crate::output::check_file_target`]) for a file the user
+/// named, and proves the folder writable by creating the temporary file beside the target, all
+/// before the caller's work starts.
+#[derive(Debug)]
+pub struct OutputFile {
+    shown: PathBuf,
+    temp: tempfile::NamedTempFile,
+}
+
+impl OutputFile {
+    /// Starts writing the user-named output file `path` under `rules` (never an input, a
+    /// folder, a link or a device; an existing regular file is replaced at the commit).
+    pub fn create(path: &Path, rules: &OutputRules) -> Result<OutputFile, crate::BundleError> {
+        check_file_target(path, rules)?;
+        OutputFile::in_place(path)
+    }
+
+    /// Starts writing `path` inside a folder hoipage writes into by design (a bundle that lift,
+    /// align or segment update, a folder being filled): no policy check beyond writability.
+    pub fn in_place(path: &Path) -> Result<OutputFile, crate::BundleError> {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let temp = tempfile::Builder::new()
+            .prefix(".hoipage-")
+            .tempfile_in(dir)
+            .map_err(|e| {
+                crate::BundleError::new(
+                    path,
+                    None,
+                    format!("cannot create a temporary file in {}: {e}", dir.display()),
+                )
+            })?;
+        Ok(OutputFile {
+            shown: path.to_path_buf(),
+            temp,
+        })
+    }
+
+    /// The file as the caller named it.
+    pub fn target(&self) -> &Path {
+        &self.shown
+    }
+
+    /// Writes `bytes` and moves the file into place (replacing an existing file).
+    pub fn commit(mut self, bytes: &[u8]) -> Result<PathBuf, crate::BundleError> {
+        use std::io::Write;
+        let shown = self.shown.clone();
+        self.temp
+            .write_all(bytes)
+            .and_then(|()| self.temp.flush())
+            .map_err(|e| io(&shown, e))?;
+        // A temporary file is private (0600); the output is an ordinary file like any other.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = self
+                .temp
+                .as_file()
+                .set_permissions(std::fs::Permissions::from_mode(0o644));
+        }
+        self.temp.persist(&shown).map_err(|e| {
+            crate::BundleError::new(
+                &shown,
+                None,
+                format!("cannot move the output into place: {}", e.error),
+            )
+        })?;
+        Ok(shown)
+    }
+}
+
+/// Writes `bytes` to `path` inside a folder hoipage writes into by design, atomically
+/// ([`OutputFile::in_place`], then [`OutputFile::commit`]).
+pub fn write_in_place(path: &Path, bytes: &[u8]) -> Result<(), crate::BundleError> {
+    OutputFile::in_place(path)?.commit(bytes).map(|_| ())
 }
 
 /// A file-name-safe form of an object or person name for files inside a bundle (`person 1` →
@@ -401,5 +483,32 @@ mod tests {
         let w = AtomicDir::create(&target, OutputKind::Result, &force()).unwrap();
         w.commit().unwrap();
         assert!(!target.join("poses.npy").exists());
+    }
+
+    #[test]
+    fn output_files_replace_files_and_refuse_folders_links_and_inputs() {
+        let tmp = tempfile::tempdir().unwrap();
+        let file = tmp.path().join("out.json");
+        write_in_place(&file, b"one").unwrap();
+        let rules = OutputRules::default();
+        let out = OutputFile::create(&file, &rules).expect("an existing file may be replaced");
+        out.commit(b"two").unwrap();
+        assert_eq!(std::fs::read(&file).unwrap(), b"two");
+        let e = OutputFile::create(tmp.path(), &rules).unwrap_err();
+        assert!(e.message.contains("is a folder"), "{e}");
+        let inputs = OutputRules::new(false, [file.clone()]);
+        let e = OutputFile::create(&file, &inputs).unwrap_err();
+        assert!(e.message.contains("input"), "{e}");
+        #[cfg(unix)]
+        {
+            let link = tmp.path().join("link.json");
+            std::os::unix::fs::symlink(&file, &link).unwrap();
+            let e = OutputFile::create(&link, &rules).unwrap_err();
+            assert!(e.message.contains("symbolic link"), "{e}");
+            std::fs::remove_file(&link).unwrap();
+        }
+        // An output file opened and dropped without a commit leaves nothing behind.
+        drop(OutputFile::create(&tmp.path().join("never.json"), &rules).unwrap());
+        assert_eq!(names(tmp.path()), vec!["out.json".to_string()]);
     }
 }

@@ -7,10 +7,10 @@
 
 pub mod symmetry;
 
-use geom::{KdTree, MeshSdf, TriMesh};
-use glam::{DMat3, DVec3, Vec3};
+use geom::{DistanceQuery, KdTree, MeshSdf, TriMesh};
+use glam::{DMat3, DVec3};
+use optim::Poses;
 use optim::problem::{ContactOther, Problem};
-use optim::{Pose, Poses};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -149,10 +149,6 @@ fn box_corners(points: &[DVec3]) -> [DVec3; 8] {
     })
 }
 
-fn apply(p: &Pose, x: DVec3) -> DVec3 {
-    p.rotation * x + p.translation
-}
-
 fn second_difference(series: &[Vec<DVec3>]) -> (f64, usize) {
     let mut sum = 0.0;
     let mut n = 0;
@@ -199,7 +195,7 @@ pub fn evaluate(
         .map(|(o, ps)| {
             let c = box_corners(&o.points);
             ps.iter()
-                .map(|p| c.iter().map(|&x| apply(p, x)).collect())
+                .map(|p| c.iter().map(|&x| p.apply(x)).collect())
                 .collect()
         })
         .collect();
@@ -229,14 +225,13 @@ pub fn evaluate(
                     let mut inside = false;
                     for (o, (sdf, lo, hi)) in sdfs.iter().enumerate() {
                         let p = &poses[o][t];
-                        let x = p.rotation.transpose() * (*v - p.translation);
+                        let x = p.apply_inverse(*v);
                         // outside the box grown by the contact distance: no query needed
                         let margin = DVec3::splat(CONTACT_DISTANCE);
                         if x.cmplt(*lo - margin).any() || x.cmpgt(*hi + margin).any() {
                             continue;
                         }
-                        let d = sdf.signed_distance(Vec3::new(x.x as f32, x.y as f32, x.z as f32))
-                            as f64;
+                        let d = sdf.distance_to_point(x);
                         closest = closest.min(d);
                         if d < 0.0 {
                             inside = true;
@@ -285,12 +280,7 @@ pub fn evaluate(
                             let p = &poses[e.object][t];
                             let verts = h.frame(t);
                             idx.iter()
-                                .map(|&i| {
-                                    let x = p.rotation.transpose()
-                                        * (verts[i as usize] - p.translation);
-                                    tree.nearest(&x.to_array())
-                                        .map_or(f64::INFINITY, |(_, d2)| d2.sqrt())
-                                })
+                                .map(|&i| tree.distance_to_point_posed(p, verts[i as usize]))
                                 .fold(f64::INFINITY, f64::min)
                         })
                         .collect();
@@ -304,11 +294,7 @@ pub fn evaluate(
                             let p = &poses[e.object][t];
                             let q = &poses[object][t];
                             pts.iter()
-                                .map(|&y| {
-                                    let x = p.rotation.transpose() * (apply(q, y) - p.translation);
-                                    tree.nearest(&x.to_array())
-                                        .map_or(f64::INFINITY, |(_, d2)| d2.sqrt())
-                                })
+                                .map(|&y| tree.distance_to_point_posed(p, q.apply(y)))
                                 .fold(f64::INFINITY, f64::min)
                         })
                         .collect();
@@ -438,7 +424,7 @@ pub fn object_diversity(problem: &Problem, results: &[Poses]) -> Option<f64> {
             for (o, c) in corners.iter().enumerate() {
                 for (pa, pb) in results[a][o].iter().zip(&results[b][o]) {
                     for x in c {
-                        sum += (apply(pa, *x) - apply(pb, *x)).length();
+                        sum += (pa.apply(*x) - pb.apply(*x)).length();
                         n += 1;
                     }
                 }

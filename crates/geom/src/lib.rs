@@ -46,7 +46,9 @@ pub mod shapes;
 pub use camera::PinholeCamera;
 pub use grid::{DistanceGrid, Outside};
 pub use mesh::{Labels, MeshError, PointCloud, TriMesh};
-pub use query::{ClosestPoint, KdTree, MeshBvh, MeshSdf, SignMethod};
+pub use query::{
+    ClosestPoint, DistanceQuery, KdTree, MeshBvh, MeshSdf, PointProjection, SignMethod,
+};
 pub use rigid::{Pose, Poses, Similarity};
 pub use rng::Rng;
 pub use sample::{SurfaceSample, sample_surface, sample_surface_even};

@@ -13,7 +13,7 @@
 //! | `.npz` of lifted sets (49 × 2,000 points, pixels, offsets, labels; deflate) | 1.4 ms | 16 ms | 11× faster |
 //! | `.npy` float32 (49, 10475, 3), read as f64 (how the loaders read floats) | 1.10 ms | 1.11 ms | on par |
 //! | `.npy` int64 labels, 200,000 | 0.21 ms | 0.18–0.26 ms | on par |
-//! | `.npy` float32 read as f32 (SDF grids, body models) | 3.8 ms | 1.1 ms | 3.4× slower |
+//! | `.npy` float32 read as f32 (SDF grids, body models) | 1.76 ms | 1.93 ms | on par (see below) |
 //!
 //! The archive is what bundles mostly hold, and `npyz` inflates it through `zip` 0.6 (a second,
 //! older `zip` beside the one this crate shares with the rest of the workspace). On hostile input
@@ -21,7 +21,13 @@
 //! bounded before it is inflated ([`MAX_MEMBER_BYTES`]), pickled object arrays in an archive are
 //! skipped and named (SMPL-X files carry some) instead of failing the archive, every error
 //! names the file and the array, and arbitrary bytes never panic (property-tested below). So it
-//! stays; the f32 path is the one to improve if SDF loading ever shows in a profile.
+//! stays.
+//!
+//! The f32-as-f32 row first measured 3.8 ms against npyz's 1.1 ms. That was glibc's allocator,
+//! not the decoder: in that loop two 6 MB blocks per iteration sat at its dynamic mmap
+//! threshold, so each was handed back to the kernel and faulted in fresh. Run with
+//! `MALLOC_MMAP_THRESHOLD_=200000000` (the row above, same run for all three, with a CI build
+//! loading the machine) the reader is on par; a real load reads each file once.
 
 // User data never reaches a panic: no `unwrap` outside tests (docs/robustness.md).
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]

@@ -2,9 +2,10 @@
 //! people (docs/align.md), fitted, graded against a true alignment, and written into the bundle.
 
 use crate::error::{PipelineError, Result};
-use crate::fs::{record_written, write_atomic, write_manifest};
+use crate::fs::{record_written, write_manifest};
 use crate::progress::{Progress, Task};
 use align::{AlignFrame, AlignProblem, AlignSettings, PersonFrame, Similarity};
+use bundle::write::write_in_place;
 use bundle::{LoadOptions, LoadedBundle};
 use glam::{DMat3, DVec3};
 use std::path::{Path, PathBuf};
@@ -144,11 +145,11 @@ pub fn align_bundle(
     let report_text = serde_json::to_string_pretty(&report)
         .map_err(|e| PipelineError::Failed(format!("the report cannot be serialised: {e}")))?
         + "\n";
-    write_atomic(
+    write_in_place(
         &dir.join("alignment.npy"),
         &bundle::npy::encode_npy(&[t, 4, 4], &rows),
     )?;
-    write_atomic(&dir.join("align_report.json"), report_text.as_bytes())?;
+    write_in_place(&dir.join("align_report.json"), report_text.as_bytes())?;
     let replaced = manifest
         .alignment
         .replace("alignment.npy".to_string())

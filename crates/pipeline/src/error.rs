@@ -16,6 +16,10 @@ pub enum PipelineError {
     /// Raw observations could not be lifted (names the file and the frame).
     #[error(transparent)]
     Lift(#[from] lift::LiftError),
+    /// A scene could not be loaded for rendering, or rendering failed (no graphics adapter, an
+    /// image that could not be written).
+    #[error(transparent)]
+    View(#[from] viewer::ViewError),
     /// An option is out of range; the message names it and what is expected.
     #[error("{0}")]
     Options(String),
@@ -53,3 +57,9 @@ impl PipelineError {
 
 /// The pipeline's result type.
 pub type Result<T> = std::result::Result<T, PipelineError>;
+
+impl From<viewer::RenderError> for PipelineError {
+    fn from(e: viewer::RenderError) -> Self {
+        PipelineError::View(e.into())
+    }
+}

@@ -2,10 +2,11 @@
 //! folder, or npz poses with AMASS-like body files.
 
 use crate::error::{PipelineError, Result};
-use crate::fs::{check_output_file, open_output, write_atomic};
+use crate::fs::open_output;
 use crate::progress::Progress;
 use bundle::LoadOptions;
 use bundle::npy::NpzWriter;
+use bundle::{OutputFile, OutputRules};
 use std::path::{Path, PathBuf};
 
 /// Output formats.
@@ -48,18 +49,21 @@ pub fn export(
     progress: &dyn Progress,
 ) -> Result<ExportOutcome> {
     let inputs = [result.to_path_buf()];
-    let obj_out = if options.format == ExportFormat::Obj {
-        Some(open_output(
+    let file_rules = OutputRules::new(options.force, inputs.clone());
+    let (obj_out, file_out) = if options.format == ExportFormat::Obj {
+        let dir = open_output(
             output,
             bundle::OutputKind::ObjSequence,
             options.force,
             &inputs,
             progress,
-        )?)
+        )?;
+        (Some(dir), None)
     } else {
-        check_output_file(output, &inputs)?;
-        None
+        (None, Some(OutputFile::create(output, &file_rules)?))
     };
+    let main_file =
+        || file_out.ok_or_else(|| PipelineError::Failed("the output file was not opened".into()));
     let opened = bundle::open_result(result, &LoadOptions::default())?;
     let (bundle, poses) = (&opened.bundle, &opened.poses);
     let mut written = vec![output.to_path_buf()];
@@ -83,7 +87,7 @@ pub fn export(
                     part_colours: options.part_colours,
                 },
             );
-            write_atomic(output, &bytes)?;
+            main_file()?.commit(&bytes)?;
             bytes.len()
         }
         ExportFormat::Npz => {
@@ -105,14 +109,13 @@ pub fn export(
                     output.with_extension("").display(),
                     h.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
                 ));
-                check_output_file(&name, &inputs)?;
-                people.push((name, amass_like(&m, t, bundle.manifest.fps)));
+                let file = OutputFile::create(&name, &file_rules)?;
+                people.push((file, amass_like(&m, t, bundle.manifest.fps)));
             }
-            write_atomic(output, &main)?;
-            for (name, bytes) in people {
+            main_file()?.commit(&main)?;
+            for (file, bytes) in people {
                 total += bytes.len();
-                write_atomic(&name, &bytes)?;
-                written.push(name);
+                written.push(file.commit(&bytes)?);
             }
             total
         }

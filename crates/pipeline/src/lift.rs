@@ -2,8 +2,9 @@
 //! pixel sets (docs/lift.md).
 
 use crate::error::{PipelineError, Result};
-use crate::fs::{record_written, write_atomic, write_manifest};
+use crate::fs::{record_written, write_manifest};
 use crate::progress::{Progress, Task};
+use bundle::write::write_in_place;
 use lift::{LiftSettings, Lifted};
 use std::path::{Path, PathBuf};
 
@@ -85,12 +86,12 @@ pub fn lift_bundle(
                 message: format!("cannot create: {e}"),
             })?;
         }
-        write_atomic(&path, &f.npz.finish())?;
+        write_in_place(&path, &f.npz.finish())?;
     }
     let report = serde_json::to_string_pretty(&lifted.report)
         .map_err(|e| PipelineError::Failed(format!("the lift report cannot be serialised: {e}")))?
         + "\n";
-    write_atomic(&dir.join("lift_report.json"), report.as_bytes())?;
+    write_in_place(&dir.join("lift_report.json"), report.as_bytes())?;
     lifted.apply_to(&mut manifest);
     write_manifest(&manifest_path, &manifest)?;
     let mut written: Vec<String> = lifted

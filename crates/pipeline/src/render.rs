@@ -73,7 +73,7 @@ pub fn render(
         &[path.to_path_buf()],
         progress,
     )?;
-    let scene = ViewScene::load(&[path.to_path_buf()]).map_err(PipelineError::Failed)?;
+    let scene = ViewScene::load(&[path.to_path_buf()])?;
     let sequence = if options.ground_truth {
         scene
             .sequences
@@ -97,7 +97,7 @@ pub fn render(
             scene.frame_count()
         )));
     }
-    let mut renderer = Renderer::headless().map_err(|e| PipelineError::Failed(e.to_string()))?;
+    let mut renderer = Renderer::headless()?;
     let settings = RenderSettings {
         size: options.size,
         views: options.views,
@@ -109,8 +109,7 @@ pub fn render(
             ..Default::default()
         },
     };
-    let files = render_to_dir(&scene, &mut renderer, out.root(), &settings)
-        .map_err(|e| PipelineError::Failed(e.to_string()))?;
+    let files = render_to_dir(&scene, &mut renderer, out.root(), &settings)?;
     let dir = out.commit()?;
     Ok(RenderOutcome {
         dir,

@@ -3,9 +3,10 @@
 //! parts from the mesh's own group names; labels go to a folder and/or a bundle's object entry.
 
 use crate::error::{PipelineError, Result};
-use crate::fs::{open_output, record_written, write_atomic, write_manifest};
+use crate::fs::{open_output, record_written, write_manifest};
 use crate::progress::Progress;
 use bundle::npy::{encode_npy, read_npy};
+use bundle::write::write_in_place;
 use geom::query::ray::MeshRayCaster;
 use geom::{KdTree, TriMesh, sample_surface};
 use glam::DVec3;
@@ -261,8 +262,7 @@ fn render_views(
     let views = segment::reference_views(&points, up, w, h);
     let caster = MeshRayCaster::new(mesh);
     let tree = KdTree::new(&points.iter().map(|p| p.to_array()).collect::<Vec<_>>());
-    let mut renderer =
-        viewer::render::Renderer::headless().map_err(|e| PipelineError::Failed(e.to_string()))?;
+    let mut renderer = viewer::render::Renderer::headless()?;
     let mut geometry = viewer::scene::FrameGeometry::default();
     for (p, n) in segment::views::flat_triangles(mesh) {
         geometry.triangles.push(viewer::scene::Vertex {
@@ -474,11 +474,11 @@ fn write_into_bundle(
         path: dir.join("objects"),
         message: format!("cannot create: {e}"),
     })?;
-    write_atomic(
+    write_in_place(
         &dir.join(&pos_rel),
         &encode_npy(&[positions.len() / 3, 3], positions),
     )?;
-    write_atomic(&dir.join(&lab_rel), &encode_npy(&[labels.len()], labels))?;
+    write_in_place(&dir.join(&lab_rel), &encode_npy(&[labels.len()], labels))?;
     record_written(&dir, &[&pos_rel, &lab_rel], progress);
     entry.points = Some(bundle::manifest::PointsSpec {
         positions: pos_rel,

@@ -395,7 +395,7 @@ impl eframe::App for ViewerApp {
 }
 
 /// Opens the window and runs until it is closed.
-pub fn run(scene: ViewScene, window: WindowOptions) -> Result<(), String> {
+pub fn run(scene: ViewScene, window: WindowOptions) -> Result<(), crate::ViewError> {
     let size = if window.size.0 > 0.0 {
         window.size
     } else {
@@ -421,5 +421,5 @@ pub fn run(scene: ViewScene, window: WindowOptions) -> Result<(), String> {
         options,
         Box::new(move |cc| Ok(Box::new(ViewerApp::new(cc, scene, window)))),
     )
-    .map_err(|e| format!("the window failed: {e}"))
+    .map_err(|e| crate::ViewError::Window(e.to_string()))
 }

@@ -35,7 +35,10 @@ pub fn render_to_dir(
     dir: &Path,
     s: &RenderSettings,
 ) -> Result<Vec<PathBuf>, RenderError> {
-    let io = |e: std::io::Error| RenderError(format!("{}: {e}", dir.display()));
+    let failed = |path: &Path, e: &dyn std::fmt::Display| RenderError::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
     let frames: Vec<usize> = s
         .frames
         .clone()
@@ -46,15 +49,14 @@ pub fn render_to_dir(
         let cam = OrbitCamera::fixed_view(&base, v, s.views.max(1));
         let vp = cam.view_proj(s.size.0 as f32 / s.size.1 as f32);
         let vdir = dir.join(format!("view_{v}"));
-        std::fs::create_dir_all(&vdir).map_err(io)?;
+        std::fs::create_dir_all(&vdir).map_err(|e| failed(&vdir, &e))?;
         let mut gif_frames = Vec::new();
         for &t in &frames {
             let (g, _) = scene.geometry(s.sequence, t, &s.options);
             renderer.draw(&g, vp, s.size);
             let img = renderer.read_image()?;
             let path = vdir.join(format!("frame_{t:05}.png"));
-            img.save(&path)
-                .map_err(|e| RenderError(format!("{}: {e}", path.display())))?;
+            img.save(&path).map_err(|e| failed(&path, &e))?;
             written.push(path);
             if s.gif {
                 gif_frames.push(img);
@@ -62,15 +64,15 @@ pub fn render_to_dir(
         }
         if s.gif && !gif_frames.is_empty() {
             let path = dir.join(format!("view_{v}.gif"));
-            let file = std::fs::File::create(&path).map_err(io)?;
+            let file = std::fs::File::create(&path).map_err(|e| failed(&path, &e))?;
             let mut enc = image::codecs::gif::GifEncoder::new_with_speed(file, 10);
             enc.set_repeat(image::codecs::gif::Repeat::Infinite)
-                .map_err(|e| RenderError(e.to_string()))?;
+                .map_err(|e| failed(&path, &e))?;
             let delay =
                 image::Delay::from_numer_denom_ms(1000, scene.fps().max(1e-3).round() as u32);
             for img in gif_frames {
                 enc.encode_frame(image::Frame::from_parts(img, 0, 0, delay))
-                    .map_err(|e| RenderError(format!("{}: {e}", path.display())))?;
+                    .map_err(|e| failed(&path, &e))?;
             }
             written.push(path);
         }

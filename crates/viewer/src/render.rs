@@ -32,17 +32,7 @@ struct VOut { @builtin(position) clip: vec4<f32>, @location(0) normal: vec3<f32>
 }
 "#;
 
-/// Why rendering could not start.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RenderError(pub String);
-
-impl std::fmt::Display for RenderError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for RenderError {}
+pub use crate::error::RenderError;
 
 /// Pipelines and an offscreen target of a given size.
 pub struct Renderer {
@@ -73,17 +63,13 @@ impl Renderer {
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter =
             pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
-                .map_err(|e| {
-                RenderError(format!(
-                    "no graphics adapter (install mesa-vulkan-drivers for a CPU one): {e}"
-                ))
-            })?;
+                .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
         let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
             ..Default::default()
         }))
-        .map_err(|e| RenderError(format!("cannot open the adapter: {e}")))?;
+        .map_err(|e| RenderError::Device(e.to_string()))?;
         Ok(Renderer::with_device(
             device,
             queue,
@@ -312,10 +298,7 @@ impl Renderer {
 
     /// Reads the target back as an RGBA image.
     pub fn read_image(&self) -> Result<image::RgbaImage, RenderError> {
-        let target = self
-            .target
-            .as_ref()
-            .ok_or(RenderError("nothing drawn yet".into()))?;
+        let target = self.target.as_ref().ok_or(RenderError::NothingDrawn)?;
         let (w, h) = target.size;
         let row = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -347,10 +330,10 @@ impl Renderer {
         slice.map_async(wgpu::MapMode::Read, |_| {});
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError(format!("waiting for the GPU: {e}")))?;
+            .map_err(|e| RenderError::ReadBack(format!("waiting for the GPU: {e}")))?;
         let data = slice
             .get_mapped_range()
-            .map_err(|e| RenderError(format!("reading the image back: {e:?}")))?;
+            .map_err(|e| RenderError::ReadBack(format!("reading the image back: {e:?}")))?;
         let mut out = image::RgbaImage::new(w, h);
         for y in 0..h {
             let src = &data[(y * row) as usize..(y * row + w * 4) as usize];

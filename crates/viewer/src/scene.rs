@@ -2,9 +2,10 @@
 //! truth), and per frame the geometry to draw in the display frame (y up, the video camera at the
 //! origin looking down −z: an OpenCV camera point `(x, y, z)` is `(x, −y, −z)` here).
 
+use crate::error::ViewError;
 use body::parts::PART_PALETTE as PALETTE;
 use bundle::{LoadOptions, LoadedBundle};
-use geom::{KdTree, MeshSdf};
+use geom::{DistanceQuery, KdTree, MeshSdf};
 use glam::{DVec3, Vec3};
 use optim::problem::{ContactOther, Problem};
 use optim::{IndexSettings, Poses};
@@ -128,12 +129,12 @@ pub fn to_display(p: DVec3) -> Vec3 {
     Vec3::new(p.x as f32, -p.y as f32, -p.z as f32)
 }
 
-fn load_poses(result: &Path) -> Result<(PathBuf, Sequence), String> {
+fn load_poses(result: &Path) -> Result<(PathBuf, Sequence), ViewError> {
     let bundle::OpenedResult {
         manifest: m,
         bundle: b,
         poses,
-    } = bundle::open_result(result, &LoadOptions::default()).map_err(|e| e.to_string())?;
+    } = bundle::open_result(result, &LoadOptions::default())?;
     let dir = if result.is_dir() {
         result.to_path_buf()
     } else {
@@ -162,7 +163,7 @@ fn load_poses(result: &Path) -> Result<(PathBuf, Sequence), String> {
 
 impl ViewScene {
     /// Loads results (all of one bundle) or a bundle with ground truth.
-    pub fn load(paths: &[PathBuf]) -> Result<ViewScene, String> {
+    pub fn load(paths: &[PathBuf]) -> Result<ViewScene, ViewError> {
         let mut sequences = Vec::new();
         let mut bundle_path: Option<PathBuf> = None;
         for p in paths {
@@ -182,19 +183,17 @@ impl ViewScene {
             let bp = bp.canonicalize().unwrap_or(bp);
             match &bundle_path {
                 Some(b) if *b != bp => {
-                    return Err(format!(
-                        "{}: its bundle is {}, the first one's is {}; show results of one bundle together",
-                        p.display(),
-                        bp.display(),
-                        b.display()
-                    ));
+                    return Err(ViewError::MixedBundles {
+                        path: p.clone(),
+                        bundle: bp,
+                        first: b.clone(),
+                    });
                 }
                 _ => bundle_path = Some(bp),
             }
         }
-        let bundle_path = bundle_path.ok_or("nothing to show")?;
-        let bundle =
-            LoadedBundle::load(&bundle_path, &LoadOptions::default()).map_err(|e| e.to_string())?;
+        let bundle_path = bundle_path.ok_or(ViewError::NothingToShow)?;
+        let bundle = LoadedBundle::load(&bundle_path, &LoadOptions::default())?;
         if let Some(gt) = &bundle.ground_truth {
             sequences.push(Sequence {
                 label: "ground truth".into(),
@@ -203,13 +202,9 @@ impl ViewScene {
             });
         }
         if sequences.is_empty() {
-            return Err(format!(
-                "{}: a bundle without \"ground_truth\" has no poses to show; give a result folder",
-                bundle_path.display()
-            ));
+            return Err(ViewError::NoPoses(bundle_path));
         }
-        let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())
-            .map_err(|e| e.to_string())?;
+        let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
         let sdfs = bundle
             .objects
             .iter()
@@ -393,8 +388,11 @@ impl ViewScene {
                     .map(|x| {
                         self.sdfs.iter().enumerate().any(|(o, (sdf, lo, hi))| {
                             let p = &poses[o][t];
-                            let c = (p.rotation.transpose() * (*x - p.translation)).as_vec3();
-                            c.cmpge(*lo).all() && c.cmple(*hi).all() && sdf.signed_distance(c) < 0.0
+                            let c = p.apply_inverse(*x);
+                            let cf = c.as_vec3();
+                            cf.cmpge(*lo).all()
+                                && cf.cmple(*hi).all()
+                                && sdf.distance_to_point(c) < 0.0
                         })
                     })
                     .collect()
@@ -469,20 +467,19 @@ impl ViewScene {
             };
             let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO);
             for y in &others {
-                let x = p.rotation.transpose() * (*y - p.translation);
-                if let Some(hit) = self.trees[e].closest(x)
-                    && hit.distance_squared < best.0
+                if let Some(hit) = self.trees[e].project_point_posed(p, *y)
+                    && hit.distance < best.0
                 {
-                    best = (hit.distance_squared, p.apply(hit.position()), *y);
+                    best = (hit.distance, hit.point, *y);
                 }
             }
             if best.0.is_finite() {
                 readings.push(ContactReading {
                     name: format!("{}, {} – {}", obj.name, obj.parts[edge.part], other_name),
-                    distance: best.0.sqrt(),
+                    distance: best.0,
                 });
                 if opts.contacts {
-                    let colour = if best.0.sqrt() < 0.03 {
+                    let colour = if best.0 < 0.03 {
                         [1.0, 0.85, 0.1]
                     } else {
                         [1.0, 0.2, 0.8]

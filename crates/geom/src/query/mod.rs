@@ -1,7 +1,9 @@
-//! Distance questions: closest points on meshes, signed distance, nearest neighbours.
+//! Distance questions: closest points on meshes, signed distance, nearest neighbours, and the
+//! one trait they all answer ([`DistanceQuery`], in a shape's frame or posed).
 
 pub mod buckets;
 pub mod bvh;
+pub mod distance;
 pub mod nearest;
 pub mod ray;
 pub mod sdf;
@@ -9,6 +11,7 @@ pub mod triangle;
 
 pub use buckets::PointBuckets2;
 pub use bvh::{ClosestPoint, MeshBvh};
+pub use distance::{DistanceQuery, PointProjection};
 pub use nearest::{KdTree, NearestHit, Reduction, one_sided_distance};
 pub use ray::{MeshRayCaster, RayHitInfo};
 pub use sdf::{MeshSdf, SignMethod, SignReport};

@@ -17,6 +17,11 @@ pub struct EvalArgs {
     /// when it has one].
     #[arg(long, value_name = "BUNDLE")]
     pub gt: Option<PathBuf>,
+    /// Pose files written by another system (`.npz` with `objects/NAME` (T, 4, 4) and optional
+    /// `people/NAME` (T, V, 3) arrays, or the same as `.json`; docs/metrics.md): evaluates each
+    /// on the scene of the one bundle given instead of results. Repeat for several.
+    #[arg(long, value_name = "FILE")]
+    pub poses: Vec<PathBuf>,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -38,7 +43,22 @@ pub fn table(m: &Metrics) -> String {
         "object smoothness (m)",
         format!("{:.4}", m.object_smoothness),
     );
+    row(
+        &mut s,
+        "human / object acceleration (m/s²)",
+        format!("{:.3} / {:.3}", m.human_acceleration, m.object_acceleration),
+    );
     row(&mut s, "non-collision", format!("{:.4}", m.non_collision));
+    row(
+        &mut s,
+        "penetration max / mean depth (cm)",
+        format!(
+            "{:.2} / {:.2} ({:.2} % of vertices)",
+            m.penetration.max_depth_cm,
+            m.penetration.mean_depth_cm,
+            100.0 * m.penetration.vertex_fraction
+        ),
+    );
     row(&mut s, "contact (≤ 1 cm)", format!("{:.3}", m.contact));
     row(
         &mut s,
@@ -63,17 +83,28 @@ pub fn table(m: &Metrics) -> String {
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
         let min = e.per_frame.iter().copied().fold(f64::INFINITY, f64::min);
+        let deepest = e
+            .per_frame_signed
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         let _ = writeln!(
             s,
-            "    edge {} ({}): median {:.4} m, closest {:.4} m",
+            "    edge {} ({}{}): median {:.4} m, closest {:.4} m, signed min {:.4} m",
             e.name,
             if e.continuous {
                 "continuous"
             } else {
                 "not continuous"
             },
+            if e.part_surface == "triangles" {
+                ""
+            } else {
+                "; part known by points only"
+            },
             med,
-            min
+            min,
+            deepest
         );
     }
     if let Some(errs) = &m.pose_errors {
@@ -94,13 +125,52 @@ pub fn table(m: &Metrics) -> String {
                 e.translation_max_cm
             );
         }
+        let _ = writeln!(
+            s,
+            "  {:<20} {:>9} {:>9} {:>10} {:>10} {:>9} {:>17}",
+            "modulo symmetry",
+            "rot med°",
+            "rot max°",
+            "ADD-S med",
+            "MSSD max",
+            "MSPD med",
+            "pass 2/5/10 °,cm"
+        );
+        for e in errs {
+            let pass: Vec<String> = e
+                .pass_rates
+                .iter()
+                .map(|p| format!("{:.2}", p.fraction))
+                .collect();
+            let _ = writeln!(
+                s,
+                "  {:<20} {:>9.2} {:>9.2} {:>7.2} cm {:>7.2} cm {:>6.1} px {:>17}",
+                e.object,
+                e.rotation_sym_median_deg,
+                e.rotation_sym_max_deg,
+                e.add_s_median_cm,
+                e.mssd_max_cm,
+                e.mspd_median_px,
+                pass.join(" / ")
+            );
+        }
     }
     s
 }
 
 /// Runs the command.
 pub fn run(args: EvalArgs) -> Result<u8> {
-    let outcome = pipeline::evaluate_results(&args.results, args.gt.as_deref())?;
+    let outcome = if args.poses.is_empty() {
+        pipeline::evaluate_results(&args.results, args.gt.as_deref())?
+    } else {
+        let [bundle] = args.results.as_slice() else {
+            anyhow::bail!(
+                "--poses: give exactly one bundle to evaluate the pose files on (got {} paths)",
+                args.results.len()
+            );
+        };
+        pipeline::evaluate_motions(bundle, &args.poses, args.gt.as_deref())?
+    };
     let (all, diversity) = (&outcome.results, outcome.diversity);
     if args.json {
         let out = serde_json::json!({

@@ -3,16 +3,27 @@
 //! where the paper is ambiguous: `docs/metrics.md`.
 //!
 //! Everything is computed from a [`Problem`] (objects, people, contact edges, as the optimiser
-//! saw them) and object poses; lengths in metres, angles in degrees.
+//! saw them), each object's mesh and part labels, and object poses; lengths in metres (depths
+//! and pose errors in centimetres, as the tables print them), angles in degrees. Every setting
+//! that moves a number is recorded in [`Metrics::settings`].
 
+pub mod contact;
+pub mod pose;
+pub mod smoothness;
 pub mod symmetry;
 
-use geom::{DistanceQuery, KdTree, MeshSdf, TriMesh};
+pub use contact::{INSIDE_TOLERANCE, PartSurface, Penetration};
+pub use pose::{PassRate, PoseErrors};
+pub use smoothness::Smoothness;
+
+use contact::{DepthTally, edge_frame};
+use geom::{DistanceQuery, MeshSdf, TriMesh};
 use glam::{DMat3, DVec3};
 use optim::Poses;
 use optim::problem::{ContactOther, Problem};
 use rayon::prelude::*;
 use serde::Serialize;
+use smoothness::SmoothnessSums;
 
 /// Contact thresholds of the part-level contact accuracy, metres.
 pub const PART_CONTACT_THRESHOLDS: [f64; 3] = [0.01, 0.03, 0.05];
@@ -23,27 +34,41 @@ pub const CONTACT_DISTANCE: f64 = 0.01;
 /// Every metric of one result.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Metrics {
-    /// Mean distance of body vertices from the midpoint of their neighbours in time, metres.
+    /// Mean distance of body vertices from the midpoint of their neighbours in time, metres
+    /// (the paper's measure; it depends on the frame rate).
     pub human_smoothness: f64,
     /// The same for the 8 corners of every object's bounding box, metres.
     pub object_smoothness: f64,
+    /// Mean acceleration magnitude of body vertices, m/s².
+    pub human_acceleration: f64,
+    /// Mean jerk magnitude of body vertices, m/s³.
+    pub human_jerk: f64,
+    /// Mean acceleration magnitude of the objects' box corners, m/s².
+    pub object_acceleration: f64,
+    /// Mean jerk magnitude of the objects' box corners, m/s³.
+    pub object_jerk: f64,
     /// Mean over frames and people of the fraction of body vertices outside every object.
     pub non_collision: f64,
     /// The same per frame (mean over people).
     pub non_collision_per_frame: Vec<f64>,
+    /// How deep body vertices go into objects.
+    pub penetration: Penetration,
     /// Fraction of frames in which some body vertex is within 1 cm of (or inside) an object.
     pub contact: f64,
     /// Fraction of frames in which some body vertex is inside an object (the paper's words
     /// taken literally).
     pub contact_colliding: f64,
-    /// Part-level contact accuracy at 1, 3 and 5 cm.
+    /// Part-level contact accuracy at 1, 3 and 5 cm, on the contact distance (penetration
+    /// beyond [`INSIDE_TOLERANCE`] counts as distance).
     pub part_contact_accuracy: [f64; 3],
-    /// Mean part-level minimum distance, metres.
+    /// Mean part-level contact distance, metres.
     pub part_contact_distance: f64,
-    /// Each PAG edge: its name and per-frame minimum distance.
+    /// Each PAG edge: its name and per-frame distances.
     pub edges: Vec<EdgeDistances>,
     /// Pose errors per object, when ground truth is known.
     pub pose_errors: Option<Vec<PoseErrors>>,
+    /// Every setting that moves a number above.
+    pub settings: MetricSettings,
 }
 
 /// One edge's part-level distances.
@@ -53,60 +78,54 @@ pub struct EdgeDistances {
     pub name: String,
     /// Whether the edge is continuous (every frame counts) or not (its closest frame counts).
     pub continuous: bool,
-    /// Minimum distance per frame, metres.
+    /// What the object part's distances are measured to: `"triangles"` (exact) or `"points"`
+    /// (the bundle names the part by labelled points only).
+    pub part_surface: &'static str,
+    /// What is measured from: `"vertices"` (a body part's) or `"points"` (the other object's
+    /// part points, for an object–object edge).
+    pub other_surface: &'static str,
+    /// Contact distance per frame, metres ([`contact::EdgeFrame::contact`]).
     pub per_frame: Vec<f64>,
+    /// Smallest signed distance per frame, metres (negative: inside the object).
+    pub per_frame_signed: Vec<f64>,
 }
 
-/// Pose errors of one object against ground truth.
+/// The settings behind the numbers, recorded with them so that anyone can recompute them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PoseErrors {
-    /// Object name.
-    pub object: String,
-    /// Rotation error per frame, degrees (geodesic angle of R_trueᵀ R).
-    pub rotation_deg: Vec<f64>,
-    /// Angle between the true and the estimated up axis per frame, degrees (blind to turns
-    /// about the up axis, which a body of revolution cannot show).
-    pub tilt_deg: Vec<f64>,
-    /// Translation error per frame, centimetres.
-    pub translation_cm: Vec<f64>,
-    /// Median and max of the rotation error.
-    pub rotation_median_deg: f64,
-    /// Max rotation error.
-    pub rotation_max_deg: f64,
-    /// Median tilt error.
-    pub tilt_median_deg: f64,
-    /// Median translation error.
-    pub translation_median_cm: f64,
-    /// Max translation error.
-    pub translation_max_cm: f64,
-    /// The symmetries the errors below forgive, and whether the bundle declared them or they
-    /// were detected from the object's points.
-    pub symmetry: Vec<symmetry::SymmetryGenerator>,
-    /// `"declared"` or `"detected"`.
-    pub symmetry_source: &'static str,
-    /// Rotation error modulo the symmetries per frame, degrees.
-    pub rotation_sym_deg: Vec<f64>,
-    /// Its median.
-    pub rotation_sym_median_deg: f64,
-    /// Its max.
-    pub rotation_sym_max_deg: f64,
-    /// ADD-S per frame (mean closest-point distance of the posed model to the true one), cm.
-    pub add_s_cm: Vec<f64>,
-    /// Its median.
-    pub add_s_median_cm: f64,
-    /// MSSD per frame (largest point distance under the best symmetry, BOP), cm.
-    pub mssd_cm: Vec<f64>,
-    /// Its median.
-    pub mssd_median_cm: f64,
-    /// Its max.
-    pub mssd_max_cm: f64,
+pub struct MetricSettings {
+    /// The hoipage version that computed them.
+    pub version: &'static str,
+    /// Frames per second (acceleration and jerk).
+    pub fps: f64,
+    /// The frame-level contact distance, metres.
+    pub contact_distance_m: f64,
+    /// The part-level contact accuracy thresholds, metres.
+    pub part_contact_thresholds_m: [f64; 3],
+    /// How deep inside an object a point still counts as touching, metres.
+    pub inside_tolerance_m: f64,
+    /// Object surfaces for non-collision and penetration: `"mesh signed distance"`.
+    pub collision_surface: &'static str,
+    /// Points the point-based pose errors use (an even subset of the canonical points).
+    pub pose_error_points: usize,
+    /// Points the diameter is measured over.
+    pub diameter_points: usize,
+    /// Pass-rate thresholds, (degrees, centimetres).
+    pub pass_thresholds: [(f64, f64); 3],
+    /// Symmetry detection tolerance beyond the points' spacing, metres.
+    pub symmetry_tolerance_m: f64,
+    /// Sampling step of continuous symmetries, degrees.
+    pub revolution_step_deg: f64,
 }
 
 /// What the metrics need of each object besides the problem: its mesh (for exact signed
-/// distances) and canonical up axis.
+/// distances and part surfaces), which part each triangle belongs to, its canonical up axis
+/// and its symmetries.
 pub struct ObjectGeometry<'a> {
     /// The mesh in canonical coordinates (metres).
     pub mesh: &'a TriMesh,
+    /// PAG part index per triangle of `mesh` (`-1` unlabeled), when the parts come from the
+    /// mesh; `None`: the parts are known by labelled points only.
+    pub face_part: Option<&'a [i32]>,
     /// Canonical up axis.
     pub up: DVec3,
     /// The symmetries the bundle declares (`None`: detected from the object's points).
@@ -116,11 +135,11 @@ pub struct ObjectGeometry<'a> {
 /// Closest-point tolerance of symmetry detection beyond the points' own spacing, metres.
 pub const SYMMETRY_TOLERANCE: f64 = 0.002;
 
-fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
+pub(crate) fn median(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+    if s.is_empty() {
         return f64::NAN;
     }
-    let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     let n = s.len();
     if n % 2 == 1 {
@@ -130,7 +149,7 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-fn max(v: &[f64]) -> f64 {
+pub(crate) fn max(v: &[f64]) -> f64 {
     v.iter().copied().fold(f64::NAN, f64::max)
 }
 
@@ -149,18 +168,6 @@ fn box_corners(points: &[DVec3]) -> [DVec3; 8] {
     })
 }
 
-fn second_difference(series: &[Vec<DVec3>]) -> (f64, usize) {
-    let mut sum = 0.0;
-    let mut n = 0;
-    for t in 1..series.len().saturating_sub(1) {
-        for ((a, b), c) in series[t - 1].iter().zip(&series[t]).zip(&series[t + 1]) {
-            sum += (*b - (*a + *c) * 0.5).length();
-            n += 1;
-        }
-    }
-    (sum, n)
-}
-
 /// Geodesic angle between two rotations, degrees.
 pub fn rotation_angle_deg(a: DMat3, b: DMat3) -> f64 {
     let m = a.transpose() * b;
@@ -170,41 +177,33 @@ pub fn rotation_angle_deg(a: DMat3, b: DMat3) -> f64 {
         .to_degrees()
 }
 
-/// Evaluates `poses` on `problem`; `truth` adds pose errors.
+/// Evaluates `poses` on `problem` at `fps` frames per second; `truth` adds pose errors.
 pub fn evaluate(
     problem: &Problem,
     geometry: &[ObjectGeometry<'_>],
     poses: &Poses,
     truth: Option<&Poses>,
+    fps: f64,
 ) -> Metrics {
     let t_count = problem.frame_count;
     // Smoothness.
-    let humans: Vec<Vec<Vec<DVec3>>> = problem
-        .humans
-        .iter()
-        .map(|h| (0..t_count).map(|t| h.frame(t).to_vec()).collect())
-        .collect();
-    let (hs, hn) = humans
-        .iter()
-        .map(|h| second_difference(h))
-        .fold((0.0, 0), |(s, n), (a, b)| (s + a, n + b));
-    let corners: Vec<Vec<Vec<DVec3>>> = problem
-        .objects
-        .iter()
-        .zip(poses)
-        .map(|(o, ps)| {
-            let c = box_corners(&o.points);
-            ps.iter()
-                .map(|p| c.iter().map(|&x| p.apply(x)).collect())
-                .collect()
-        })
-        .collect();
-    let (os, on) = corners
-        .iter()
-        .map(|c| second_difference(c))
-        .fold((0.0, 0), |(s, n), (a, b)| (s + a, n + b));
+    let mut human_sums = SmoothnessSums::default();
+    for h in &problem.humans {
+        let series: Vec<Vec<DVec3>> = (0..t_count).map(|t| h.frame(t).to_vec()).collect();
+        human_sums.add(&series);
+    }
+    let mut object_sums = SmoothnessSums::default();
+    for (o, ps) in problem.objects.iter().zip(poses) {
+        let c = box_corners(&o.points);
+        let series: Vec<Vec<DVec3>> = ps
+            .iter()
+            .map(|p| c.iter().map(|&x| p.apply(x)).collect())
+            .collect();
+        object_sums.add(&series);
+    }
+    let (human, object) = (human_sums.at(fps), object_sums.at(fps));
 
-    // Collision and contact from exact signed distances to the meshes.
+    // Collision, penetration and contact from exact signed distances to the meshes.
     let sdfs: Vec<(MeshSdf, DVec3, DVec3)> = geometry
         .iter()
         .map(|g| {
@@ -212,99 +211,147 @@ pub fn evaluate(
             (MeshSdf::new(g.mesh), lo.as_dvec3(), hi.as_dvec3())
         })
         .collect();
-    // per frame: (fraction outside per person, closest signed distance over people/objects)
-    let per_frame: Vec<(Vec<f64>, f64)> = (0..t_count)
+    struct FrameCollision {
+        /// Fraction of vertices outside every object, per person.
+        fractions: Vec<f64>,
+        /// Closest signed distance over people and objects.
+        closest: f64,
+        /// Depths by body part.
+        depths: DepthTally,
+        /// Deepest vertex.
+        max_depth: f64,
+        /// Mean depth over every vertex of every person.
+        mean_depth: f64,
+    }
+    let per_frame: Vec<FrameCollision> = (0..t_count)
         .into_par_iter()
         .map(|t| {
-            let mut fractions = Vec::new();
-            let mut closest = f64::INFINITY;
+            let mut f = FrameCollision {
+                fractions: Vec::new(),
+                closest: f64::INFINITY,
+                depths: DepthTally::default(),
+                max_depth: 0.0,
+                mean_depth: 0.0,
+            };
+            let (mut depth_sum, mut vertex_count) = (0.0, 0usize);
             for h in &problem.humans {
                 let verts = h.frame(t);
                 let mut outside = 0usize;
-                for v in verts {
-                    let mut inside = false;
+                for (i, v) in verts.iter().enumerate() {
+                    let mut depth = 0.0f64;
                     for (o, (sdf, lo, hi)) in sdfs.iter().enumerate() {
-                        let p = &poses[o][t];
-                        let x = p.apply_inverse(*v);
+                        let x = poses[o][t].apply_inverse(*v);
                         // outside the box grown by the contact distance: no query needed
                         let margin = DVec3::splat(CONTACT_DISTANCE);
                         if x.cmplt(*lo - margin).any() || x.cmpgt(*hi + margin).any() {
                             continue;
                         }
                         let d = sdf.distance_to_point(x);
-                        closest = closest.min(d);
-                        if d < 0.0 {
-                            inside = true;
-                        }
+                        f.closest = f.closest.min(d);
+                        depth = depth.max(-d);
                     }
-                    if !inside {
+                    if depth > 0.0 {
+                        f.max_depth = f.max_depth.max(depth);
+                        depth_sum += depth;
+                    } else {
                         outside += 1;
                     }
+                    f.depths
+                        .add(h.part_labels.get(i).copied().unwrap_or(255), depth.max(0.0));
+                    vertex_count += 1;
                 }
-                fractions.push(outside as f64 / verts.len().max(1) as f64);
+                f.fractions.push(outside as f64 / verts.len().max(1) as f64);
             }
-            (fractions, closest)
+            f.mean_depth = depth_sum / vertex_count.max(1) as f64;
+            f
         })
         .collect();
     let nc: Vec<f64> = per_frame
         .iter()
-        .flat_map(|(f, _)| f.iter().copied())
+        .flat_map(|f| f.fractions.iter().copied())
         .collect();
     let non_collision = nc.iter().sum::<f64>() / nc.len().max(1) as f64;
     let non_collision_per_frame = per_frame
         .iter()
-        .map(|(f, _)| f.iter().sum::<f64>() / f.len().max(1) as f64)
+        .map(|f| f.fractions.iter().sum::<f64>() / f.fractions.len().max(1) as f64)
         .collect();
     let frames = t_count.max(1) as f64;
     let contact = per_frame
         .iter()
-        .filter(|(_, c)| *c < CONTACT_DISTANCE)
+        .filter(|f| f.closest < CONTACT_DISTANCE)
         .count() as f64
         / frames;
-    let contact_colliding = per_frame.iter().filter(|(_, c)| *c < 0.0).count() as f64 / frames;
+    let contact_colliding = per_frame.iter().filter(|f| f.closest < 0.0).count() as f64 / frames;
+    let mut depths = DepthTally::default();
+    for f in &per_frame {
+        depths.merge(&f.depths);
+    }
+    let penetration = depths.summary(
+        per_frame.iter().map(|f| f.max_depth).collect(),
+        per_frame.iter().map(|f| f.mean_depth).sum::<f64>() / frames,
+    );
 
-    // Part-level contact.
+    // Part-level contact, on the object part's triangles.
     let edges: Vec<EdgeDistances> = problem
         .edges
         .iter()
         .map(|e| {
             let obj = &problem.objects[e.object];
-            let part_pts: Vec<DVec3> = obj.part_points(e.part).to_vec();
-            let tree = KdTree::<3>::new(&part_pts.iter().map(|p| p.to_array()).collect::<Vec<_>>());
-            let (other_name, per_frame) = match e.other {
+            let g = &geometry[e.object];
+            let surface =
+                PartSurface::new(g.mesh, g.face_part, &obj.points, &obj.point_part, e.part);
+            let sdf = &sdfs[e.object].0;
+            let (other_name, other_surface, frames): (
+                String,
+                &'static str,
+                Vec<contact::EdgeFrame>,
+            ) = match e.other {
                 ContactOther::Body { human, part } => {
                     let h = &problem.humans[human];
                     let idx = h.part_vertices(part);
                     let d = (0..t_count)
+                        .into_par_iter()
                         .map(|t| {
-                            let p = &poses[e.object][t];
                             let verts = h.frame(t);
-                            idx.iter()
-                                .map(|&i| tree.distance_to_point_posed(p, verts[i as usize]))
-                                .fold(f64::INFINITY, f64::min)
+                            edge_frame(
+                                &surface,
+                                sdf,
+                                &poses[e.object][t],
+                                idx.iter().map(|&i| verts[i as usize]),
+                            )
                         })
                         .collect();
-                    (format!("{}, {}", h.name, part.name()), d)
+                    (format!("{}, {}", h.name, part.name()), "vertices", d)
                 }
                 ContactOther::ObjectPart { object, part } => {
                     let other = &problem.objects[object];
                     let pts = other.part_points(part);
                     let d = (0..t_count)
+                        .into_par_iter()
                         .map(|t| {
-                            let p = &poses[e.object][t];
                             let q = &poses[object][t];
-                            pts.iter()
-                                .map(|&y| tree.distance_to_point_posed(p, q.apply(y)))
-                                .fold(f64::INFINITY, f64::min)
+                            edge_frame(
+                                &surface,
+                                sdf,
+                                &poses[e.object][t],
+                                pts.iter().map(|&y| q.apply(y)),
+                            )
                         })
                         .collect();
-                    (format!("{}, {}", other.name, other.parts[part]), d)
+                    (
+                        format!("{}, {}", other.name, other.parts[part]),
+                        "points",
+                        d,
+                    )
                 }
             };
             EdgeDistances {
                 name: format!("{}, {} – {}", obj.name, obj.parts[e.part], other_name),
                 continuous: e.is_continuous,
-                per_frame,
+                part_surface: surface.kind(),
+                other_surface,
+                per_frame: frames.iter().map(|f| f.contact).collect(),
+                per_frame_signed: frames.iter().map(|f| f.signed).collect(),
             }
         })
         .collect();
@@ -329,79 +376,56 @@ pub fn evaluate(
             .iter()
             .enumerate()
             .map(|(o, obj)| {
-                let up = geometry[o].up;
-                let rotation_deg: Vec<f64> = (0..t_count)
-                    .map(|t| rotation_angle_deg(gt[o][t].rotation, poses[o][t].rotation))
-                    .collect();
-                let tilt_deg: Vec<f64> = (0..t_count)
-                    .map(|t| {
-                        let a = gt[o][t].rotation * up;
-                        let b = poses[o][t].rotation * up;
-                        a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
-                    })
-                    .collect();
-                let translation_cm: Vec<f64> = (0..t_count)
-                    .map(|t| 100.0 * (gt[o][t].translation - poses[o][t].translation).length())
-                    .collect();
-                let (group, symmetry_source) = match &geometry[o].symmetry {
+                let (group, source) = match &geometry[o].symmetry {
                     Some(g) => (g.clone(), "declared"),
                     None => (
                         symmetry::SymmetryGroup::detect(&obj.points, SYMMETRY_TOLERANCE),
                         "detected",
                     ),
                 };
-                let sample = symmetry::thin(&obj.points, 500);
-                let tree =
-                    KdTree::new(&obj.points.iter().map(|p| p.to_array()).collect::<Vec<_>>());
-                let per_frame: Vec<(f64, f64, f64)> = (0..t_count)
-                    .into_par_iter()
-                    .map(|t| {
-                        (
-                            group.rotation_error_deg(gt[o][t].rotation, poses[o][t].rotation),
-                            100.0 * symmetry::add_s(&sample, &tree, &gt[o][t], &poses[o][t]),
-                            100.0 * group.mssd(&sample, &gt[o][t], &poses[o][t]),
-                        )
-                    })
-                    .collect();
-                let rotation_sym_deg: Vec<f64> = per_frame.iter().map(|x| x.0).collect();
-                let add_s_cm: Vec<f64> = per_frame.iter().map(|x| x.1).collect();
-                let mssd_cm: Vec<f64> = per_frame.iter().map(|x| x.2).collect();
-                PoseErrors {
-                    symmetry: group.generators.clone(),
-                    symmetry_source,
-                    rotation_sym_median_deg: median(&rotation_sym_deg),
-                    rotation_sym_max_deg: max(&rotation_sym_deg),
-                    add_s_median_cm: median(&add_s_cm),
-                    mssd_median_cm: median(&mssd_cm),
-                    mssd_max_cm: max(&mssd_cm),
-                    rotation_sym_deg,
-                    add_s_cm,
-                    mssd_cm,
-                    object: obj.name.clone(),
-                    rotation_median_deg: median(&rotation_deg),
-                    rotation_max_deg: max(&rotation_deg),
-                    tilt_median_deg: median(&tilt_deg),
-                    translation_median_cm: median(&translation_cm),
-                    translation_max_cm: max(&translation_cm),
-                    rotation_deg,
-                    tilt_deg,
-                    translation_cm,
-                }
+                pose::pose_errors(
+                    &obj.name,
+                    &obj.points,
+                    geometry[o].up,
+                    &group,
+                    source,
+                    &problem.cameras,
+                    &poses[o],
+                    &gt[o],
+                )
             })
             .collect()
     });
 
     Metrics {
-        human_smoothness: hs / hn.max(1) as f64,
-        object_smoothness: os / on.max(1) as f64,
+        human_smoothness: human.midpoint_m,
+        object_smoothness: object.midpoint_m,
+        human_acceleration: human.acceleration,
+        human_jerk: human.jerk,
+        object_acceleration: object.acceleration,
+        object_jerk: object.jerk,
         non_collision,
         non_collision_per_frame,
+        penetration,
         contact,
         contact_colliding,
         part_contact_accuracy,
         part_contact_distance,
         edges,
         pose_errors,
+        settings: MetricSettings {
+            version: env!("CARGO_PKG_VERSION"),
+            fps,
+            contact_distance_m: CONTACT_DISTANCE,
+            part_contact_thresholds_m: PART_CONTACT_THRESHOLDS,
+            inside_tolerance_m: INSIDE_TOLERANCE,
+            collision_surface: "mesh signed distance",
+            pose_error_points: pose::POSE_ERROR_POINTS,
+            diameter_points: pose::DIAMETER_POINTS,
+            pass_thresholds: pose::PASS_THRESHOLDS,
+            symmetry_tolerance_m: SYMMETRY_TOLERANCE,
+            revolution_step_deg: symmetry::REVOLUTION_STEP_DEG,
+        },
     }
 }
 

@@ -30,6 +30,8 @@ pub enum SymmetryGenerator {
 
 /// Steps a turn of revolution is sampled in: every 2°.
 const REVOLUTION_STEPS: usize = 180;
+/// The sampling step of a revolution, degrees.
+pub const REVOLUTION_STEP_DEG: f64 = 360.0 / REVOLUTION_STEPS as f64;
 /// At most this many group elements are formed (revolution × a flip: 360).
 const MAX_ELEMENTS: usize = 1440;
 
@@ -191,6 +193,63 @@ impl SymmetryGroup {
             })
             .fold(f64::INFINITY, f64::min)
     }
+}
+
+impl SymmetryGroup {
+    /// MSPD (BOP): the smallest over the symmetries of the largest image distance between a
+    /// point projected under `estimate` and under `truth` composed with the symmetry, pixels.
+    /// Points behind the camera in either pose are left out; `NaN` when none is in front.
+    pub fn mspd(
+        &self,
+        points: &[DVec3],
+        camera: &geom::PinholeCamera,
+        truth: &Pose,
+        estimate: &Pose,
+    ) -> f64 {
+        let projected: Vec<Option<glam::DVec2>> = points
+            .iter()
+            .map(|x| camera.project(estimate.apply(*x)))
+            .collect();
+        let mut best = f64::NAN;
+        for s in &self.elements {
+            let mut worst = f64::NAN;
+            for (x, e) in points.iter().zip(&projected) {
+                let (Some(e), Some(t)) = (
+                    e,
+                    camera.project(truth.rotation * (*s * *x) + truth.translation),
+                ) else {
+                    continue;
+                };
+                worst = worst.max((*e - t).length());
+            }
+            best = best.min(worst);
+        }
+        best
+    }
+}
+
+/// ADD (no symmetry): the mean over model points of the distance between the point posed by
+/// `estimate` and the same point posed by `truth`; metres.
+pub fn add(points: &[DVec3], truth: &Pose, estimate: &Pose) -> f64 {
+    if points.is_empty() {
+        return f64::NAN;
+    }
+    points
+        .iter()
+        .map(|x| (estimate.apply(*x) - truth.apply(*x)).length())
+        .sum::<f64>()
+        / points.len() as f64
+}
+
+/// The largest distance between two of `points` (the object's diameter, BOP's normaliser).
+pub fn diameter(points: &[DVec3]) -> f64 {
+    let mut d2 = 0.0f64;
+    for (i, a) in points.iter().enumerate() {
+        for b in &points[i + 1..] {
+            d2 = d2.max(a.distance_squared(*b));
+        }
+    }
+    d2.sqrt()
 }
 
 /// ADD-S: the mean over model points of the distance from the point posed by `estimate` to the

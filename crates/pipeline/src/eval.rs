@@ -43,6 +43,71 @@ pub fn evaluate_results(results: &[PathBuf], gt: Option<&Path>) -> Result<EvalOu
     })
 }
 
+/// Evaluates motion written by other systems (`pose_files`, `.npz` or `.json`, see
+/// [`bundle::ExternalMotion`]) on the scene of `bundle`, as [`evaluate_results`] does results;
+/// `gt` as there.
+pub fn evaluate_motions(
+    bundle: &Path,
+    pose_files: &[PathBuf],
+    gt: Option<&Path>,
+) -> Result<EvalOutcome> {
+    let loaded = LoadedBundle::load(bundle, &LoadOptions::default())?;
+    let truth = truth_for(&loaded, gt)?;
+    let mut all = Vec::new();
+    let mut first_problem = None;
+    for file in pose_files {
+        let motion = loaded.read_external_motion(file)?;
+        let mut scene = loaded.clone();
+        for (h, v) in scene.humans.iter_mut().zip(motion.people) {
+            if let Some(v) = v {
+                h.vertices = v;
+            }
+        }
+        let problem = optim::from_bundle::problem(&scene, IndexSettings::exact())?;
+        let metrics = metrics_of(&scene, &problem, &motion.poses, truth.as_ref());
+        all.push(Evaluated {
+            result: file.clone(),
+            metrics,
+            poses: motion.poses,
+            bundle: loaded.dir.join("scene.json"),
+        });
+        first_problem.get_or_insert(problem);
+    }
+    let diversity = first_problem.as_ref().and_then(|p| {
+        object_diversity(p, &all.iter().map(|e| e.poses.clone()).collect::<Vec<_>>())
+    });
+    Ok(EvalOutcome {
+        results: all,
+        diversity,
+        same_bundle: true,
+    })
+}
+
+/// The poses to compare with: those of the bundle `gt` when given (checked to fit), else the
+/// bundle's own ground truth.
+fn truth_for(bundle: &LoadedBundle, gt: Option<&Path>) -> Result<Option<Poses>> {
+    let Some(g) = gt else {
+        return Ok(bundle.ground_truth.clone());
+    };
+    let b = LoadedBundle::load(g, &LoadOptions::default())?;
+    let Some(t) = b.ground_truth else {
+        return Err(PipelineError::NothingToDo {
+            path: g.to_path_buf(),
+            message: "the bundle has no \"ground_truth\"".into(),
+        });
+    };
+    let (objects, frames) = (bundle.objects.len(), bundle.manifest.frame_count);
+    if t.len() != objects || t.first().map_or(0, Vec::len) != frames {
+        return Err(PipelineError::Options(format!(
+            "{}: its ground truth has {} objects × {} frames; the evaluated scene has {objects} × {frames}",
+            g.display(),
+            t.len(),
+            t.first().map_or(0, Vec::len),
+        )));
+    }
+    Ok(Some(t))
+}
+
 /// One evaluated result.
 #[derive(Debug)]
 pub struct Evaluated {
@@ -89,29 +154,7 @@ pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, o
     } = bundle::open_result(result, &LoadOptions::default())?;
     let bundle_path = bundle.dir.join("scene.json");
     let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
-    let truth = match gt {
-        Some(g) => {
-            let b = LoadedBundle::load(g, &LoadOptions::default())?;
-            let Some(t) = b.ground_truth else {
-                return Err(PipelineError::NothingToDo {
-                    path: g.to_path_buf(),
-                    message: "the bundle has no \"ground_truth\"".into(),
-                });
-            };
-            if t.len() != poses.len() || t.first().map(Vec::len) != poses.first().map(Vec::len) {
-                return Err(PipelineError::Options(format!(
-                    "{}: its ground truth has {} objects × {} frames; the result has {} × {}",
-                    g.display(),
-                    t.len(),
-                    t.first().map_or(0, Vec::len),
-                    poses.len(),
-                    poses.first().map_or(0, Vec::len)
-                )));
-            }
-            Some(t)
-        }
-        None => bundle.ground_truth.clone(),
-    };
+    let truth = truth_for(&bundle, gt)?;
     let metrics = metrics_of(&bundle, &problem, &poses, truth.as_ref());
     Ok((
         Evaluated {
@@ -136,11 +179,12 @@ fn metrics_of(
         .zip(&bundle.manifest.objects)
         .map(|(o, spec)| ObjectGeometry {
             mesh: &o.mesh,
+            face_part: o.face_part.as_deref(),
             up: o.up,
             symmetry: declared_symmetry(spec),
         })
         .collect();
-    evaluate(problem, &geometry, poses, truth)
+    evaluate(problem, &geometry, poses, truth, bundle.manifest.fps)
 }
 
 /// The symmetry group a manifest object declares, in its mesh's canonical axes (the world's

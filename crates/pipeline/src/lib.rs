@@ -1,5 +1,5 @@
 //! hoipage's stages as library calls: [`optimize()`], [`lift_bundle`], [`align_bundle`],
-//! [`segment()`], [`evaluate_results`], [`synthesize`], [`demo()`], [`export()`] and
+//! [`segment()`], [`evaluate_results`] (and [`evaluate_motions`] for other systems' output), [`synthesize`], [`demo()`], [`export()`] and
 //! [`render()`]. Each takes its inputs, an options struct with defaults, a [`Progress`] to report
 //! to and (for long work) a cancel flag, and returns an outcome or a [`PipelineError`]; the
 //! command line only turns flags into options and outcomes into text.
@@ -39,7 +39,7 @@ pub mod synth;
 pub use align::{AlignOptions, AlignOutcome, align_bundle};
 pub use demo::{DemoOptions, DemoOutcome, demo};
 pub use error::{PipelineError, Result};
-pub use eval::{EvalOutcome, Evaluated, evaluate_result, evaluate_results};
+pub use eval::{EvalOutcome, Evaluated, evaluate_motions, evaluate_result, evaluate_results};
 pub use export::{ExportFormat, ExportOptions, ExportOutcome, export};
 pub use lift::{LiftOutcome, lift_bundle, lift_in_memory};
 pub use optimize::{OptimizeOptions, OptimizeOutcome, Start, optimize};

@@ -5,6 +5,7 @@
 
 mod arrays;
 mod cameras;
+mod external;
 mod graph;
 mod humans;
 mod objects;
@@ -16,6 +17,7 @@ mod tests;
 pub use crate::error::BundleError;
 pub use arrays::{BundleFiles, InMemoryFiles};
 pub use cameras::{load_cameras, read_similarities};
+pub use external::ExternalMotion;
 pub use graph::read_pag;
 pub use observations::{HumanObservation, ObjectObservation, read_lifted_human};
 pub use poses::{InitialCandidates, read_poses};
@@ -106,6 +108,9 @@ pub struct LoadedObject {
     pub points: Vec<DVec3>,
     /// PAG part index of each point, `-1` unlabeled.
     pub point_part: Vec<i32>,
+    /// PAG part index of each mesh triangle (`-1` unlabeled) when the parts come from the mesh
+    /// (its groups or face labels); `None` when they are known only by labelled points.
+    pub face_part: Option<Vec<i32>>,
     /// Signed distance grid.
     pub sdf: DistanceGrid,
     /// How the SDF was obtained (file, or the mesh check's report).

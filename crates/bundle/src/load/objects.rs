@@ -182,6 +182,7 @@ pub(crate) fn load_object(
         parts: pag_parts.to_vec(),
         points,
         point_part,
+        face_part: face_labels,
         sdf,
         sdf_source,
         frames,

@@ -44,7 +44,7 @@ pub fn evaluate_results(results: &[PathBuf], gt: Option<&Path>) -> Result<EvalOu
 }
 
 /// Evaluates motion written by other systems (`pose_files`, `.npz` or `.json`, see
-/// [`bundle::ExternalMotion`]) on the scene of `bundle`, as [`evaluate_results`] does results;
+/// [`bundle::load::ExternalMotion`]) on the scene of `bundle`, as [`evaluate_results`] does results;
 /// `gt` as there.
 pub fn evaluate_motions(
     bundle: &Path,

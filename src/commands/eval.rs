@@ -22,6 +22,15 @@ pub struct EvalArgs {
     /// on the scene of the one bundle given instead of results. Repeat for several.
     #[arg(long, value_name = "FILE")]
     pub poses: Vec<PathBuf>,
+    /// Also write everything the metrics read (meshes, part labels, the points the pose errors
+    /// use, symmetry elements, people, poses, cameras, edges) as arrays into this new folder, for
+    /// recomputing them outside hoipage (docs/metrics.md). Needs exactly one result, bundle or
+    /// pose file.
+    #[arg(long, value_name = "DIR")]
+    pub inputs: Option<PathBuf>,
+    /// Replace an earlier --inputs folder.
+    #[arg(long)]
+    pub force: bool,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -160,6 +169,30 @@ pub fn table(m: &Metrics) -> String {
 
 /// Runs the command.
 pub fn run(args: EvalArgs) -> Result<u8> {
+    // The inputs folder first: a refused output costs nothing.
+    if let Some(dir) = &args.inputs {
+        let (result, poses) = match (args.results.as_slice(), args.poses.as_slice()) {
+            ([r], []) => (r, None),
+            ([r], [p]) => (r, Some(p.as_path())),
+            _ => anyhow::bail!(
+                "--inputs: give exactly one result, bundle or pose file (got {} paths and {} pose files)",
+                args.results.len(),
+                args.poses.len()
+            ),
+        };
+        let progress = crate::progress::Bars::new(true, args.json);
+        let written = pipeline::write_eval_inputs(
+            result,
+            poses,
+            args.gt.as_deref(),
+            dir,
+            args.force,
+            &progress,
+        )?;
+        if !args.json {
+            eprintln!("wrote {}", written.display());
+        }
+    }
     let outcome = if args.poses.is_empty() {
         pipeline::evaluate_results(&args.results, args.gt.as_deref())?
     } else {

@@ -33,11 +33,13 @@ pub enum OutputKind {
     SegmentLabels,
     /// A demo folder: a bundle and its result (`hoipage demo`).
     Demo,
+    /// Everything a metric reads, as arrays (`hoipage eval --inputs`).
+    EvalInputs,
 }
 
 impl OutputKind {
     /// Every kind.
-    pub const ALL: [OutputKind; 7] = [
+    pub const ALL: [OutputKind; 8] = [
         OutputKind::Bundle,
         OutputKind::Result,
         OutputKind::Render,
@@ -45,6 +47,7 @@ impl OutputKind {
         OutputKind::SegmentViews,
         OutputKind::SegmentLabels,
         OutputKind::Demo,
+        OutputKind::EvalInputs,
     ];
 
     /// The name written into the marker.
@@ -57,6 +60,7 @@ impl OutputKind {
             OutputKind::SegmentViews => "segment-views",
             OutputKind::SegmentLabels => "segment-labels",
             OutputKind::Demo => "demo",
+            OutputKind::EvalInputs => "eval-inputs",
         }
     }
 
@@ -75,6 +79,7 @@ impl OutputKind {
             OutputKind::SegmentViews => "segment views folder",
             OutputKind::SegmentLabels => "segment labels folder",
             OutputKind::Demo => "demo folder",
+            OutputKind::EvalInputs => "evaluation inputs folder",
         }
     }
 }

@@ -16,8 +16,8 @@ pub use contact::{INSIDE_TOLERANCE, PartSurface, Penetration};
 pub use pose::{PassRate, PoseErrors};
 pub use smoothness::Smoothness;
 
-use contact::{DepthTally, edge_frame};
-use geom::{DistanceQuery, MeshSdf, TriMesh};
+use contact::{DepthTally, SignedSurface, edge_frame};
+use geom::TriMesh;
 use glam::{DMat3, DVec3};
 use optim::Poses;
 use optim::problem::{ContactOther, Problem};
@@ -177,6 +177,21 @@ pub fn rotation_angle_deg(a: DMat3, b: DMat3) -> f64 {
         .to_degrees()
 }
 
+/// The symmetry group the pose errors of an object with canonical `points` use: the declared
+/// one, or the one detected from the points; and which (`"declared"` or `"detected"`).
+pub fn symmetry_group(
+    points: &[DVec3],
+    declared: Option<&symmetry::SymmetryGroup>,
+) -> (symmetry::SymmetryGroup, &'static str) {
+    match declared {
+        Some(g) => (g.clone(), "declared"),
+        None => (
+            symmetry::SymmetryGroup::detect(points, SYMMETRY_TOLERANCE),
+            "detected",
+        ),
+    }
+}
+
 /// Evaluates `poses` on `problem` at `fps` frames per second; `truth` adds pose errors.
 pub fn evaluate(
     problem: &Problem,
@@ -204,11 +219,11 @@ pub fn evaluate(
     let (human, object) = (human_sums.at(fps), object_sums.at(fps));
 
     // Collision, penetration and contact from exact signed distances to the meshes.
-    let sdfs: Vec<(MeshSdf, DVec3, DVec3)> = geometry
+    let sdfs: Vec<(SignedSurface, DVec3, DVec3)> = geometry
         .iter()
         .map(|g| {
             let (lo, hi) = g.mesh.bounds();
-            (MeshSdf::new(g.mesh), lo.as_dvec3(), hi.as_dvec3())
+            (SignedSurface::new(g.mesh), lo.as_dvec3(), hi.as_dvec3())
         })
         .collect();
     struct FrameCollision {
@@ -246,7 +261,7 @@ pub fn evaluate(
                         if x.cmplt(*lo - margin).any() || x.cmpgt(*hi + margin).any() {
                             continue;
                         }
-                        let d = sdf.distance_to_point(x);
+                        let d = sdf.signed_distance(x);
                         f.closest = f.closest.min(d);
                         depth = depth.max(-d);
                     }
@@ -376,13 +391,7 @@ pub fn evaluate(
             .iter()
             .enumerate()
             .map(|(o, obj)| {
-                let (group, source) = match &geometry[o].symmetry {
-                    Some(g) => (g.clone(), "declared"),
-                    None => (
-                        symmetry::SymmetryGroup::detect(&obj.points, SYMMETRY_TOLERANCE),
-                        "detected",
-                    ),
-                };
+                let (group, source) = symmetry_group(&obj.points, geometry[o].symmetry.as_ref());
                 pose::pose_errors(
                     &obj.name,
                     &obj.points,

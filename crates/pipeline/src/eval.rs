@@ -51,27 +51,18 @@ pub fn evaluate_motions(
     pose_files: &[PathBuf],
     gt: Option<&Path>,
 ) -> Result<EvalOutcome> {
-    let loaded = LoadedBundle::load(bundle, &LoadOptions::default())?;
-    let truth = truth_for(&loaded, gt)?;
     let mut all = Vec::new();
     let mut first_problem = None;
     for file in pose_files {
-        let motion = loaded.read_external_motion(file)?;
-        let mut scene = loaded.clone();
-        for (h, v) in scene.humans.iter_mut().zip(motion.people) {
-            if let Some(v) = v {
-                h.vertices = v;
-            }
-        }
-        let problem = optim::from_bundle::problem(&scene, IndexSettings::exact())?;
-        let metrics = metrics_of(&scene, &problem, &motion.poses, truth.as_ref());
+        let s = load_scene(bundle, Some(file), gt)?;
+        let metrics = metrics_of(&s.bundle, &s.problem, &s.poses, s.truth.as_ref());
         all.push(Evaluated {
             result: file.clone(),
             metrics,
-            poses: motion.poses,
-            bundle: loaded.dir.join("scene.json"),
+            poses: s.poses,
+            bundle: s.bundle.dir.join("scene.json"),
         });
-        first_problem.get_or_insert(problem);
+        first_problem.get_or_insert(s.problem);
     }
     let diversity = first_problem.as_ref().and_then(|p| {
         object_diversity(p, &all.iter().map(|e| e.poses.clone()).collect::<Vec<_>>())
@@ -123,6 +114,52 @@ pub struct Evaluated {
 
 /// Evaluates one result folder.
 pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, optim::Problem)> {
+    let s = load_scene(result, None, gt)?;
+    let metrics = metrics_of(&s.bundle, &s.problem, &s.poses, s.truth.as_ref());
+    Ok((
+        Evaluated {
+            result: result.to_path_buf(),
+            metrics,
+            poses: s.poses,
+            bundle: s.bundle.dir.join("scene.json"),
+        },
+        s.problem,
+    ))
+}
+
+/// What one evaluation reads: the scene (with any people's vertices another system replaced),
+/// its problem, the evaluated poses and the poses to compare with.
+pub(crate) struct Scene {
+    /// The bundle, as evaluated.
+    pub bundle: LoadedBundle,
+    /// Its problem.
+    pub problem: optim::Problem,
+    /// The evaluated poses.
+    pub poses: Poses,
+    /// The ground truth, when there is one.
+    pub truth: Option<Poses>,
+}
+
+/// The scene of a result folder, of a bundle's ground truth, or (with `poses_file`) of another
+/// system's motion on the bundle `result`.
+pub(crate) fn load_scene(result: &Path, poses_file: Option<&Path>, gt: Option<&Path>) -> Result<Scene> {
+    if let Some(file) = poses_file {
+        let mut bundle = LoadedBundle::load(result, &LoadOptions::default())?;
+        let truth = truth_for(&bundle, gt)?;
+        let motion = bundle.read_external_motion(file)?;
+        for (h, v) in bundle.humans.iter_mut().zip(motion.people) {
+            if let Some(v) = v {
+                h.vertices = v;
+            }
+        }
+        let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
+        return Ok(Scene {
+            bundle,
+            problem,
+            poses: motion.poses,
+            truth,
+        });
+    }
     // A bundle instead of a result: evaluate its ground truth (what a perfect fit scores).
     let is_bundle = result.join("scene.json").is_file() && !result.join("result.json").is_file()
         || result.file_name().is_some_and(|n| n == "scene.json");
@@ -135,36 +172,26 @@ pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, o
             });
         };
         let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
-        let metrics = metrics_of(&bundle, &problem, &poses, Some(&poses));
-        let manifest = bundle.dir.join("scene.json");
-        return Ok((
-            Evaluated {
-                result: result.to_path_buf(),
-                metrics,
-                poses,
-                bundle: manifest,
-            },
+        return Ok(Scene {
+            bundle,
             problem,
-        ));
+            truth: Some(poses.clone()),
+            poses,
+        });
     }
     let bundle::OpenedResult {
         manifest: _,
         bundle,
         poses,
     } = bundle::open_result(result, &LoadOptions::default())?;
-    let bundle_path = bundle.dir.join("scene.json");
     let problem = optim::from_bundle::problem(&bundle, IndexSettings::exact())?;
     let truth = truth_for(&bundle, gt)?;
-    let metrics = metrics_of(&bundle, &problem, &poses, truth.as_ref());
-    Ok((
-        Evaluated {
-            result: result.to_path_buf(),
-            metrics,
-            poses,
-            bundle: bundle_path,
-        },
+    Ok(Scene {
+        bundle,
         problem,
-    ))
+        poses,
+        truth,
+    })
 }
 
 fn metrics_of(

@@ -15,4 +15,4 @@ pub use distance::{DistanceQuery, PointProjection};
 pub use nearest::{KdTree, NearestHit, Reduction, one_sided_distance};
 pub use ray::{MeshRayCaster, RayHitInfo};
 pub use sdf::{MeshSdf, SignMethod, SignReport};
-pub use triangle::{Feature, closest_point_on_triangle};
+pub use triangle::{Feature, closest_point_on_triangle, closest_point_on_triangle_f64};

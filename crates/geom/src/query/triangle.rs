@@ -178,3 +178,96 @@ mod degenerate_tests {
         assert!((q - Vec3A::new(0.0, 0.0, -0.06)).length() < 1e-6, "{q:?}");
     }
 }
+
+/// [`closest_point_on_triangle`] in double precision, point only: for evaluation, where a
+/// distance of a few millimetres must come out the same to 1e-12 in any implementation, not to
+/// single precision's 1e-7 m.
+pub fn closest_point_on_triangle_f64(
+    p: glam::DVec3,
+    a: glam::DVec3,
+    b: glam::DVec3,
+    c: glam::DVec3,
+) -> glam::DVec3 {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(ap);
+    let d2 = ac.dot(ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let d3 = ab.dot(bp);
+    let d4 = ac.dot(bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 && d1 - d3 > 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(cp);
+    let d6 = ac.dot(cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 && d2 - d6 > 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 && (d4 - d3) + (d5 - d6) > 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = va + vb + vc;
+    if denom.abs() <= f64::MIN_POSITIVE || !denom.is_finite() {
+        // Degenerate: the nearest point of the three edges.
+        let on_segment = |s: glam::DVec3, e: glam::DVec3| {
+            let d = e - s;
+            let t = if d.length_squared() > 0.0 {
+                ((p - s).dot(d) / d.length_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            s + d * t
+        };
+        return [on_segment(a, b), on_segment(b, c), on_segment(c, a)]
+            .into_iter()
+            .min_by(|x, y| x.distance_squared(p).total_cmp(&y.distance_squared(p)))
+            .unwrap_or(a);
+    }
+    a + ab * (vb / denom) + ac * (vc / denom)
+}
+
+#[cfg(test)]
+mod f64_tests {
+    use super::*;
+    use glam::DVec3;
+
+    #[test]
+    fn double_precision_agrees_with_single_and_with_brute_force_on_the_plane() {
+        let mut rng = crate::Rng::new(11);
+        let mut r = |s: f64| rng.uniform(-s, s);
+        for _ in 0..2000 {
+            let [a, b, c, p] = [0; 4].map(|_| DVec3::new(r(1.0), r(1.0), r(1.0)));
+            let q = closest_point_on_triangle_f64(p, a, b, c);
+            let (q32, _, _) = closest_point_on_triangle(
+                p.as_vec3().into(),
+                a.as_vec3().into(),
+                b.as_vec3().into(),
+                c.as_vec3().into(),
+            );
+            assert!((q - glam::Vec3::from(q32).as_dvec3()).length() < 1e-5);
+            // No point of the triangle (a dense barycentric grid) is closer.
+            let d = (q - p).length();
+            for i in 0..=20 {
+                for j in 0..=(20 - i) {
+                    let (u, v) = (i as f64 / 20.0, j as f64 / 20.0);
+                    let x = a + (b - a) * u + (c - a) * v;
+                    assert!((x - p).length() >= d - 1e-12);
+                }
+            }
+        }
+    }
+}

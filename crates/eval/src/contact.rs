@@ -155,7 +155,11 @@ impl SignedSurface {
     /// Signed distance from `x` (object frame): negative inside.
     pub fn signed_distance(&self, x: DVec3) -> f64 {
         let d = self.surface.distance(x);
-        if self.sdf.distance_to_point(x) < 0.0 { -d } else { d }
+        if self.sdf.distance_to_point(x) < 0.0 {
+            -d
+        } else {
+            d
+        }
     }
 }
 
@@ -207,6 +211,8 @@ pub struct Penetration {
 pub struct BodyPartPenetration {
     /// PAG name ("right hand"), "torso" or "unlabeled".
     pub part: String,
+    /// Its label code in bundles (`pag::BodyPart::code`, 12 torso, 255 unlabeled).
+    pub code: u8,
     /// Its deepest vertex, cm.
     pub max_depth_cm: f64,
     /// Mean depth of its penetrating vertices, cm (0 when none).
@@ -274,6 +280,7 @@ impl DepthTally {
                 .iter()
                 .map(|(code, e)| BodyPartPenetration {
                     part: body_part_name(*code),
+                    code: *code,
                     max_depth_cm: 100.0 * e.3,
                     mean_depth_cm: mean(e.1, e.2),
                     vertex_fraction: e.1 as f64 / e.0.max(1) as f64,
@@ -323,7 +330,8 @@ mod tests {
             );
             let want = distance_to_lid(x);
             let got = surface.distance(x);
-            assert!((got - want).abs() < 1e-6, "{x}: {got} vs {want}");
+            // Double precision: to 1e-12, not single precision's 1e-7.
+            assert!((got - want).abs() < 1e-12, "{x}: {got} vs {want}");
         }
     }
 

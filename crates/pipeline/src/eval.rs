@@ -142,7 +142,11 @@ pub(crate) struct Scene {
 
 /// The scene of a result folder, of a bundle's ground truth, or (with `poses_file`) of another
 /// system's motion on the bundle `result`.
-pub(crate) fn load_scene(result: &Path, poses_file: Option<&Path>, gt: Option<&Path>) -> Result<Scene> {
+pub(crate) fn load_scene(
+    result: &Path,
+    poses_file: Option<&Path>,
+    gt: Option<&Path>,
+) -> Result<Scene> {
     if let Some(file) = poses_file {
         let mut bundle = LoadedBundle::load(result, &LoadOptions::default())?;
         let truth = truth_for(&bundle, gt)?;

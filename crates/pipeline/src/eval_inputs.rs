@@ -25,7 +25,13 @@ pub fn write_eval_inputs(
     let mut inputs = vec![result.to_path_buf()];
     inputs.extend(poses_file.map(Path::to_path_buf));
     inputs.extend(gt.map(Path::to_path_buf));
-    let out = open_output(dir, bundle::OutputKind::EvalInputs, force, &inputs, progress)?;
+    let out = open_output(
+        dir,
+        bundle::OutputKind::EvalInputs,
+        force,
+        &inputs,
+        progress,
+    )?;
     let scene = load_scene(result, poses_file, gt)?;
     let (b, problem) = (&scene.bundle, &scene.problem);
     let t = problem.frame_count;
@@ -85,15 +91,10 @@ pub fn write_eval_inputs(
             out.write_npy(&format!("{stem}_face_part.npy"), &[v.len()], &v)?;
         }
         let points: Vec<f64> = o.points.iter().flat_map(|p| p.to_array()).collect();
-        out.write_npy(
-            &format!("{stem}_points.npy"),
-            &[o.points.len(), 3],
-            &points,
-        )?;
+        out.write_npy(&format!("{stem}_points.npy"), &[o.points.len(), 3], &points)?;
         let labels: Vec<i64> = o.point_part.iter().map(|&x| i64::from(x)).collect();
         out.write_npy(&format!("{stem}_point_part.npy"), &[labels.len()], &labels)?;
-        let (group, source) =
-            eval::symmetry_group(&o.points, declared_symmetry(spec).as_ref());
+        let (group, source) = eval::symmetry_group(&o.points, declared_symmetry(spec).as_ref());
         let elements: Vec<f64> = group
             .elements
             .iter()

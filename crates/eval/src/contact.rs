@@ -311,9 +311,11 @@ mod tests {
 
     /// Distance to the lid, the square |x|, |z| ≤ 0.1 at y = 0.1, by hand.
     fn distance_to_lid(x: DVec3) -> f64 {
-        let dx = (x.x.abs() - 0.1).max(0.0);
-        let dz = (x.z.abs() - 0.1).max(0.0);
-        DVec3::new(dx, x.y - 0.1, dz).length()
+        // The mesh holds 0.1 in single precision.
+        let h = f64::from(0.1f32);
+        let dx = (x.x.abs() - h).max(0.0);
+        let dz = (x.z.abs() - h).max(0.0);
+        DVec3::new(dx, x.y - h, dz).length()
     }
 
     #[test]

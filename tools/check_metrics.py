@@ -143,10 +143,10 @@ def metrics(d):
         m[f"{key}_jerk"] = tot[2] / n3 * fps ** 3
     # collision, penetration, contact
     margin = st["contact_distance_m"]
-    fractions, closest, maxd, meand = [], [], [], []
+    fractions, closest, maxd, meand, meanp = [], [], [], [], []
     tally = {}
     for t in range(T):
-        fr, close, dmax, dsum, count = [], math.inf, 0.0, 0.0, 0
+        fr, close, dmax, dsum, count, npen = [], math.inf, 0.0, 0.0, 0, 0
         for p in people:
             v = p["v"][t]
             depth = np.zeros(len(v))
@@ -163,6 +163,7 @@ def metrics(d):
             if inside.any():
                 dmax = max(dmax, depth[inside].max())
             dsum += depth[inside].sum()
+            npen += int(inside.sum())
             count += len(v)
             for code in np.unique(p["parts"]):
                 sel = p["parts"] == code
@@ -176,6 +177,7 @@ def metrics(d):
         closest.append(close)
         maxd.append(dmax)
         meand.append(dsum / max(count, 1))
+        meanp.append(dsum / npen if npen else 0.0)
     flat = [x for f in fractions for x in f]
     m["non_collision"] = sum(flat) / max(len(flat), 1)
     m["non_collision_per_frame"] = [sum(f) / max(len(f), 1) for f in fractions]
@@ -189,6 +191,7 @@ def metrics(d):
     m["penetration.vertex_fraction"] = k_ / max(n, 1)
     m["penetration.mean_depth_all_vertices_cm"] = 100 * sum(meand) / max(T, 1)
     m["penetration.per_frame_max_depth_cm"] = [100 * x for x in maxd]
+    m["penetration.per_frame_mean_depth_cm"] = [100 * x for x in meanp]
     for code, e in sorted(tally.items()):
         m[f"penetration.body_parts[{code}].max_depth_cm"] = 100 * e[3]
         m[f"penetration.body_parts[{code}].mean_depth_cm"] = 0.0 if e[1] == 0 else 100 * e[2] / e[1]
@@ -222,7 +225,9 @@ def metrics(d):
             sig.append(float(np.where(s < 0, -d, d).min()))
         m[f"edges[{i}].per_frame"] = per
         m[f"edges[{i}].per_frame_signed"] = sig
-        samples += per if e["continuous"] else [min(per)]
+        own = per if e["continuous"] else [min(per)]
+        m[f"edges[{i}].accuracy"] = [sum(x < tau for x in own) / len(own) for tau in st["part_contact_thresholds_m"]]
+        samples += own
     ns = max(len(samples), 1)
     m["part_contact_accuracy"] = [sum(s < tau for s in samples) / ns for tau in st["part_contact_thresholds_m"]]
     m["part_contact_distance"] = sum(samples) / ns
@@ -278,6 +283,8 @@ def metrics(d):
             m[pre + "diameter_m"] = diam
             m[pre + "add_median_cm"] = median(r["add_cm"])
             m[pre + "add_s_median_cm"] = median(r["add_s_cm"])
+            m[pre + "add_median_diameters"] = median(r["add_cm"]) / (100 * diam)
+            m[pre + "add_s_median_diameters"] = median(r["add_s_cm"]) / (100 * diam)
             m[pre + "add_01d"] = sum(x < 10 * diam for x in r["add_cm"]) / max(T, 1)
             m[pre + "add_s_01d"] = sum(x < 10 * diam for x in r["add_s_cm"]) / max(T, 1)
             m[pre + "mssd_median_cm"] = median(r["mssd_cm"])

@@ -202,6 +202,8 @@ pub struct Penetration {
     pub mean_depth_all_vertices_cm: f64,
     /// The deepest vertex per frame, cm.
     pub per_frame_max_depth_cm: Vec<f64>,
+    /// Mean depth of the penetrating vertices per frame, cm (0 in a frame without any).
+    pub per_frame_mean_depth_cm: Vec<f64>,
     /// The same per body part (parts no vertex is labelled with are left out).
     pub body_parts: Vec<BodyPartPenetration>,
 }
@@ -264,9 +266,14 @@ impl DepthTally {
         })
     }
 
-    /// The summary, with the per-frame maxima and the mean over frames of the all-vertex mean
-    /// depth given by the caller.
-    pub(crate) fn summary(&self, per_frame_max: Vec<f64>, mean_all: f64) -> Penetration {
+    /// The summary, with the per-frame maxima and means over the penetrating vertices (metres),
+    /// and the mean over frames of the all-vertex mean depth, given by the caller.
+    pub(crate) fn summary(
+        &self,
+        per_frame_max: Vec<f64>,
+        per_frame_mean: Vec<f64>,
+        mean_all: f64,
+    ) -> Penetration {
         let (n, k, sum, max) = self.totals();
         let mean = |k: usize, sum: f64| if k == 0 { 0.0 } else { 100.0 * sum / k as f64 };
         Penetration {
@@ -275,6 +282,7 @@ impl DepthTally {
             vertex_fraction: k as f64 / n.max(1) as f64,
             mean_depth_all_vertices_cm: 100.0 * mean_all,
             per_frame_max_depth_cm: per_frame_max.into_iter().map(|d| 100.0 * d).collect(),
+            per_frame_mean_depth_cm: per_frame_mean.into_iter().map(|d| 100.0 * d).collect(),
             body_parts: self
                 .by_code
                 .iter()
@@ -411,11 +419,12 @@ mod tests {
         b.add(0, 0.04);
         b.add(12, 0.0);
         a.merge(&b);
-        let p = a.summary(vec![0.02, 0.04], 0.01);
+        let p = a.summary(vec![0.02, 0.04], vec![0.02, 0.03], 0.01);
         assert!((p.max_depth_cm - 4.0).abs() < 1e-12);
         assert!((p.mean_depth_cm - 3.0).abs() < 1e-12);
         assert!((p.vertex_fraction - 0.4).abs() < 1e-12);
         assert_eq!(p.per_frame_max_depth_cm, vec![2.0, 4.0]);
+        assert_eq!(p.per_frame_mean_depth_cm, vec![2.0, 3.0]);
         let names: Vec<&str> = p.body_parts.iter().map(|b| b.part.as_str()).collect();
         assert_eq!(names, ["left hand", "right hand", "torso"]);
         assert!((p.body_parts[0].vertex_fraction - 2.0 / 3.0).abs() < 1e-12);

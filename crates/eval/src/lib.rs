@@ -88,6 +88,9 @@ pub struct EdgeDistances {
     pub per_frame: Vec<f64>,
     /// Smallest signed distance per frame, metres (negative: inside the object).
     pub per_frame_signed: Vec<f64>,
+    /// This edge's contact accuracy at 1, 3 and 5 cm, over its samples (every frame of a
+    /// continuous edge, the closest frame of another).
+    pub accuracy: [f64; 3],
 }
 
 /// The settings behind the numbers, recorded with them so that anyone can recompute them.
@@ -177,6 +180,21 @@ pub fn rotation_angle_deg(a: DMat3, b: DMat3) -> f64 {
         .to_degrees()
 }
 
+/// An edge's part-level samples: every frame of a continuous edge, the closest frame of another.
+fn edge_samples(per_frame: &[f64], continuous: bool) -> Vec<f64> {
+    if continuous {
+        per_frame.to_vec()
+    } else {
+        vec![per_frame.iter().copied().fold(f64::INFINITY, f64::min)]
+    }
+}
+
+/// The fraction of `samples` below each of [`PART_CONTACT_THRESHOLDS`].
+fn accuracy(samples: &[f64]) -> [f64; 3] {
+    let n = samples.len().max(1) as f64;
+    PART_CONTACT_THRESHOLDS.map(|tau| samples.iter().filter(|&&d| d < tau).count() as f64 / n)
+}
+
 /// The symmetry group the pose errors of an object with canonical `points` use: the declared
 /// one, or the one detected from the points; and which (`"declared"` or `"detected"`).
 pub fn symmetry_group(
@@ -237,6 +255,8 @@ pub fn evaluate(
         max_depth: f64,
         /// Mean depth over every vertex of every person.
         mean_depth: f64,
+        /// Mean depth over the penetrating vertices.
+        mean_penetrating: f64,
     }
     let per_frame: Vec<FrameCollision> = (0..t_count)
         .into_par_iter()
@@ -247,8 +267,9 @@ pub fn evaluate(
                 depths: DepthTally::default(),
                 max_depth: 0.0,
                 mean_depth: 0.0,
+                mean_penetrating: 0.0,
             };
-            let (mut depth_sum, mut vertex_count) = (0.0, 0usize);
+            let (mut depth_sum, mut vertex_count, mut penetrating) = (0.0, 0usize, 0usize);
             for h in &problem.humans {
                 let verts = h.frame(t);
                 let mut outside = 0usize;
@@ -268,6 +289,7 @@ pub fn evaluate(
                     if depth > 0.0 {
                         f.max_depth = f.max_depth.max(depth);
                         depth_sum += depth;
+                        penetrating += 1;
                     } else {
                         outside += 1;
                     }
@@ -278,6 +300,9 @@ pub fn evaluate(
                 f.fractions.push(outside as f64 / verts.len().max(1) as f64);
             }
             f.mean_depth = depth_sum / vertex_count.max(1) as f64;
+            if penetrating > 0 {
+                f.mean_penetrating = depth_sum / penetrating as f64;
+            }
             f
         })
         .collect();
@@ -303,6 +328,7 @@ pub fn evaluate(
     }
     let penetration = depths.summary(
         per_frame.iter().map(|f| f.max_depth).collect(),
+        per_frame.iter().map(|f| f.mean_penetrating).collect(),
         per_frame.iter().map(|f| f.mean_depth).sum::<f64>() / frames,
     );
 
@@ -360,30 +386,25 @@ pub fn evaluate(
                     )
                 }
             };
+            let per_frame: Vec<f64> = frames.iter().map(|f| f.contact).collect();
+            let own = edge_samples(&per_frame, e.is_continuous);
             EdgeDistances {
                 name: format!("{}, {} – {}", obj.name, obj.parts[e.part], other_name),
                 continuous: e.is_continuous,
                 part_surface: surface.kind(),
                 other_surface,
-                per_frame: frames.iter().map(|f| f.contact).collect(),
+                accuracy: accuracy(&own),
+                per_frame,
                 per_frame_signed: frames.iter().map(|f| f.signed).collect(),
             }
         })
         .collect();
     let samples: Vec<f64> = edges
         .iter()
-        .flat_map(|e| {
-            if e.continuous {
-                e.per_frame.clone()
-            } else {
-                vec![e.per_frame.iter().copied().fold(f64::INFINITY, f64::min)]
-            }
-        })
+        .flat_map(|e| edge_samples(&e.per_frame, e.continuous))
         .collect();
-    let n = samples.len().max(1) as f64;
-    let part_contact_accuracy =
-        PART_CONTACT_THRESHOLDS.map(|tau| samples.iter().filter(|&&d| d < tau).count() as f64 / n);
-    let part_contact_distance = samples.iter().sum::<f64>() / n;
+    let part_contact_accuracy = accuracy(&samples);
+    let part_contact_distance = samples.iter().sum::<f64>() / samples.len().max(1) as f64;
 
     let pose_errors = truth.map(|gt| {
         problem

@@ -65,6 +65,10 @@ pub struct PoseErrors {
     pub add_s_cm: Vec<f64>,
     /// Its median.
     pub add_s_median_cm: f64,
+    /// Median ADD as a fraction of the diameter.
+    pub add_median_diameters: f64,
+    /// Median ADD-S as a fraction of the diameter.
+    pub add_s_median_diameters: f64,
     /// Fraction of frames with ADD below 10 % of the diameter (the usual ADD-0.1d).
     pub add_01d: f64,
     /// Fraction of frames with ADD-S below 10 % of the diameter.
@@ -178,6 +182,8 @@ pub fn pose_errors(
         diameter_m,
         add_median_cm: median(&add_cm),
         add_s_median_cm: median(&add_s_cm),
+        add_median_diameters: median(&add_cm) / (100.0 * diameter_m),
+        add_s_median_diameters: median(&add_s_cm) / (100.0 * diameter_m),
         add_01d: below(&add_cm, 10.0 * diameter_m),
         add_s_01d: below(&add_s_cm, 10.0 * diameter_m),
         mssd_median_cm: median(&mssd_cm),

@@ -1,6 +1,7 @@
 """tools/check_metrics.py against `hoipage eval`: every metric recomputed independently from
-`eval --inputs` agrees to 1e-6 (relative) on the shipped example and on another method's motion
-for box-push (turned, shifted, a hand sunk into the box); a changed number is caught.
+`eval --inputs` agrees to 1e-6 (relative) on the two shipped results (tests/data/results) and on
+another method's motion for box-push (turned, shifted, a hand sunk into the box); a changed
+number is caught.
 Run by tools/test.sh with HOIPAGE_BIN set; skipped without it."""
 
 import json
@@ -39,10 +40,15 @@ class IndependentMetrics(unittest.TestCase):
         self.assertEqual(bad, [])
         return mine, theirs
 
-    def test_the_shipped_example_agrees(self):
-        example = os.path.join(HERE, "..", "assets", "examples", "suitcase")
-        mine, _ = self.check(example)
-        self.assertIn("edges[0].per_frame", mine)
+    def test_the_shipped_results_agree(self):
+        results = os.path.join(HERE, "..", "tests", "data", "results")
+        shipped = sorted(d for d in os.listdir(results) if os.path.isdir(os.path.join(results, d)))
+        self.assertEqual(len(shipped), 2, shipped)
+        for name in shipped:
+            with self.subTest(result=name):
+                mine, _ = self.check(os.path.join(results, name))
+                self.assertIn("edges[0].per_frame", mine)
+                self.assertIn("pose_errors[0].mspd_px", mine)
 
     def test_another_method_s_motion_agrees_and_a_changed_number_is_caught(self):
         bundle = os.path.join(self.tmp.name, "box-push")

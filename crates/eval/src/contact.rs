@@ -5,7 +5,6 @@
 //! and for every sampling of the object; the sign comes from the whole object's exact signed
 //! distance, so a body vertex buried in the object is told apart from one resting on it.
 
-use geom::query::closest_point_on_triangle_f64;
 use geom::{DistanceQuery, KdTree, MeshBvh, MeshSdf, Pose, TriMesh};
 use glam::DVec3;
 use serde::Serialize;
@@ -15,41 +14,12 @@ use serde::Serialize;
 /// surface. Deeper points are penetration, not contact.
 pub const INSIDE_TOLERANCE: f64 = 0.005;
 
-/// Triangles whose distances come out in double precision: a BVH finds the closest triangle,
-/// and the distance to it is computed again in f64, so that the metrics agree with any other
-/// implementation to about 1e-12 instead of single precision's 1e-7 m.
-#[derive(Debug)]
-pub struct ExactSurface {
-    bvh: MeshBvh,
-    positions: Vec<DVec3>,
-    triangles: Vec<[u32; 3]>,
-}
-
-impl ExactSurface {
-    /// The surface of every triangle of `mesh`.
-    pub fn new(mesh: &TriMesh) -> ExactSurface {
-        ExactSurface {
-            bvh: MeshBvh::new(mesh),
-            positions: mesh.positions().iter().map(|p| p.as_dvec3()).collect(),
-            triangles: mesh.triangles().to_vec(),
-        }
-    }
-
-    /// Unsigned distance from `x` to the surface.
-    pub fn distance(&self, x: DVec3) -> f64 {
-        // The BVH's closest triangle (a mesh always has one), its distance again in f64.
-        let nearest = self.bvh.closest_point(x.as_vec3());
-        let [i, j, k] = self.triangles[nearest.triangle as usize];
-        let p = &self.positions;
-        closest_point_on_triangle_f64(x, p[i as usize], p[j as usize], p[k as usize]).distance(x)
-    }
-}
-
 /// What an object part is measured on.
 #[derive(Debug)]
 pub enum PartSurface {
-    /// The part's triangles (the parts come from the mesh's groups or face labels): exact.
-    Triangles(ExactSurface),
+    /// The part's triangles (the parts come from the mesh's groups or face labels), measured in
+    /// double precision ([`MeshBvh::distance_exact`]).
+    Triangles(MeshBvh),
     /// The part's labelled points (the bundle names the parts by points only): as exact as the
     /// points are dense.
     Points(KdTree<3>),
@@ -75,14 +45,12 @@ impl PartSurface {
                 .filter(|(_, l)| **l == part as i32)
                 .map(|(t, _)| *t)
                 .collect();
-            if !triangles.is_empty()
-                && let Ok(sub) = TriMesh::new(
-                    std::path::Path::new("part"),
-                    mesh.positions().to_vec(),
-                    triangles,
-                )
-            {
-                return PartSurface::Triangles(ExactSurface::new(&sub));
+            if !triangles.is_empty() {
+                return PartSurface::Triangles(MeshBvh::from_triangles(
+                    mesh.positions(),
+                    &triangles,
+                    None,
+                ));
             }
         }
         let pts: Vec<[f64; 3]> = points
@@ -110,7 +78,7 @@ impl PartSurface {
     /// Unsigned distance from `x` (object frame) to the part; infinite for an empty part.
     pub fn distance(&self, x: DVec3) -> f64 {
         match self {
-            PartSurface::Triangles(b) => b.distance(x),
+            PartSurface::Triangles(b) => b.distance_exact(x),
             PartSurface::Points(k) => k.distance_to_point(x),
             PartSurface::Empty => f64::INFINITY,
         }
@@ -133,41 +101,12 @@ pub struct EdgeFrame {
     pub signed: f64,
 }
 
-/// An object's whole surface for signed distances: the sign from its [`MeshSdf`] (pseudo-normals
-/// or winding numbers, as the mesh check chose), the magnitude from [`ExactSurface`].
-#[derive(Debug)]
-pub struct SignedSurface {
-    /// The signed distance (for the sign).
-    pub sdf: MeshSdf,
-    /// The triangles (for the magnitude, in f64).
-    pub surface: ExactSurface,
-}
-
-impl SignedSurface {
-    /// Both of `mesh`.
-    pub fn new(mesh: &TriMesh) -> SignedSurface {
-        SignedSurface {
-            sdf: MeshSdf::new(mesh),
-            surface: ExactSurface::new(mesh),
-        }
-    }
-
-    /// Signed distance from `x` (object frame): negative inside.
-    pub fn signed_distance(&self, x: DVec3) -> f64 {
-        let d = self.surface.distance(x);
-        if self.sdf.distance_to_point(x) < 0.0 {
-            -d
-        } else {
-            d
-        }
-    }
-}
-
 /// The distances of query points `queries` (world) to the part `surface` of the object posed by
-/// `pose`, with the object's signed distance `object` giving the sign.
+/// `pose`, with the object's signed distance `object` giving the sign (both in double
+/// precision).
 pub fn edge_frame(
     surface: &PartSurface,
-    object: &SignedSurface,
+    object: &MeshSdf,
     pose: &Pose,
     queries: impl IntoIterator<Item = DVec3>,
 ) -> EdgeFrame {
@@ -175,7 +114,7 @@ pub fn edge_frame(
     for y in queries {
         let x = pose.apply_inverse(y);
         let d = surface.distance(x);
-        let s = object.signed_distance(x);
+        let s = object.signed_distance_exact(x);
         gap = gap.min(d);
         signed_min = signed_min.min(if s < 0.0 { -d } else { d });
         deepest = deepest.max(-s);
@@ -349,7 +288,7 @@ mod tests {
     fn a_buried_point_is_penetration_and_a_resting_one_is_contact() {
         let (mesh, labels) = lidded_box();
         let surface = PartSurface::new(&mesh, Some(&labels), &[], &[], 1);
-        let sdf = SignedSurface::new(&mesh);
+        let sdf = MeshSdf::new(&mesh);
         let pose = Pose {
             rotation: geom::rigid::exp(DVec3::new(0.2, 0.5, -0.1)),
             translation: DVec3::new(0.3, 1.0, 2.0),

@@ -16,8 +16,8 @@ pub use contact::{INSIDE_TOLERANCE, PartSurface, Penetration};
 pub use pose::{PassRate, PoseErrors};
 pub use smoothness::Smoothness;
 
-use contact::{DepthTally, SignedSurface, edge_frame};
-use geom::TriMesh;
+use contact::{DepthTally, edge_frame};
+use geom::{MeshSdf, TriMesh};
 use glam::{DMat3, DVec3};
 use optim::Poses;
 use optim::problem::{ContactOther, Problem};
@@ -237,11 +237,11 @@ pub fn evaluate(
     let (human, object) = (human_sums.at(fps), object_sums.at(fps));
 
     // Collision, penetration and contact from exact signed distances to the meshes.
-    let sdfs: Vec<(SignedSurface, DVec3, DVec3)> = geometry
+    let sdfs: Vec<(MeshSdf, DVec3, DVec3)> = geometry
         .iter()
         .map(|g| {
             let (lo, hi) = g.mesh.bounds();
-            (SignedSurface::new(g.mesh), lo.as_dvec3(), hi.as_dvec3())
+            (MeshSdf::new(g.mesh), lo.as_dvec3(), hi.as_dvec3())
         })
         .collect();
     struct FrameCollision {
@@ -282,7 +282,7 @@ pub fn evaluate(
                         if x.cmplt(*lo - margin).any() || x.cmpgt(*hi + margin).any() {
                             continue;
                         }
-                        let d = sdf.signed_distance(x);
+                        let d = sdf.signed_distance_exact(x);
                         f.closest = f.closest.min(d);
                         depth = depth.max(-d);
                     }

@@ -3,7 +3,9 @@
 
 use geom::mesh::TriMesh;
 use geom::query::sdf::exact_winding_number;
-use geom::query::{MeshBvh, MeshSdf, SignMethod, closest_point_on_triangle};
+use geom::query::{
+    MeshBvh, MeshSdf, SignMethod, closest_point_on_triangle, closest_point_on_triangle_f64,
+};
 use geom::shapes::{box_mesh, uv_sphere};
 use geom::{DistanceGrid, Rng};
 use glam::{DVec3, Vec3, Vec3A};
@@ -288,4 +290,38 @@ fn sdf_grid_of_a_box_matches_the_analytic_field() {
             .abs()
             < 1e-6
     );
+}
+
+/// The double-precision distances equal a brute-force f64 search over every triangle of the
+/// mesh's own corners (to 1e-12), and keep the sign of the analytic box field.
+#[test]
+fn exact_distances_hold_to_double_precision_with_the_right_sign() {
+    let half = Vec3::new(0.3, 0.5, 0.2);
+    let mesh = box_mesh(Vec3::ZERO, half, 6);
+    let brute = |p: DVec3| {
+        (0..mesh.triangles().len())
+            .map(|t| {
+                let [a, b, c] = mesh.triangle(t).map(|v| v.as_dvec3());
+                closest_point_on_triangle_f64(p, a, b, c).0.distance(p)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let bvh = MeshBvh::new(&mesh);
+    for method in [SignMethod::PseudoNormals, SignMethod::WindingNumber] {
+        let sdf = MeshSdf::with_method(&mesh, method);
+        for p in random_points(2000, -0.8, 0.8, 17) {
+            let p = p.as_dvec3() + DVec3::splat(1e-9); // off the f32 grid
+            let want = brute(p);
+            let exact = sdf.signed_distance_exact(p);
+            assert!(
+                (exact.abs() - want).abs() < 1e-12,
+                "{method:?} {p}: {exact} vs {want}"
+            );
+            assert!((bvh.distance_exact(p) - want).abs() < 1e-12);
+            let field = box_sdf(p.as_vec3(), half);
+            if field.abs() > 1e-5 {
+                assert_eq!(exact < 0.0, field < 0.0, "{method:?} {p}");
+            }
+        }
+    }
 }

@@ -11,7 +11,7 @@
 //! leaf order, so a query touches memory mostly forwards. The traversal visits the nearer child
 //! first and prunes every box farther than the best distance so far.
 
-use super::triangle::{Feature, closest_point_on_triangle};
+use super::triangle::{Feature, closest_point_on_triangle, closest_point_on_triangle_f64};
 use crate::mesh::TriMesh;
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
@@ -159,6 +159,47 @@ impl MeshBvh {
             barycentric: hit.2,
             feature: hit.3,
         })
+    }
+
+    /// Distance from `p` to the mesh in double precision, so that evaluation numbers agree with
+    /// any other implementation to about 1e-12 instead of single precision's 1e-7 m. The tree
+    /// (single precision) finds the closest triangle; every triangle within single precision's
+    /// error of it is then measured again in f64 from its corners (exact in f64), and the
+    /// nearest wins. Infinite for an empty tree.
+    pub fn distance_exact(&self, p: glam::DVec3) -> f64 {
+        match self.nearest(p.as_vec3().into(), f32::INFINITY) {
+            Some((_, hit)) => self.refine_exact(p, hit.1),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// The f64 distance from `p` to the nearest triangle, given the single-precision squared
+    /// distance `d2` of the tree's answer: every triangle whose box lies within `√d2` plus a
+    /// margin for single-precision error is measured in f64.
+    pub(crate) fn refine_exact(&self, p: glam::DVec3, d2: f32) -> f64 {
+        let scale = 1.0 + p.abs().max_element() + (d2 as f64).sqrt();
+        let radius = (d2 as f64).sqrt() + 1e-5 * scale;
+        let limit = (radius * radius) as f32;
+        let pa: Vec3A = p.as_vec3().into();
+        let mut best = f64::INFINITY;
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n as usize];
+            if box_distance_squared(pa, node) > limit {
+                continue;
+            }
+            if node.count > 0 {
+                let start = node.index as usize;
+                for slot in start..start + node.count as usize {
+                    let [a, b, c] = self.corners[slot].map(|v| glam::Vec3::from(v).as_dvec3());
+                    best = best.min(closest_point_on_triangle_f64(p, a, b, c).0.distance(p));
+                }
+            } else {
+                stack.push(n + 1);
+                stack.push(node.index);
+            }
+        }
+        best
     }
 
     /// Closest points for many queries, in parallel.

@@ -176,14 +176,26 @@ impl MeshSdf {
         self.query(p).0
     }
 
-    /// Signed distance at `p` and the closest point it was measured to.
-    pub fn query(&self, p: Vec3) -> (f32, ClosestPoint) {
-        let pa: Vec3A = p.into();
-        let (slot, (q, d2, bary, feature)) = self
+    /// Signed distance at `p` in double precision: the sign as [`MeshSdf::signed_distance`]
+    /// decides it, the magnitude as [`MeshBvh::distance_exact`] measures it (welding merges
+    /// only bit-identical vertices, so the surface is the mesh's own).
+    pub fn signed_distance_exact(&self, p: glam::DVec3) -> f64 {
+        let pa: Vec3A = p.as_vec3().into();
+        let (slot, hit) = self
             .bvh
             .nearest(pa, f32::INFINITY)
             .expect("a mesh always has a triangle");
-        let inside = match self.report.method {
+        let d = self.bvh.refine_exact(p, hit.1);
+        if self.is_inside(pa, slot, hit.0, hit.3) {
+            -d
+        } else {
+            d
+        }
+    }
+
+    /// Whether `pa` is inside, given its closest point `q` on the triangle in leaf `slot`.
+    fn is_inside(&self, pa: Vec3A, slot: usize, q: Vec3A, feature: Feature) -> bool {
+        match self.report.method {
             SignMethod::PseudoNormals => {
                 let n = &self.pseudo_normals[slot];
                 let normal = match feature {
@@ -194,7 +206,17 @@ impl MeshSdf {
                 (pa - q).dot(normal) < 0.0
             }
             SignMethod::WindingNumber => self.winding_number_a(pa) >= 0.5,
-        };
+        }
+    }
+
+    /// Signed distance at `p` and the closest point it was measured to.
+    pub fn query(&self, p: Vec3) -> (f32, ClosestPoint) {
+        let pa: Vec3A = p.into();
+        let (slot, (q, d2, bary, feature)) = self
+            .bvh
+            .nearest(pa, f32::INFINITY)
+            .expect("a mesh always has a triangle");
+        let inside = self.is_inside(pa, slot, q, feature);
         let d = d2.sqrt();
         let closest = ClosestPoint {
             point: q.into(),

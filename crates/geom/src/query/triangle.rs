@@ -15,88 +15,109 @@ pub enum Feature {
     Face,
 }
 
-/// Closest point of triangle `(a, b, c)` to `p`: the point, its barycentric coordinates
-/// `(u, v, w)` with `point = u·a + v·b + w·c`, and the feature.
-#[inline]
-pub fn closest_point_on_triangle(
-    p: Vec3A,
-    a: Vec3A,
-    b: Vec3A,
-    c: Vec3A,
-) -> (Vec3A, [f32; 3], Feature) {
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return (a, [1.0, 0.0, 0.0], Feature::Vertex(0));
-    }
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return (b, [0.0, 1.0, 0.0], Feature::Vertex(1));
-    }
-    let vc = d1 * d4 - d3 * d2;
-    // (each edge branch needs a non-zero edge: zero-length edges of degenerate triangles fall
-    // through to the edge fallback below instead of dividing 0 by 0)
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 && d1 - d3 > 0.0 {
-        let v = d1 / (d1 - d3);
-        return (a + ab * v, [1.0 - v, v, 0.0], Feature::Edge(0));
-    }
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return (c, [0.0, 0.0, 1.0], Feature::Vertex(2));
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 && d2 - d6 > 0.0 {
-        let w = d2 / (d2 - d6);
-        return (a + ac * w, [1.0 - w, 0.0, w], Feature::Edge(2));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 && (d4 - d3) + (d5 - d6) > 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return (b + (c - b) * w, [0.0, 1.0 - w, w], Feature::Edge(1));
-    }
-    let denom = va + vb + vc;
-    if denom.abs() <= f32::MIN_POSITIVE || !denom.is_finite() {
-        // A degenerate (zero-area) triangle that slipped through: fall back to its edges.
-        return closest_on_edges(p, a, b, c);
-    }
-    let inv = 1.0 / denom;
-    let v = vb * inv;
-    let w = vc * inv;
-    (a + ab * v + ac * w, [1.0 - v - w, v, w], Feature::Face)
+/// Ericson's region test for one precision: `$name` over vectors `$v` of scalars `$s`, with
+/// `$edges` its fallback for degenerate triangles. Written once, generated for f32 (the queries)
+/// and f64 (evaluation, where distances must agree with other implementations to 1e-12).
+macro_rules! closest_point_fns {
+    ($(#[$doc:meta])* $name:ident, $edges:ident, $v:ty, $s:ty) => {
+        $(#[$doc])*
+        #[inline]
+        pub fn $name(p: $v, a: $v, b: $v, c: $v) -> ($v, [$s; 3], Feature) {
+            let ab = b - a;
+            let ac = c - a;
+            let ap = p - a;
+            let d1 = ab.dot(ap);
+            let d2 = ac.dot(ap);
+            if d1 <= 0.0 && d2 <= 0.0 {
+                return (a, [1.0, 0.0, 0.0], Feature::Vertex(0));
+            }
+            let bp = p - b;
+            let d3 = ab.dot(bp);
+            let d4 = ac.dot(bp);
+            if d3 >= 0.0 && d4 <= d3 {
+                return (b, [0.0, 1.0, 0.0], Feature::Vertex(1));
+            }
+            let vc = d1 * d4 - d3 * d2;
+            // (each edge branch needs a non-zero edge: zero-length edges of degenerate
+            // triangles fall through to the edge fallback below instead of dividing 0 by 0)
+            if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 && d1 - d3 > 0.0 {
+                let v = d1 / (d1 - d3);
+                return (a + ab * v, [1.0 - v, v, 0.0], Feature::Edge(0));
+            }
+            let cp = p - c;
+            let d5 = ab.dot(cp);
+            let d6 = ac.dot(cp);
+            if d6 >= 0.0 && d5 <= d6 {
+                return (c, [0.0, 0.0, 1.0], Feature::Vertex(2));
+            }
+            let vb = d5 * d2 - d1 * d6;
+            if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 && d2 - d6 > 0.0 {
+                let w = d2 / (d2 - d6);
+                return (a + ac * w, [1.0 - w, 0.0, w], Feature::Edge(2));
+            }
+            let va = d3 * d6 - d5 * d4;
+            if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 && (d4 - d3) + (d5 - d6) > 0.0
+            {
+                let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+                return (b + (c - b) * w, [0.0, 1.0 - w, w], Feature::Edge(1));
+            }
+            let denom = va + vb + vc;
+            if denom.abs() <= <$s>::MIN_POSITIVE || !denom.is_finite() {
+                // A degenerate (zero-area) triangle that slipped through: its edges.
+                return $edges(p, a, b, c);
+            }
+            let inv = 1.0 / denom;
+            let v = vb * inv;
+            let w = vc * inv;
+            (a + ab * v + ac * w, [1.0 - v - w, v, w], Feature::Face)
+        }
+
+        fn $edges(p: $v, a: $v, b: $v, c: $v) -> ($v, [$s; 3], Feature) {
+            let corners = [a, b, c];
+            let mut best = (a, [1.0, 0.0, 0.0], Feature::Vertex(0));
+            let mut best_d = <$s>::INFINITY;
+            for k in 0..3 {
+                let (s, e) = (corners[k], corners[(k + 1) % 3]);
+                let d = e - s;
+                let len2 = d.length_squared();
+                let t = if len2 > 0.0 {
+                    ((p - s).dot(d) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let q = s + d * t;
+                let dist = (p - q).length_squared();
+                if dist < best_d {
+                    best_d = dist;
+                    let mut bary = [0.0; 3];
+                    bary[k] = 1.0 - t;
+                    bary[(k + 1) % 3] = t;
+                    best = (q, bary, Feature::Edge(k as u8));
+                }
+            }
+            best
+        }
+    };
 }
 
-fn closest_on_edges(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> (Vec3A, [f32; 3], Feature) {
-    let corners = [a, b, c];
-    let mut best = (a, [1.0, 0.0, 0.0], Feature::Vertex(0));
-    let mut best_d = f32::INFINITY;
-    for k in 0..3 {
-        let (s, e) = (corners[k], corners[(k + 1) % 3]);
-        let d = e - s;
-        let len2 = d.length_squared();
-        let t = if len2 > 0.0 {
-            ((p - s).dot(d) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let q = s + d * t;
-        let dist = (p - q).length_squared();
-        if dist < best_d {
-            best_d = dist;
-            let mut bary = [0.0; 3];
-            bary[k] = 1.0 - t;
-            bary[(k + 1) % 3] = t;
-            best = (q, bary, Feature::Edge(k as u8));
-        }
-    }
-    best
-}
+closest_point_fns!(
+    /// Closest point of triangle `(a, b, c)` to `p`: the point, its barycentric coordinates
+    /// `(u, v, w)` with `point = u·a + v·b + w·c`, and the feature.
+    closest_point_on_triangle,
+    closest_on_edges,
+    Vec3A,
+    f32
+);
+
+closest_point_fns!(
+    /// [`closest_point_on_triangle`] in double precision: for evaluation, where a distance of a
+    /// few millimetres must come out the same to 1e-12 in any implementation, not to single
+    /// precision's 1e-7 m.
+    closest_point_on_triangle_f64,
+    closest_on_edges_f64,
+    glam::DVec3,
+    f64
+);
 
 #[cfg(test)]
 mod tests {
@@ -179,67 +200,6 @@ mod degenerate_tests {
     }
 }
 
-/// [`closest_point_on_triangle`] in double precision, point only: for evaluation, where a
-/// distance of a few millimetres must come out the same to 1e-12 in any implementation, not to
-/// single precision's 1e-7 m.
-pub fn closest_point_on_triangle_f64(
-    p: glam::DVec3,
-    a: glam::DVec3,
-    b: glam::DVec3,
-    c: glam::DVec3,
-) -> glam::DVec3 {
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return a;
-    }
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return b;
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 && d1 - d3 > 0.0 {
-        return a + ab * (d1 / (d1 - d3));
-    }
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return c;
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 && d2 - d6 > 0.0 {
-        return a + ac * (d2 / (d2 - d6));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 && (d4 - d3) + (d5 - d6) > 0.0 {
-        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-    }
-    let denom = va + vb + vc;
-    if denom.abs() <= f64::MIN_POSITIVE || !denom.is_finite() {
-        // Degenerate: the nearest point of the three edges.
-        let on_segment = |s: glam::DVec3, e: glam::DVec3| {
-            let d = e - s;
-            let t = if d.length_squared() > 0.0 {
-                ((p - s).dot(d) / d.length_squared()).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            s + d * t
-        };
-        return [on_segment(a, b), on_segment(b, c), on_segment(c, a)]
-            .into_iter()
-            .min_by(|x, y| x.distance_squared(p).total_cmp(&y.distance_squared(p)))
-            .unwrap_or(a);
-    }
-    a + ab * (vb / denom) + ac * (vc / denom)
-}
-
 #[cfg(test)]
 mod f64_tests {
     use super::*;
@@ -251,7 +211,7 @@ mod f64_tests {
         let mut r = |s: f64| rng.uniform(-s, s);
         for _ in 0..2000 {
             let [a, b, c, p] = [0; 4].map(|_| DVec3::new(r(1.0), r(1.0), r(1.0)));
-            let q = closest_point_on_triangle_f64(p, a, b, c);
+            let (q, _, _) = closest_point_on_triangle_f64(p, a, b, c);
             let (q32, _, _) = closest_point_on_triangle(
                 p.as_vec3().into(),
                 a.as_vec3().into(),

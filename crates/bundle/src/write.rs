@@ -239,11 +239,6 @@ impl OutputFile {
         })
     }
 
-    /// The file as the caller named it.
-    pub fn target(&self) -> &Path {
-        &self.shown
-    }
-
     /// Writes `bytes` and moves the file into place (replacing an existing file).
     pub fn commit(mut self, bytes: &[u8]) -> Result<PathBuf, crate::BundleError> {
         use std::io::Write;

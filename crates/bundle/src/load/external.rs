@@ -12,6 +12,7 @@
 //!   optional).
 
 use super::arrays::rotation_tolerance;
+use super::poses::rigid_pose;
 use super::{BundleError, LoadedBundle};
 use crate::npy::Npz;
 use geom::{Pose, Poses};
@@ -57,29 +58,34 @@ impl LoadedBundle {
             }
         };
         let t = self.manifest.frame_count;
-        let names = |v: Vec<&str>| v.join(", ");
-        for name in objects.keys() {
-            if !self.objects.iter().any(|o| &o.name == name) {
-                return Err(err(
-                    Some(format!("objects/{name}")),
-                    format!(
-                        "names no object of the bundle; its objects are: {}",
-                        names(self.objects.iter().map(|o| o.name.as_str()).collect())
-                    ),
-                ));
-            }
-        }
-        for name in people.keys() {
-            if !self.humans.iter().any(|h| &h.name == name) {
-                return Err(err(
-                    Some(format!("people/{name}")),
-                    format!(
-                        "names no person of the bundle; its people are: {}",
-                        names(self.humans.iter().map(|h| h.name.as_str()).collect())
-                    ),
-                ));
-            }
-        }
+        let known = |kind: &str, given: &BTreeMap<String, Entry>, names: Vec<&str>| match given
+            .keys()
+            .find(|n| !names.contains(&n.as_str()))
+        {
+            Some(n) => Err(err(
+                Some(format!("{kind}/{n}")),
+                format!(
+                    "names no {} of the bundle; its {kind} are: {}",
+                    if kind == "objects" {
+                        "object"
+                    } else {
+                        "person"
+                    },
+                    names.join(", ")
+                ),
+            )),
+            None => Ok(()),
+        };
+        known(
+            "objects",
+            &objects,
+            self.objects.iter().map(|o| o.name.as_str()).collect(),
+        )?;
+        known(
+            "people",
+            &people,
+            self.humans.iter().map(|h| h.name.as_str()).collect(),
+        )?;
         let mut poses = Vec::with_capacity(self.objects.len());
         for o in &self.objects {
             let key = Some(format!("objects/{}", o.name));
@@ -95,34 +101,15 @@ impl LoadedBundle {
                     format!("has shape {:?}; expected ({t}, 4, 4)", e.shape),
                 ));
             }
-            let mut track = Vec::with_capacity(t);
-            for f in 0..t {
-                let m = &e.values[f * 16..][..16];
-                let at = || Some(format!("objects/{}, frame {f}", o.name));
-                if m.iter().any(|x| !x.is_finite()) {
-                    return Err(err(
-                        at(),
-                        "holds a value that is not a finite number".into(),
-                    ));
-                }
-                if m[12..16] != [0.0, 0.0, 0.0, 1.0] {
-                    return Err(err(
-                        at(),
-                        format!(
-                            "bottom row is {:?}; expected [0, 0, 0, 1] (a rigid 4×4 pose)",
-                            &m[12..16]
-                        ),
-                    ));
-                }
-                let r = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
-                crate::check::check_rotation(&r, e.tolerance)
-                    .map_err(|m| err(at(), format!("rotation {m}")))?;
-                let (rotation, translation) = super::arrays::mat4(m);
-                track.push(Pose {
-                    rotation: self.axes.rotation_in(rotation),
-                    translation: self.axes.point_in(translation),
-                });
+            if e.values.iter().any(|x| !x.is_finite()) {
+                return Err(err(key, "holds a value that is not a finite number".into()));
             }
+            let track = (0..t)
+                .map(|f| {
+                    let at = format!("objects/{}, frame {f}", o.name);
+                    rigid_pose(path, at, &e.values[f * 16..][..16], e.tolerance, &self.axes)
+                })
+                .collect::<Result<Vec<Pose>, _>>()?;
             poses.push(track);
         }
         let mut replaced = Vec::with_capacity(self.humans.len());

@@ -130,36 +130,44 @@ pub fn read_poses(
     let (p, a) = files.array(rel)?;
     shaped(&p, &a, &[Some(objects), Some(t), Some(4), Some(4)])?;
     let v = floats(&p, &a)?;
-    for o in 0..objects {
-        for f in 0..t {
-            let m = &v[(o * t + f) * 16..][..16];
-            let at = || Some(format!("object {o}, frame {f}"));
-            if m[12..16] != [0.0, 0.0, 0.0, 1.0] {
-                return Err(BundleError::new(
-                    &p,
-                    at(),
-                    format!(
-                        "bottom row is {:?}; expected [0, 0, 0, 1] (a rigid 4×4 pose)",
-                        &m[12..16]
-                    ),
-                ));
-            }
-            let r = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
-            crate::check::check_rotation(&r, rotation_tolerance(&a))
-                .map_err(|e| BundleError::new(&p, at(), format!("rotation {e}")))?;
-        }
-    }
-    Ok((0..objects)
+    let tolerance = rotation_tolerance(&a);
+    (0..objects)
         .map(|o| {
             (0..t)
                 .map(|f| {
-                    let (r, tr) = mat4(&v[(o * t + f) * 16..][..16]);
-                    Pose {
-                        rotation: axes.rotation_in(r),
-                        translation: axes.point_in(tr),
-                    }
+                    let at = format!("object {o}, frame {f}");
+                    rigid_pose(&p, at, &v[(o * t + f) * 16..][..16], tolerance, axes)
                 })
                 .collect()
         })
-        .collect())
+        .collect()
+}
+
+/// The row-major 4×4 `m` as a pose in the internal frame, checked rigid: bottom row
+/// `0 0 0 1`, rotation orthonormal within `tolerance`. Errors name `path` and `at`.
+pub(crate) fn rigid_pose(
+    path: &std::path::Path,
+    at: String,
+    m: &[f64],
+    tolerance: f64,
+    axes: &Axes,
+) -> Result<Pose, BundleError> {
+    if m[12..16] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(BundleError::new(
+            path,
+            Some(at),
+            format!(
+                "bottom row is {:?}; expected [0, 0, 0, 1] (a rigid 4×4 pose)",
+                &m[12..16]
+            ),
+        ));
+    }
+    let r = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
+    crate::check::check_rotation(&r, tolerance)
+        .map_err(|e| BundleError::new(path, Some(at), format!("rotation {e}")))?;
+    let (rotation, translation) = mat4(m);
+    Ok(Pose {
+        rotation: axes.rotation_in(rotation),
+        translation: axes.point_in(translation),
+    })
 }

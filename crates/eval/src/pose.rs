@@ -207,6 +207,16 @@ mod tests {
     use super::*;
     use glam::{DMat3, Vec3};
 
+    /// A 640 × 480 camera with a 500 px focal length.
+    fn camera() -> PinholeCamera {
+        PinholeCamera {
+            fx: 500.0,
+            fy: 500.0,
+            cx: 320.0,
+            cy: 240.0,
+        }
+    }
+
     fn box_points() -> Vec<DVec3> {
         let mesh = geom::shapes::box_mesh(Vec3::ZERO, Vec3::new(0.3, 0.2, 0.1), 6);
         geom::sample_surface_even(&mesh, 2000, 1)
@@ -229,12 +239,7 @@ mod tests {
         let mut poses = truth.clone();
         poses[2].translation.x += 0.03;
         poses[3].rotation = DMat3::from_rotation_y(7f64.to_radians());
-        let camera = PinholeCamera {
-            fx: 500.0,
-            fy: 500.0,
-            cx: 320.0,
-            cy: 240.0,
-        };
+        let camera = camera();
         let e = pose_errors(
             "box",
             &points,
@@ -291,12 +296,7 @@ mod tests {
             rotation: DMat3::from_rotation_y(std::f64::consts::PI),
             ..truth[0]
         }];
-        let camera = PinholeCamera {
-            fx: 500.0,
-            fy: 500.0,
-            cx: 320.0,
-            cy: 240.0,
-        };
+        let camera = camera();
         let e = pose_errors(
             "box",
             &points,

@@ -206,17 +206,7 @@ fn nearest_neighbours(c: &mut Criterion) {
     let kiddo_tree: kiddo::ImmutableKdTree<f64, 3> =
         kiddo::ImmutableKdTree::new_from_slice(&cloud).expect("kiddo builds");
     g.bench_function("kiddo_immutable", |b| {
-        b.iter(|| {
-            qs.iter()
-                .map(|q| {
-                    kiddo_tree
-                        .query(q)
-                        .nearest_one::<kiddo::SquaredEuclidean<f64>>()
-                        .execute()
-                        .distance
-                })
-                .sum::<f64>()
-        })
+        b.iter(|| kiddo_nearest_sum(&kiddo_tree, &qs))
     });
     g.bench_function("kiddo_build", |b| {
         b.iter_batched(
@@ -230,6 +220,22 @@ fn nearest_neighbours(c: &mut Criterion) {
         )
     });
     g.finish();
+}
+
+/// kiddo's exact nearest neighbour of every query, summed (what the k-d tree benches time).
+fn kiddo_nearest_sum<const K: usize>(
+    tree: &kiddo::ImmutableKdTree<f64, K>,
+    queries: &[[f64; K]],
+) -> f64 {
+    queries
+        .iter()
+        .map(|q| {
+            tree.query(q)
+                .nearest_one::<kiddo::SquaredEuclidean<f64>>()
+                .execute()
+                .distance
+        })
+        .sum()
 }
 
 fn nearest_neighbours_2d(c: &mut Criterion) {
@@ -251,17 +257,7 @@ fn nearest_neighbours_2d(c: &mut Criterion) {
     let kiddo_tree: kiddo::ImmutableKdTree<f64, 2> =
         kiddo::ImmutableKdTree::new_from_slice(&flat).expect("kiddo builds");
     g.bench_function("kiddo_immutable", |b| {
-        b.iter(|| {
-            pix.iter()
-                .map(|q| {
-                    kiddo_tree
-                        .query(q)
-                        .nearest_one::<kiddo::SquaredEuclidean<f64>>()
-                        .execute()
-                        .distance
-                })
-                .sum::<f64>()
-        })
+        b.iter(|| kiddo_nearest_sum(&kiddo_tree, &pix))
     });
     g.bench_function("brute_force", |b| {
         b.iter(|| {

@@ -22,25 +22,11 @@ pub struct EvalOutcome {
 /// Evaluates result folders (or bundles, whose ground truth is then evaluated); `gt` is a
 /// bundle whose ground truth to compare with instead of each result's own.
 pub fn evaluate_results(results: &[PathBuf], gt: Option<&Path>) -> Result<EvalOutcome> {
-    let mut all = Vec::new();
-    let mut problem = None;
-    for r in results {
-        let (e, p) = evaluate_result(r, gt)?;
-        all.push(e);
-        problem.get_or_insert(p);
-    }
-    let same_bundle = all.iter().all(|e| e.bundle == all[0].bundle);
-    let diversity = match (&problem, same_bundle) {
-        (Some(p), true) => {
-            object_diversity(p, &all.iter().map(|e| e.poses.clone()).collect::<Vec<_>>())
-        }
-        _ => None,
-    };
-    Ok(EvalOutcome {
-        results: all,
-        diversity,
-        same_bundle,
-    })
+    let all = results
+        .iter()
+        .map(|r| evaluate_result(r, gt))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(outcome(all))
 }
 
 /// Evaluates motion written by other systems (`pose_files`, `.npz` or `.json`, see
@@ -51,27 +37,34 @@ pub fn evaluate_motions(
     pose_files: &[PathBuf],
     gt: Option<&Path>,
 ) -> Result<EvalOutcome> {
-    let mut all = Vec::new();
-    let mut first_problem = None;
-    for file in pose_files {
-        let s = load_scene(bundle, Some(file), gt)?;
-        let metrics = metrics_of(&s.bundle, &s.problem, &s.poses, s.truth.as_ref());
-        all.push(Evaluated {
-            result: file.clone(),
-            metrics,
-            poses: s.poses,
-            bundle: s.bundle.dir.join("scene.json"),
-        });
-        first_problem.get_or_insert(s.problem);
+    let all = pose_files
+        .iter()
+        .map(|file| Ok(evaluate_scene(file, load_scene(bundle, Some(file), gt)?)))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(outcome(all))
+}
+
+/// The outcome of evaluations, with the motion diversity when they share one bundle (the first
+/// one's problem measures it).
+fn outcome(evaluated: Vec<(Evaluated, optim::Problem)>) -> EvalOutcome {
+    let mut problem = None;
+    let mut all = Vec::with_capacity(evaluated.len());
+    for (e, p) in evaluated {
+        problem.get_or_insert(p);
+        all.push(e);
     }
-    let diversity = first_problem.as_ref().and_then(|p| {
-        object_diversity(p, &all.iter().map(|e| e.poses.clone()).collect::<Vec<_>>())
-    });
-    Ok(EvalOutcome {
+    let same_bundle = all.iter().all(|e| e.bundle == all[0].bundle);
+    let diversity = match (&problem, same_bundle) {
+        (Some(p), true) => {
+            object_diversity(p, &all.iter().map(|e| e.poses.clone()).collect::<Vec<_>>())
+        }
+        _ => None,
+    };
+    EvalOutcome {
         results: all,
         diversity,
-        same_bundle: true,
-    })
+        same_bundle,
+    }
 }
 
 /// The poses to compare with: those of the bundle `gt` when given (checked to fit), else the
@@ -114,17 +107,21 @@ pub struct Evaluated {
 
 /// Evaluates one result folder.
 pub fn evaluate_result(result: &Path, gt: Option<&Path>) -> Result<(Evaluated, optim::Problem)> {
-    let s = load_scene(result, None, gt)?;
+    Ok(evaluate_scene(result, load_scene(result, None, gt)?))
+}
+
+/// The metrics of a loaded scene, labelled `label` (the result folder or pose file).
+fn evaluate_scene(label: &Path, s: Scene) -> (Evaluated, optim::Problem) {
     let metrics = metrics_of(&s.bundle, &s.problem, &s.poses, s.truth.as_ref());
-    Ok((
+    (
         Evaluated {
-            result: result.to_path_buf(),
+            result: label.to_path_buf(),
             metrics,
             poses: s.poses,
             bundle: s.bundle.dir.join("scene.json"),
         },
         s.problem,
-    ))
+    )
 }
 
 /// What one evaluation reads: the scene (with any people's vertices another system replaced),

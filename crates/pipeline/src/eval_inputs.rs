@@ -98,11 +98,8 @@ pub fn write_eval_inputs(
         let elements: Vec<f64> = group
             .elements
             .iter()
-            .flat_map(|m| {
-                // Row-major 3 × 3.
-                let c = m.to_cols_array();
-                [c[0], c[3], c[6], c[1], c[4], c[7], c[2], c[5], c[8]]
-            })
+            // Row-major 3 × 3: the transpose's columns are the rows.
+            .flat_map(|m| m.transpose().to_cols_array())
             .collect();
         out.write_npy(
             &format!("{stem}_symmetry.npy"),

@@ -27,6 +27,18 @@ pub enum ContactSide {
     Closer,
 }
 
+/// Which edges the PAG's `is_rel_static` flag holds the two parts still on (`contact_drift`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StaticContact {
+    /// Continuous edges only: a non-continuous edge is in contact for part of the clip, and
+    /// holding its parts still over every frame drags the object along with a hand that is
+    /// still reaching for it; such an edge pays the sliding form (docs/objective.md).
+    ContinuousEdges,
+    /// The reference: every edge flagged `is_rel_static`, whether continuous or not.
+    AsFlagged,
+}
+
 /// How a posed object point is projected for the 2D terms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -105,6 +117,8 @@ pub struct ObjectiveSettings {
     /// every vertex counts, whatever `contact_fraction` says (0: `contact_fraction` for every
     /// edge). See `docs/objective.md`.
     pub grip_ratio: f64,
+    /// Which edges `is_rel_static` holds still.
+    pub static_contact: StaticContact,
 }
 
 impl Default for ObjectiveSettings {
@@ -122,6 +136,7 @@ impl Default for ObjectiveSettings {
             max_2d_pixels: 500,
             contact_fraction: 0.2,
             grip_ratio: 0.6,
+            static_contact: StaticContact::ContinuousEdges,
         }
     }
 }
@@ -202,6 +217,7 @@ impl ObjectiveSettings {
             max_2d_pixels: 0,
             contact_fraction: 1.0,
             grip_ratio: 0.0,
+            static_contact: StaticContact::AsFlagged,
         }
     }
 }

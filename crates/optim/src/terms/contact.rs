@@ -10,8 +10,8 @@
 //! velocity (relatively static edges) or acceleration (the others), averaged over edges.
 
 use super::{Context, Term, squared_distance};
-use crate::problem::ContactOther;
-use crate::settings::ContactSide;
+use crate::problem::{ContactEdge, ContactOther};
+use crate::settings::{ContactSide, ObjectiveSettings, StaticContact};
 use crate::state::PoseGradient;
 use glam::DVec3;
 use pag::{BodyPart, Side};
@@ -84,6 +84,11 @@ pub fn contact_groups(ctx: &Context) -> Vec<ContactGroup> {
     }
 }
 
+/// Whether `contact_drift` holds edge `e`'s parts still (else it pays the sliding form).
+fn holds_still(settings: &ObjectiveSettings, e: &ContactEdge) -> bool {
+    e.is_rel_static && (e.is_continuous || settings.static_contact == StaticContact::AsFlagged)
+}
+
 fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
     let problem = ctx.problem;
     let mut groups = Vec::new();
@@ -106,7 +111,7 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
                         other_queries: d_other <= d_edge,
                     },
                     is_continuous: e.is_continuous,
-                    is_rel_static: e.is_rel_static,
+                    is_rel_static: holds_still(ctx.settings, e),
                 });
             }
             ContactOther::Body { human, part } => {
@@ -133,7 +138,7 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
                         vertices,
                     },
                     is_continuous: e.is_continuous,
-                    is_rel_static: e.is_rel_static,
+                    is_rel_static: holds_still(ctx.settings, e),
                 };
                 let vertices = match ctx.settings.contact_side {
                     ContactSide::Named => h.part_vertices(part),
@@ -499,5 +504,51 @@ impl Term for ContactDrift {
             }
         }
         total / groups.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{IndexSettings, Problem};
+    use crate::terms::testing::random_problem;
+
+    fn drift(problem: &Problem, poses: &crate::state::Poses, settings: &ObjectiveSettings) -> f64 {
+        let ctx = Context {
+            problem,
+            poses,
+            settings,
+            contact_cache: None,
+        };
+        let mut grad = PoseGradient::zeros_like(poses);
+        ContactDrift.evaluate(&ctx, 1.0, &mut grad)
+    }
+
+    #[test]
+    fn a_static_flag_on_a_non_continuous_edge_holds_still_only_in_the_reference() {
+        let (mut problem, poses) = random_problem(3, 2, 6, IndexSettings::default());
+        let with = |problem: &mut Problem, rel: bool, cont: bool| {
+            for e in &mut problem.edges {
+                e.is_rel_static = rel;
+                e.is_continuous = cont;
+            }
+        };
+        let default = ObjectiveSettings::default();
+        let reference = ObjectiveSettings {
+            static_contact: StaticContact::AsFlagged,
+            ..default
+        };
+        with(&mut problem, false, false);
+        let sliding = drift(&problem, &poses, &default);
+        with(&mut problem, true, true);
+        let still = drift(&problem, &poses, &default);
+        assert!(sliding > 0.0 && still > 0.0 && (sliding - still).abs() > 1e-6 * still);
+        // Flagged static but not continuous: the sliding form by default, still as flagged.
+        with(&mut problem, true, false);
+        assert_eq!(drift(&problem, &poses, &default), sliding);
+        assert_eq!(drift(&problem, &poses, &reference), still);
+        // Continuous edges hold still under both.
+        with(&mut problem, true, true);
+        assert_eq!(drift(&problem, &poses, &reference), still);
     }
 }

@@ -96,6 +96,56 @@ fn optimize_recovers_the_true_poses_and_writes_the_result() {
 }
 
 #[test]
+fn init_truth_starts_one_restart_at_the_ground_truth_and_needs_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = SceneOptions::default();
+    let b = write_scene(&tmp.path().join("scene"), &opts);
+    let out = tmp.path().join("result");
+    let run = |steps: &str| {
+        hoipage(&[
+            "optimize",
+            b.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--force",
+            "--init",
+            "truth",
+            "--steps",
+            steps,
+            "--learning-rate",
+            "1e-12",
+        ])
+    };
+    let (stdout, stderr, code) = run("1");
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let restarts = result["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1);
+    assert_eq!(restarts[0]["start"], "truth");
+    assert_eq!(result["settings"]["init"], "truth");
+    // A vanishing step leaves the truth where it was.
+    let v = read_npy(&out.join("poses.npy")).unwrap().to_f64();
+    for t in 0..opts.frames {
+        let (r, tr) = truth(&opts, t);
+        let (dt, dr) = pose_error(&v[t * 16..t * 16 + 16], r, tr);
+        assert!(dt < 1e-6 && dr < 1e-4, "frame {t}: {dt} m, {dr}°");
+    }
+    // Without ground truth it is refused before anything is written.
+    edit_manifest(&b, |m| {
+        m.as_object_mut().unwrap().remove("ground_truth");
+    });
+    std::fs::remove_dir_all(&out).unwrap();
+    let (_, stderr, code) = run("1");
+    assert_ne!(code, 0);
+    assert!(
+        stderr.contains("--init truth needs the bundle's ground truth"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "no output left behind");
+}
+
+#[test]
 fn bad_bundles_are_refused_with_the_file_and_field_and_no_output() {
     let tmp = tempfile::tempdir().unwrap();
     type Breaker = Box<dyn Fn(&Path)>;

@@ -4,7 +4,7 @@ use crate::exit;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use optim::objective::Ablation;
-use optim::settings::ContactSide;
+use optim::settings::{ContactSide, SmoothFrame};
 use pipeline::{OptimizeOptions, Start};
 use std::path::PathBuf;
 
@@ -63,6 +63,11 @@ pub struct OptimizeArgs {
     /// (docs/objective.md).
     #[arg(long)]
     pub contact_fraction: Option<f64>,
+    /// What a held object's translation smoothness is measured against: the world (default,
+    /// the reference), or the hands that hold it, so that a carried object may swing with them
+    /// (docs/objective.md).
+    #[arg(long, value_enum)]
+    pub smooth_frame: Option<SmoothFrameArg>,
     /// Leave out one of the paper's constraints (its ablations).
     #[arg(long, value_enum)]
     pub ablation: Option<AblationArg>,
@@ -93,6 +98,8 @@ pub enum InitArg {
     Yaws,
     /// The search's paths, then the yaws.
     Both,
+    /// The bundle's ground truth (a diagnostic of the objective: how far it moves the truth).
+    Truth,
 }
 
 /// Body side choice of contact edges.
@@ -102,6 +109,15 @@ pub enum ContactSideArg {
     Named,
     /// The closer side, as the reference.
     Closer,
+}
+
+/// What translation smoothness is measured against.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SmoothFrameArg {
+    /// The world.
+    World,
+    /// The body parts holding the object (continuous, relatively static contacts).
+    Holder,
 }
 
 /// The paper's ablations.
@@ -127,6 +143,7 @@ impl OptimizeArgs {
                 InitArg::Search => Start::Search,
                 InitArg::Yaws => Start::Yaws,
                 InitArg::Both => Start::Both,
+                InitArg::Truth => Start::Truth,
             }),
             paths: self.paths,
             search_rotations: self.search_rotations,
@@ -139,6 +156,10 @@ impl OptimizeArgs {
                 ContactSideArg::Closer => ContactSide::Closer,
             }),
             contact_fraction: self.contact_fraction,
+            smooth_frame: self.smooth_frame.map(|f| match f {
+                SmoothFrameArg::World => SmoothFrame::World,
+                SmoothFrameArg::Holder => SmoothFrame::Holder,
+            }),
             ablation: self.ablation.map(|a| match a {
                 AblationArg::Pf => Ablation::NoPartFitting,
                 AblationArg::Pc => Ablation::NoPartContact,

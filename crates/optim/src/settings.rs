@@ -39,6 +39,19 @@ pub enum StaticContact {
     AsFlagged,
 }
 
+/// What a translating object's acceleration (`object_smooth_trans`) is measured against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SmoothFrame {
+    /// The object's holder where it has one: a translating object with continuous, relatively
+    /// static body contacts pays the acceleration of its position relative to the mean centre of
+    /// those body parts. A carried suitcase swings with the hand; smoothing it in the world
+    /// pulls it off the hand at every step (`--smooth-frame holder`, docs/objective.md).
+    Holder,
+    /// The acceleration in the world (the reference, and the default).
+    World,
+}
+
 /// How a posed object point is projected for the 2D terms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -119,6 +132,8 @@ pub struct ObjectiveSettings {
     pub grip_ratio: f64,
     /// Which edges `is_rel_static` holds still.
     pub static_contact: StaticContact,
+    /// What translation smoothness is measured against.
+    pub smooth_frame: SmoothFrame,
 }
 
 impl Default for ObjectiveSettings {
@@ -137,6 +152,7 @@ impl Default for ObjectiveSettings {
             contact_fraction: 0.2,
             grip_ratio: 0.6,
             static_contact: StaticContact::ContinuousEdges,
+            smooth_frame: SmoothFrame::World,
         }
     }
 }
@@ -218,6 +234,7 @@ impl ObjectiveSettings {
             contact_fraction: 1.0,
             grip_ratio: 0.0,
             static_contact: StaticContact::AsFlagged,
+            smooth_frame: SmoothFrame::World,
         }
     }
 }

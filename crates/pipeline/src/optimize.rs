@@ -7,7 +7,7 @@ use crate::fs::open_output;
 use crate::progress::{Progress, Task};
 use bundle::{LoadOptions, LoadedBundle, ResultInfo, write_result};
 use optim::objective::Ablation;
-use optim::settings::{ContactSide, DistanceBackend};
+use optim::settings::{ContactSide, DistanceBackend, SmoothFrame};
 use optim::{
     AdamSettings, IndexSettings, Objective, ObjectiveSettings, RestartResult, SolverSettings,
     best_restart, optimize_starts,
@@ -26,6 +26,9 @@ pub enum Start {
     Yaws,
     /// The search's paths, then the yaws.
     Both,
+    /// The bundle's ground truth as the one start: a diagnostic of the objective itself (how
+    /// far it moves a right answer, and whether it scores the truth better than a fit).
+    Truth,
 }
 
 /// Everything `hoipage optimize` can be asked, with its defaults.
@@ -58,6 +61,8 @@ pub struct OptimizeOptions {
     /// Every hand and foot contact uses the mean of this fraction of the part's closest
     /// vertices [default: chosen per edge from the part's shape].
     pub contact_fraction: Option<f64>,
+    /// What translation smoothness is measured against [default: the objective's, the world].
+    pub smooth_frame: Option<SmoothFrame>,
     /// One of the paper's ablations.
     pub ablation: Option<Ablation>,
     /// Terms left out by name.
@@ -84,6 +89,7 @@ impl Default for OptimizeOptions {
             exact: false,
             contact_side: None,
             contact_fraction: None,
+            smooth_frame: None,
             ablation: None,
             without: Vec::new(),
             align: false,
@@ -168,6 +174,9 @@ impl OptimizeOptions {
         }
         if let Some(side) = self.contact_side {
             settings.contact_side = side;
+        }
+        if let Some(frame) = self.smooth_frame {
+            settings.smooth_frame = frame;
         }
         if let Some(f) = self.contact_fraction {
             settings.contact_fraction = f;
@@ -274,7 +283,15 @@ pub fn optimize(
     }
 
     let search_start = Instant::now();
-    let starts = starting_poses(&problem, &fit, opts, &inits, progress, cancel)?;
+    let starts = starting_poses(
+        &problem,
+        bundle.ground_truth.as_ref(),
+        &fit,
+        opts,
+        &inits,
+        progress,
+        cancel,
+    )?;
     let search_s = search_start.elapsed().as_secs_f64();
 
     progress.note(&format!(
@@ -441,9 +458,10 @@ struct Starts {
     yaw_offset: usize,
 }
 
-/// The search's paths (docs/search.md), then the yaws, as `opts.start()` asks.
+/// The search's paths (docs/search.md), then the yaws, or the truth, as `opts.start()` asks.
 fn starting_poses(
     problem: &optim::Problem,
+    truth: Option<&geom::Poses>,
     fit: &FitSettings,
     opts: &OptimizeOptions,
     inits: &optim::InitialRotations,
@@ -456,6 +474,17 @@ fn starting_poses(
         labels: Vec::new(),
         yaw_offset: 0,
     };
+    if init == Start::Truth {
+        let truth = truth.ok_or_else(|| {
+            PipelineError::Options(
+                "--init truth needs the bundle's ground truth (\"ground_truth\" in scene.json)"
+                    .into(),
+            )
+        })?;
+        starts.poses.push(truth.clone());
+        starts.labels.push("truth".into());
+        return Ok(starts);
+    }
     if init != Start::Yaws {
         progress.note(&format!(
             "searching {} rotations per frame for every object (--init yaws skips this)",
@@ -513,7 +542,7 @@ fn restart_yaws(
         None => None,
     };
     per_restart
-        .filter(|_| opts.start() != Start::Search)
+        .filter(|_| matches!(opts.start(), Start::Yaws | Start::Both))
         .map(|l| {
             let mut v = vec![Vec::new(); yaw_offset];
             v.extend(l);
@@ -559,7 +588,7 @@ fn settings_json(
         "objective": fit.objective.settings,
         "solver": fit.solver,
         "index": fit.index,
-        "search": (init != Start::Yaws).then(|| opts.search_settings()),
+        "search": matches!(init, Start::Search | Start::Both).then(|| opts.search_settings()),
         "terms": terms,
         "sdf": sdf,
         "lifted_in_memory": lifted_in_memory,

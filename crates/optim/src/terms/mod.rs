@@ -9,7 +9,9 @@ mod penetration;
 mod smooth;
 
 pub(crate) use contact::body_reduction;
-pub use contact::{BodyReduction, ContactDrift, ContactGroup, NoContact, contact_groups};
+pub use contact::{
+    BodyReduction, ContactDrift, ContactGroup, ContactQuery, NoContact, contact_groups,
+};
 pub use fit2d::Fit2d;
 pub use fit3d::Fit3d;
 pub use penetration::Penetration;
@@ -154,6 +156,17 @@ mod tests {
                 ..ObjectiveSettings::default()
             },
             IndexSettings::exact(),
+        );
+    }
+
+    #[test]
+    fn every_term_matches_finite_differences_with_smoothness_relative_to_the_holder() {
+        check(
+            ObjectiveSettings {
+                smooth_frame: crate::settings::SmoothFrame::Holder,
+                ..ObjectiveSettings::default()
+            },
+            IndexSettings::default(),
         );
     }
 

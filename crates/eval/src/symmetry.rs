@@ -97,10 +97,11 @@ impl SymmetryGroup {
         })
     }
 
-    /// The symmetries `points` show: about each principal axis, a revolution or else the
+    /// The symmetries `points` show: about each of the frame's axes and each principal axis
+    /// that is not one of them, a revolution or else the
     /// highest of 6-, 4-, 3- and 2-fold turns that maps the points onto themselves (mean
     /// closest-point distance within `tolerance` metres of the points' own spacing, the mean
-    /// distance from a point to its nearest neighbour).
+    /// distance from a point to its nearest neighbour, and every one within three times that).
     pub fn detect(points: &[DVec3], tolerance: f64) -> SymmetryGroup {
         let Some(pa) = PrincipalAxes::of(points) else {
             return SymmetryGroup::trivial();
@@ -116,20 +117,40 @@ impl SymmetryGroup {
             })
             .sum::<f64>()
             / sample.len().max(1) as f64;
+        // Mapped onto itself: the mean closest-point distance within the tolerance of the
+        // spacing, and every point within three times that, so that a small feature that
+        // breaks the symmetry (an umbrella's J grip under its canopy) is not averaged away.
         let maps_onto_itself = |r: DMat3| {
-            let mean = sample
+            let d: Vec<f64> = sample
                 .iter()
                 .map(|p| {
                     let q = pa.centre + r * (*p - pa.centre);
                     tree.closest(q)
                         .map_or(f64::INFINITY, |h| h.distance_squared.sqrt())
                 })
-                .sum::<f64>()
-                / sample.len().max(1) as f64;
-            mean <= tolerance + spacing
+                .collect();
+            if d.is_empty() {
+                return false;
+            }
+            let mean = d.iter().sum::<f64>() / d.len() as f64;
+            let worst = d.iter().copied().fold(0.0, f64::max);
+            mean <= tolerance + spacing && worst <= 3.0 * (tolerance + spacing)
         };
-        let mut generators = Vec::new();
+        // Meshes are mostly authored along their frame's axes, and principal axes estimated
+        // from sampled points are a degree or so off them (too much for a half turn about an
+        // off-centre axis), so the frame's axes are tried first and a principal axis only
+        // where it is not one of them.
+        let mut axes: Vec<DVec3> = vec![DVec3::X, DVec3::Y, DVec3::Z];
         for axis in pa.axes {
+            if axes
+                .iter()
+                .all(|a| a.dot(axis).abs() < AXIS_SNAP_DEG.to_radians().cos())
+            {
+                axes.push(axis);
+            }
+        }
+        let mut generators = Vec::new();
+        for axis in axes {
             let turn = |n: u32| DMat3::from_axis_angle(axis, std::f64::consts::TAU / n as f64);
             let revolution = [7u32, 5, 36].into_iter().all(|n| maps_onto_itself(turn(n)));
             if revolution {
@@ -158,9 +179,9 @@ impl SymmetryGroup {
                 .filter(|g| {
                     let one = SymmetryGroup::from_generators(std::slice::from_ref(g))
                         .unwrap_or_else(|_| SymmetryGroup::trivial());
-                    one.elements
-                        .get(1)
-                        .is_some_and(|&r| (r * pa.centre - pa.centre).length() <= tolerance)
+                    one.elements.get(1).is_some_and(|&r| {
+                        (r * pa.centre - pa.centre).length() <= tolerance + spacing
+                    })
                 })
                 .collect();
             return SymmetryGroup::from_generators(&kept)
@@ -270,6 +291,9 @@ pub fn add_s(points: &[DVec3], tree: &KdTree<3>, truth: &Pose, estimate: &Pose) 
 }
 
 /// Every `len / n`-th point.
+/// A principal axis within this angle of one of the frame's axes is taken to be that axis.
+const AXIS_SNAP_DEG: f64 = 5.0;
+
 pub(crate) fn thin(v: &[DVec3], n: usize) -> Vec<DVec3> {
     if v.len() <= n {
         return v.to_vec();
@@ -320,6 +344,45 @@ mod tests {
         ));
         let g = SymmetryGroup::detect(&knob, 0.004);
         assert!(g.elements.len() <= 2, "{:?}", g.generators);
+        // An umbrella: shaft and canopy turn onto themselves about up, but a small hook at the
+        // grip (a few per cent of the points) does not, and neither does the whole.
+        let mut umbrella = surface(
+            &geom::shapes::cylinder(Vec3::ZERO, Vec3::new(0.0, 1.1, 0.0), 0.012, 12),
+            1500,
+        );
+        umbrella.extend(surface(
+            &geom::shapes::cylinder(Vec3::new(0.0, 1.1, 0.0), Vec3::new(0.0, 1.16, 0.0), 0.5, 32),
+            4000,
+        ));
+        umbrella.extend(surface(
+            &box_mesh(
+                Vec3::new(0.05, -0.02, 0.0),
+                Vec3::new(0.05, 0.012, 0.012),
+                2,
+            ),
+            150,
+        ));
+        let g = SymmetryGroup::detect(&umbrella, 0.002);
+        assert_eq!(g.elements.len(), 1, "{:?}", g.generators);
+        // A box standing on its frame's origin, with a handle on either side: only the half
+        // turn about up maps it onto itself about the origin.
+        let mut standing = surface(
+            &box_mesh(Vec3::new(0.0, 0.17, 0.0), Vec3::new(0.22, 0.17, 0.12), 8),
+            5000,
+        );
+        for x in [-0.23f32, 0.23] {
+            standing.extend(surface(
+                &box_mesh(Vec3::new(x, 0.25, 0.0), Vec3::new(0.01, 0.01, 0.06), 4),
+                300,
+            ));
+        }
+        let g = SymmetryGroup::detect(&standing, 0.002);
+        assert_eq!(g.elements.len(), 2, "{:?}", g.generators);
+        assert!(
+            g.elements[1].mul_vec3(DVec3::Y).abs_diff_eq(DVec3::Y, 1e-9),
+            "{:?}",
+            g.elements
+        );
     }
 
     #[test]

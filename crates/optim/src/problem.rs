@@ -49,9 +49,10 @@ pub(crate) struct ObjectIndex {
     pub(crate) part_grids: Vec<Option<DistanceGrid>>,
     /// Bounding-box diagonal of each part's canonical points.
     pub(crate) part_diagonal: Vec<f64>,
-    /// Extent of each part along its least-spread principal axis (a handle's diameter, a box
-    /// side's depth), metres.
-    pub(crate) part_thickness: Vec<f64>,
+    /// Girth of each part at a hand's scale ([`local_girth`]): a handle's or a bent bar's
+    /// diameter; a tray's or a board's hand-sized width, not its thickness, since a hand cannot
+    /// close around a slab. Metres.
+    pub(crate) part_girth: Vec<f64>,
     /// Bounding-box centre of all canonical points (the reference's S).
     pub(crate) centre: DVec3,
     /// Evenly spread subsets of the points (and of each part's) projected by the 2D terms when
@@ -216,6 +217,45 @@ impl IndexSettings {
     }
 }
 
+/// Radius of the neighbourhoods [`local_girth`] measures, metres: about half a hand's width
+/// (13.8 cm for the shipped body), so that a slab measures well above the grip threshold
+/// (0.6 × the width) and a bar well below it.
+pub const GIRTH_RADIUS: f64 = 0.07;
+
+/// How wide a part is where a hand would hold it: the median, over up to 256 of its points, of
+/// the middle principal extent of the part's points within [`GIRTH_RADIUS`] of each. A bar,
+/// straight or bent, is as wide as its diameter everywhere; a slab (a tray, a board, a box side)
+/// as wide as the neighbourhood. A part too sparse to measure counts as its whole middle extent.
+pub fn local_girth(points: &[DVec3]) -> f64 {
+    let middle = |pts: &[DVec3]| {
+        geom::principal::PrincipalAxes::of(pts).map(|a| {
+            let mut e = a.extents;
+            e.sort_by(f64::total_cmp);
+            e[1]
+        })
+    };
+    let n = points.len();
+    let step = n.div_ceil(256).max(1);
+    let r2 = GIRTH_RADIUS * GIRTH_RADIUS;
+    let mut girths: Vec<f64> = (0..n)
+        .step_by(step)
+        .filter_map(|i| {
+            let c = points[i];
+            let near: Vec<DVec3> = points
+                .iter()
+                .filter(|p| (**p - c).length_squared() <= r2)
+                .copied()
+                .collect();
+            (near.len() >= 8).then(|| middle(&near)).flatten()
+        })
+        .collect();
+    if girths.is_empty() {
+        return middle(points).unwrap_or(0.0);
+    }
+    let k = girths.len() / 2;
+    *girths.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
 impl ObjectModel {
     /// Builds an object; checks lengths and labels, and builds its static queries.
     #[allow(clippy::too_many_arguments)]
@@ -341,10 +381,7 @@ impl ObjectIndex {
                 }
             })
             .collect();
-        let part_thickness = part_points
-            .iter()
-            .map(|pp| geom::principal::PrincipalAxes::of(pp).map_or(0.0, |a| a.extents[0]))
-            .collect();
+        let part_girth = part_points.iter().map(|pp| local_girth(pp)).collect();
         let (lo, hi) = bounds(points);
         let grid_of = |pp: &[DVec3]| -> Option<DistanceGrid> {
             if settings.distance_grid_nodes < 2 || pp.is_empty() {
@@ -377,7 +414,7 @@ impl ObjectIndex {
             part_points,
             part_trees,
             part_diagonal,
-            part_thickness,
+            part_girth,
             centre: (lo + hi) * 0.5,
         }
     }
@@ -590,5 +627,49 @@ impl Problem {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bent_bar_is_as_wide_as_its_diameter_and_a_slab_as_a_hand() {
+        // An L of two 20 cm arms, 2 cm thick, points every 5 mm on its surface's square section.
+        let mut l = Vec::new();
+        for i in 0..40 {
+            let s = i as f64 * 0.005;
+            for (a, b) in [
+                (-0.01, -0.01),
+                (-0.01, 0.01),
+                (0.01, -0.01),
+                (0.01, 0.01),
+                (0.0, 0.0),
+            ] {
+                l.push(DVec3::new(s, a, b));
+                l.push(DVec3::new(a, s, b));
+            }
+        }
+        let whole = geom::principal::PrincipalAxes::of(&l).unwrap();
+        let mut e = whole.extents;
+        e.sort_by(f64::total_cmp);
+        assert!(e[1] > 0.1, "the L's middle extent is {}", e[1]);
+        let g = local_girth(&l);
+        assert!(g < 0.03, "the L's girth is {g}");
+        // A 40 × 40 × 2 cm tray: its girth is the neighbourhood's width, about 2 × GIRTH_RADIUS.
+        let mut tray = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                for y in [-0.01, 0.01] {
+                    tray.push(DVec3::new(i as f64 * 0.01, y, j as f64 * 0.01));
+                }
+            }
+        }
+        let g = local_girth(&tray);
+        assert!(
+            g > 1.5 * GIRTH_RADIUS && g <= 2.0 * GIRTH_RADIUS + 1e-9,
+            "the tray's girth is {g}"
+        );
     }
 }

@@ -126,7 +126,8 @@ pub struct ObjectiveSettings {
     /// vertices closest to the object part (1: all of them, the reference). Below 1 a flat palm
     /// on a surface is not pulled into it by the knuckles and the back of the hand.
     pub contact_fraction: f64,
-    /// Hand and foot contacts with a part thinner than this times the hand's width are grips:
+    /// Hand and foot contacts with a part whose girth (middle principal extent) is below this
+    /// times the hand's width are grips:
     /// every vertex counts, whatever `contact_fraction` says (0: `contact_fraction` for every
     /// edge). See `docs/objective.md`.
     pub grip_ratio: f64,

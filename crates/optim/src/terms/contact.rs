@@ -191,10 +191,11 @@ fn resolve_groups(ctx: &Context) -> Vec<ContactGroup> {
 }
 
 /// How a hand or foot edge reduces its vertices' distances. With `grip_ratio` > 0 it follows
-/// the object part's shape: a part thinner than `grip_ratio` × the hand's width is one a hand
-/// closes around (a handle, a bar, a shaft), whose axis passes through the hand's centre
-/// ([`BodyReduction::Centroid`]); anything thicker is a surface a palm rests on, touched by the
-/// closest `contact_fraction`. With `grip_ratio` = 0 every edge takes `contact_fraction`.
+/// the object part's shape: a part whose girth (middle principal extent) is below `grip_ratio` ×
+/// the hand's width is one a hand closes around (a handle, a bar, a shaft), whose axis passes
+/// through the hand's centre ([`BodyReduction::Centroid`]); anything wider, a box side or a thin
+/// but wide tray or board, is a surface a palm rests on, touched by the closest
+/// `contact_fraction`. With `grip_ratio` = 0 every edge takes `contact_fraction`.
 pub(crate) fn body_reduction(
     problem: &crate::problem::Problem,
     settings: &crate::settings::ObjectiveSettings,
@@ -207,7 +208,7 @@ pub(crate) fn body_reduction(
     if settings.grip_ratio <= 0.0 {
         return surface;
     }
-    let thickness = problem.objects[object].index.part_thickness[part];
+    let girth = problem.objects[object].index.part_girth[part];
     let h = &problem.humans[human];
     if h.vertex_count == 0 || vertices.is_empty() {
         return surface;
@@ -216,7 +217,7 @@ pub(crate) fn body_reduction(
     let hand: Vec<DVec3> = vertices.iter().map(|&v| first[v as usize]).collect();
     // The hand's width: its middle principal extent (thickness < width < length).
     let width = geom::principal::PrincipalAxes::of(&hand).map_or(0.0, |a| a.extents[1]);
-    if thickness < settings.grip_ratio * width {
+    if girth < settings.grip_ratio * width {
         BodyReduction::Centroid
     } else {
         surface
@@ -522,6 +523,85 @@ mod tests {
         };
         let mut grad = PoseGradient::zeros_like(poses);
         ContactDrift.evaluate(&ctx, 1.0, &mut grad)
+    }
+
+    #[test]
+    fn a_hand_grips_what_is_narrow_in_two_directions_and_rests_on_what_is_wide() {
+        let (mut problem, _) = random_problem(1, 1, 2, IndexSettings::default());
+        // Three parts: a bar 2 cm across, a tray 2 cm thick but 30 cm wide, two faces of a 30 cm
+        // box.
+        let grid = |n: [usize; 3], size: [f64; 3], at: f64| -> Vec<DVec3> {
+            let mut v = Vec::new();
+            for i in 0..n[0] {
+                for j in 0..n[1] {
+                    for k in 0..n[2] {
+                        let f = |i: usize, n: usize, s: f64| {
+                            s * (i as f64 / (n.max(2) - 1) as f64 - 0.5)
+                        };
+                        v.push(DVec3::new(
+                            at + f(i, n[0], size[0]),
+                            f(j, n[1], size[1]),
+                            f(k, n[2], size[2]),
+                        ));
+                    }
+                }
+            }
+            v
+        };
+        let shapes = [
+            grid([3, 3, 30], [0.02, 0.02, 0.3], -1.0),
+            grid([3, 20, 20], [0.02, 0.3, 0.3], 0.0),
+            grid([20, 20, 2], [0.3, 0.3, 0.3], 1.0),
+        ];
+        let points: Vec<DVec3> = shapes.concat();
+        let labels: Vec<i32> = (0..3)
+            .flat_map(|p| std::iter::repeat_n(p as i32, shapes[p].len()))
+            .collect();
+        let old = &problem.objects[0];
+        let frames = (0..problem.frame_count)
+            .map(|_| crate::problem::ObjectFrame::from_labelled(3, &[], &[], &[], &[]))
+            .collect();
+        problem.objects[0] = crate::problem::ObjectModel::new(
+            "things".into(),
+            vec!["bar".into(), "tray".into(), "cube".into()],
+            points,
+            labels,
+            old.sdf.clone(),
+            true,
+            true,
+            frames,
+            IndexSettings::default(),
+        )
+        .unwrap();
+        // A hand 9 cm wide (the test person's hands are 20 cm blobs): shrink it about its centre.
+        let h = &problem.humans[0];
+        let hand = h.part_vertices(BodyPart::RightHand);
+        let mut vertices = h.vertices.clone();
+        for t in 0..problem.frame_count {
+            let frame = &mut vertices[t * h.vertex_count..(t + 1) * h.vertex_count];
+            let c = hand.iter().map(|&v| frame[v as usize]).sum::<DVec3>() / hand.len() as f64;
+            for &v in &hand {
+                frame[v as usize] = c + (frame[v as usize] - c) * 0.45;
+            }
+        }
+        problem.humans[0] = crate::problem::HumanTrack::new(
+            h.name.clone(),
+            vertices,
+            h.vertex_count,
+            h.part_labels.clone(),
+        )
+        .unwrap();
+        let settings = ObjectiveSettings::default();
+        let reduction = |part| body_reduction(&problem, &settings, 0, part, 0, &hand);
+        assert_eq!(reduction(0), BodyReduction::Centroid);
+        assert_eq!(
+            reduction(1),
+            BodyReduction::ClosestMean(settings.contact_fraction)
+        );
+        assert_eq!(
+            reduction(2),
+            BodyReduction::ClosestMean(settings.contact_fraction)
+        );
     }
 
     #[test]

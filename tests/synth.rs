@@ -290,9 +290,17 @@ fn independent_objects_are_chosen_apart_and_both_end_right() {
         serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
     let components = result["components"].as_array().unwrap();
     assert_eq!(components.len(), 2, "{components:?}");
+    let restarts = result["restarts"].as_array().unwrap();
+    assert!(restarts.len() >= 2, "{restarts:?}");
     for c in components {
         assert_eq!(c["objects"].as_array().unwrap().len(), 1);
-        assert_eq!(c["restart_losses"].as_array().unwrap().len(), 2);
+        assert_eq!(
+            c["restart_losses"].as_array().unwrap().len(),
+            restarts.len()
+        );
+        // The chosen restart ran to the end (the screening stops the others early).
+        let chosen = &restarts[c["restart"].as_u64().unwrap() as usize];
+        assert_ne!(chosen["screened_out"], true, "{chosen}");
     }
     for name in ["suitcase", "dumbbell"] {
         assert!(result["object_terms"][name]["object_cd3d"].is_number());

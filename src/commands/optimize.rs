@@ -34,8 +34,12 @@ pub struct OptimizeArgs {
     #[arg(long, value_enum)]
     pub init: Option<InitArg>,
     /// Paths the global search returns per object, one restart each.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 4)]
     pub paths: usize,
+    /// Restarts kept per interaction component after the first sixth of the steps: the others
+    /// stop there (successive halving, docs/search.md); 0 runs every restart to the end.
+    #[arg(long, default_value_t = 2)]
+    pub keep: usize,
     /// Rotations the global search scores per frame.
     #[arg(long, default_value_t = 2048)]
     pub search_rotations: usize,
@@ -146,6 +150,7 @@ impl OptimizeArgs {
                 InitArg::Truth => Start::Truth,
             }),
             paths: self.paths,
+            keep: self.keep,
             search_rotations: self.search_rotations,
             yaw: self.yaw.clone(),
             seed: self.seed,
@@ -210,8 +215,18 @@ pub fn print_outcome(
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
+        let dropped: Vec<&optim::RestartResult> =
+            o.restarts.iter().filter(|r| r.screened_out).collect();
+        let screened = match dropped.first() {
+            Some(r) => format!(
+                " ({} stopped after {} steps by the screening)",
+                dropped.len(),
+                r.steps_done
+            ),
+            None => String::new(),
+        };
         println!(
-            "{} restart{} × {} steps in {optimize_s:.1} s; chose restart {} (final loss {:.6}){}",
+            "{} restart{} × {} steps{screened} in {optimize_s:.1} s; chose restart {} (final loss {:.6}){}",
             o.restarts.len(),
             if o.restarts.len() == 1 { "" } else { "s" },
             steps,

@@ -82,6 +82,9 @@ pub struct RestartEntry {
     pub final_terms: BTreeMap<String, f64>,
     /// Steps taken.
     pub steps: usize,
+    /// Stopped after the screening's steps (successive halving, docs/search.md): never chosen.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub screened_out: bool,
 }
 
 /// `loss_history`.
@@ -120,6 +123,8 @@ pub struct RestartRecord<'a> {
     pub history_terms: &'a [(&'static str, Vec<f64>)],
     /// Steps taken.
     pub steps: usize,
+    /// Stopped by the screening.
+    pub screened_out: bool,
 }
 
 /// Everything `write_result` needs besides the bundle and restarts.
@@ -203,6 +208,7 @@ pub fn write_result(
                 .map(|(n, v, _)| (n.to_string(), *v))
                 .collect(),
             steps: r.steps,
+            screened_out: r.screened_out,
         });
         histories.push(RestartHistory {
             total: r.history_total.to_vec(),

@@ -137,7 +137,7 @@ pub fn choose_per_component(
         let best = scored
             .iter()
             .enumerate()
-            .filter(|(_, s)| s.0.is_finite())
+            .filter(|(k, s)| s.0.is_finite() && !results[*k].screened_out)
             .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
             .map(|(i, _)| i)?;
         for &o in &objects {
@@ -210,6 +210,7 @@ mod tests {
             poses,
             history: Default::default(),
             steps_done: 600,
+            screened_out: false,
         };
         let results = vec![make(0, a, &mut grad), make(1, b, &mut grad)];
         let (poses, choices) =

@@ -27,6 +27,30 @@ pub struct SolverSettings {
     /// (translation) for all frames, instead of per-frame values held together only by the
     /// smoothness penalty (the reference); see docs/objective.md.
     pub tie_static_motion: bool,
+    /// Successive halving of the restarts: after a first stretch, only the most promising go on.
+    pub screening: Screening,
+}
+
+/// Successive halving: every restart runs `steps` steps, then only the best `keep` of each
+/// interaction component (on the component's own loss, with the final weights) run to the end;
+/// the others stop there, marked screened out. `keep` = 0 (or no more restarts than `keep`)
+/// runs every restart to the end.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Screening {
+    /// Steps every restart takes before the choice.
+    pub steps: usize,
+    /// Restarts kept per interaction component.
+    pub keep: usize,
+}
+
+impl Screening {
+    /// Every restart to the end.
+    pub const NONE: Screening = Screening { steps: 0, keep: 0 };
+
+    /// Whether `restarts` restarts of `steps` steps are screened.
+    pub fn applies(&self, restarts: usize, steps: usize) -> bool {
+        self.keep > 0 && restarts > self.keep && self.steps > 0 && self.steps < steps
+    }
 }
 
 /// The learning rate over the steps.
@@ -78,6 +102,10 @@ impl Default for SolverSettings {
                 final_factor: 0.02,
             },
             tie_static_motion: true,
+            screening: Screening {
+                steps: 100,
+                keep: 2,
+            },
         }
     }
 }
@@ -134,6 +162,7 @@ impl SolverSettings {
             adam: AdamSettings::default(),
             schedule: LearningRateSchedule::Constant,
             tie_static_motion: false,
+            screening: Screening::NONE,
         }
     }
 }
@@ -160,6 +189,8 @@ pub struct RestartResult {
     pub history: LossHistory,
     /// Steps taken.
     pub steps_done: usize,
+    /// Stopped by the screening (successive halving) after its steps: never chosen.
+    pub screened_out: bool,
 }
 
 /// Where restart `k` starts: rotations per object.
@@ -283,57 +314,105 @@ pub fn optimize(
     cancel: &AtomicBool,
     on_step: &(dyn Fn(usize, f64) + Sync),
 ) -> (Poses, LossHistory, usize) {
-    let mut poses = initial;
-    let layout = ParameterLayout::new(problem, objective, settings, &poses);
-    let mut adam = Adam::new(layout.len, settings.adam);
-    let mut grad = PoseGradient::zeros_like(&poses);
-    let mut flat = vec![0.0; layout.len];
-    let mut step_vec = vec![0.0; layout.len];
-    let mut history = LossHistory {
-        total: Vec::with_capacity(settings.steps),
-        terms: objective
-            .terms
-            .iter()
-            .map(|(t, _)| (t.name(), Vec::with_capacity(settings.steps)))
-            .collect(),
-    };
-    let mut done = 0;
-    for step in 0..settings.steps {
-        if cancel.load(Ordering::Relaxed) {
-            break;
+    let mut run = Run::new(problem, objective, initial, settings);
+    run.advance(
+        problem,
+        objective,
+        settings,
+        settings.steps,
+        cancel,
+        on_step,
+    );
+    (run.poses, run.history, run.done)
+}
+
+/// One restart's Adam run, resumable: what successive halving pauses between its stretches.
+struct Run {
+    poses: Poses,
+    layout: ParameterLayout,
+    adam: Adam,
+    grad: PoseGradient,
+    flat: Vec<f64>,
+    step_vec: Vec<f64>,
+    history: LossHistory,
+    done: usize,
+}
+
+impl Run {
+    fn new(
+        problem: &Problem,
+        objective: &Objective,
+        initial: Poses,
+        settings: &SolverSettings,
+    ) -> Run {
+        let layout = ParameterLayout::new(problem, objective, settings, &initial);
+        Run {
+            adam: Adam::new(layout.len, settings.adam),
+            grad: PoseGradient::zeros_like(&initial),
+            flat: vec![0.0; layout.len],
+            step_vec: vec![0.0; layout.len],
+            history: LossHistory {
+                total: Vec::with_capacity(settings.steps),
+                terms: objective
+                    .terms
+                    .iter()
+                    .map(|(t, _)| (t.name(), Vec::with_capacity(settings.steps)))
+                    .collect(),
+            },
+            poses: initial,
+            layout,
+            done: 0,
         }
-        let eval = objective.evaluate(problem, &poses, step, settings.steps, &mut grad);
-        history.total.push(eval.total);
-        for ((_, values), (_, v, _)) in history.terms.iter_mut().zip(&eval.terms) {
-            values.push(*v);
-        }
-        on_step(step, eval.total);
-        flat.fill(0.0);
-        for (o, frames) in poses.iter().enumerate() {
-            for t in 0..frames.len() {
-                let (r, tr) = layout.slots(o, t);
-                for k in 0..3 {
-                    flat[r + k] += grad.rotation[o][t][k];
-                    flat[tr + k] += grad.translation[o][t][k];
+    }
+
+    /// Takes steps until `until` (at most `settings.steps`), weights and learning rate as in a
+    /// run of `settings.steps` steps; stops early when cancelled.
+    fn advance(
+        &mut self,
+        problem: &Problem,
+        objective: &Objective,
+        settings: &SolverSettings,
+        until: usize,
+        cancel: &AtomicBool,
+        on_step: &(dyn Fn(usize, f64) + Sync),
+    ) {
+        for step in self.done..until.min(settings.steps) {
+            if cancel.load(Ordering::Relaxed) {
+                break;
+            }
+            let eval =
+                objective.evaluate(problem, &self.poses, step, settings.steps, &mut self.grad);
+            self.history.total.push(eval.total);
+            for ((_, values), (_, v, _)) in self.history.terms.iter_mut().zip(&eval.terms) {
+                values.push(*v);
+            }
+            on_step(step, eval.total);
+            self.flat.fill(0.0);
+            for (o, frames) in self.poses.iter().enumerate() {
+                for t in 0..frames.len() {
+                    let (r, tr) = self.layout.slots(o, t);
+                    for k in 0..3 {
+                        self.flat[r + k] += self.grad.rotation[o][t][k];
+                        self.flat[tr + k] += self.grad.translation[o][t][k];
+                    }
                 }
             }
-        }
-        adam.set_learning_rate(
-            settings.adam.learning_rate * settings.schedule.factor(step, settings.steps),
-        );
-        adam.step(&flat, &mut step_vec);
-        for (o, pose_list) in poses.iter_mut().enumerate() {
-            for (t, pose) in pose_list.iter_mut().enumerate() {
-                let (r, tr) = layout.slots(o, t);
-                *pose = pose.retract(
-                    DVec3::from_slice(&step_vec[r..r + 3]),
-                    DVec3::from_slice(&step_vec[tr..tr + 3]),
-                );
+            self.adam.set_learning_rate(
+                settings.adam.learning_rate * settings.schedule.factor(step, settings.steps),
+            );
+            self.adam.step(&self.flat, &mut self.step_vec);
+            for (o, pose_list) in self.poses.iter_mut().enumerate() {
+                for (t, pose) in pose_list.iter_mut().enumerate() {
+                    let (r, tr) = self.layout.slots(o, t);
+                    *pose = pose.retract(
+                        DVec3::from_slice(&self.step_vec[r..r + 3]),
+                        DVec3::from_slice(&self.step_vec[tr..tr + 3]),
+                    );
+                }
             }
+            self.done = step + 1;
         }
-        done = step + 1;
     }
-    (poses, history, done)
 }
 
 /// Where each object's rotation and translation steps live in Adam's vector. An object the PAG
@@ -429,7 +508,9 @@ pub fn optimize_restarts(
 
 /// Runs one restart from each of `starts` (per-frame poses, e.g. the global search's paths) in
 /// parallel and returns them in order. Objects whose translation is tied start from the median of
-/// their per-frame translations.
+/// their per-frame translations. With [`SolverSettings::screening`] only the most promising
+/// restarts of each interaction component run past the screening's steps (successive halving:
+/// the full objective, 2D and penetration terms included, ranks the search's hypotheses).
 pub fn optimize_starts(
     problem: &Problem,
     objective: &Objective,
@@ -438,29 +519,100 @@ pub fn optimize_starts(
     cancel: &AtomicBool,
     on_step: &(dyn Fn(usize, usize, f64) + Sync),
 ) -> Vec<RestartResult> {
-    starts
+    let mut runs: Vec<Run> = starts
         .into_par_iter()
-        .enumerate()
-        .map(|(k, mut initial)| {
+        .map(|mut initial| {
             tie_initial_translations(problem, objective, settings, &mut initial);
             tie_initial_rotations(problem, objective, settings, &mut initial);
-            let (poses, history, steps_done) =
-                optimize(problem, objective, initial, settings, cancel, &|s, v| {
-                    on_step(k, s, v)
-                });
-            let mut grad = PoseGradient::zeros_like(&poses);
+            Run::new(problem, objective, initial, settings)
+        })
+        .collect();
+    let screening = settings.screening;
+    let mut going = vec![true; runs.len()];
+    if screening.applies(runs.len(), settings.steps) {
+        runs.par_iter_mut().enumerate().for_each(|(k, run)| {
+            run.advance(
+                problem,
+                objective,
+                settings,
+                screening.steps,
+                cancel,
+                &|s, v| on_step(k, s, v),
+            );
+        });
+        if !cancel.load(Ordering::Relaxed) {
+            going = screened(problem, objective, &runs, settings.steps, screening.keep);
+        }
+    }
+    runs.par_iter_mut()
+        .enumerate()
+        .filter(|(k, _)| going[*k])
+        .for_each(|(k, run)| {
+            run.advance(
+                problem,
+                objective,
+                settings,
+                settings.steps,
+                cancel,
+                &|s, v| on_step(k, s, v),
+            );
+        });
+    runs.into_par_iter()
+        .enumerate()
+        .map(|(k, run)| {
+            let mut grad = PoseGradient::zeros_like(&run.poses);
             let last = settings.steps.saturating_sub(1);
             let final_evaluation =
-                objective.evaluate(problem, &poses, last, settings.steps, &mut grad);
+                objective.evaluate(problem, &run.poses, last, settings.steps, &mut grad);
             RestartResult {
                 index: k,
-                poses,
+                poses: run.poses,
                 final_evaluation,
-                history,
-                steps_done,
+                history: run.history,
+                steps_done: run.done,
+                screened_out: !going[k],
             }
         })
         .collect()
+}
+
+/// Which runs go on after the screening: per interaction component, the `keep` with the lowest
+/// loss on that component alone (final weights); a run goes on when any component keeps it.
+fn screened(
+    problem: &Problem,
+    objective: &Objective,
+    runs: &[Run],
+    steps: usize,
+    keep: usize,
+) -> Vec<bool> {
+    let mut going = vec![false; runs.len()];
+    for objects in crate::components::interaction_components(problem) {
+        let mut losses: Vec<(usize, f64)> = runs
+            .par_iter()
+            .enumerate()
+            .map(|(k, run)| {
+                let (loss, _) = crate::components::restricted_loss(
+                    problem, objective, &objects, &run.poses, steps,
+                );
+                (
+                    k,
+                    if loss.is_finite() {
+                        loss
+                    } else {
+                        f64::INFINITY
+                    },
+                )
+            })
+            .collect();
+        losses.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        for &(k, _) in losses.iter().take(keep) {
+            going[k] = true;
+        }
+    }
+    if !going.contains(&true) {
+        going.fill(true);
+    }
+    going
 }
 
 /// Objects whose rotation is tied start from one rotation for all frames (their first frame's):
@@ -485,11 +637,11 @@ fn tie_initial_rotations(
     }
 }
 
-/// Index of the restart with the lowest final loss (NaN never wins).
+/// Index of the restart with the lowest final loss (NaN and screened-out restarts never win).
 pub fn best_restart(results: &[RestartResult]) -> Option<usize> {
     results
         .iter()
-        .filter(|r| r.final_evaluation.total.is_finite())
+        .filter(|r| r.final_evaluation.total.is_finite() && !r.screened_out)
         .min_by(|a, b| {
             a.final_evaluation
                 .total
@@ -607,6 +759,70 @@ mod tests {
         // Started near the truth, the first restart stays near it.
         let err = angle_between(results[0].poses[0][2].rotation, truth[0][2].rotation);
         assert!(err < 0.5, "{err}");
+    }
+
+    #[test]
+    fn screening_runs_the_best_restart_of_each_component_to_the_end_unchanged() {
+        let (mut problem, truth) = random_problem(3, 2, 6, IndexSettings::default());
+        problem
+            .edges
+            .retain(|e| !matches!(e.other, crate::problem::ContactOther::ObjectPart { .. }));
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let turned = |o: usize| -> Vec<Pose> {
+            truth[o]
+                .iter()
+                .map(|p| Pose {
+                    rotation: exp(DVec3::new(0.0, 3.0, 0.0)) * p.rotation,
+                    ..*p
+                })
+                .collect()
+        };
+        // Right for both objects; right for one only (each way); right for neither.
+        let starts = vec![
+            truth.clone(),
+            vec![truth[0].clone(), turned(1)],
+            vec![turned(0), truth[1].clone()],
+            vec![turned(0), turned(1)],
+        ];
+        let settings = SolverSettings {
+            steps: 120,
+            tie_static_motion: false,
+            screening: Screening { steps: 30, keep: 1 },
+            ..Default::default()
+        };
+        let cancel = AtomicBool::new(false);
+        let screened = optimize_starts(
+            &problem,
+            &objective,
+            starts.clone(),
+            &settings,
+            &cancel,
+            &|_, _, _| {},
+        );
+        let steps: Vec<usize> = screened.iter().map(|r| r.steps_done).collect();
+        assert_eq!(steps, vec![120, 30, 30, 30]);
+        let out: Vec<bool> = screened.iter().map(|r| r.screened_out).collect();
+        assert_eq!(out, vec![false, true, true, true]);
+        assert_eq!(best_restart(&screened), Some(0));
+        // The kept restart is exactly what it would have been without a pause.
+        let full = optimize_starts(
+            &problem,
+            &objective,
+            starts,
+            &SolverSettings {
+                screening: Screening::NONE,
+                ..settings
+            },
+            &cancel,
+            &|_, _, _| {},
+        );
+        assert!(full.iter().all(|r| r.steps_done == 120 && !r.screened_out));
+        assert_eq!(full[0].poses, screened[0].poses);
+        assert_eq!(full[0].history.total, screened[0].history.total);
+        // Per component the screened-out restarts are never chosen.
+        let (_, choices) =
+            crate::components::choose_per_component(&problem, &objective, &screened, 120).unwrap();
+        assert!(choices.iter().all(|c| c.restart == 0), "{choices:?}");
     }
 
     #[test]

@@ -46,6 +46,9 @@ pub struct OptimizeOptions {
     pub init: Option<Start>,
     /// Paths the global search returns per object, one restart each.
     pub paths: usize,
+    /// Restarts kept per interaction component after the screening's first stretch of steps
+    /// (successive halving; 0 runs every restart to the end).
+    pub keep: usize,
     /// Rotations the global search scores per frame.
     pub search_rotations: usize,
     /// Initial yaws in degrees when the bundle has no `init` [default: 0, 90, 180, 270].
@@ -81,7 +84,8 @@ impl Default for OptimizeOptions {
             steps: 600,
             learning_rate: 1e-2,
             init: None,
-            paths: 2,
+            paths: 4,
+            keep: 2,
             search_rotations: 2048,
             yaw: None,
             seed: 0,
@@ -220,6 +224,14 @@ impl OptimizeOptions {
             adam: AdamSettings {
                 learning_rate: self.learning_rate,
                 ..Default::default()
+            },
+            screening: if self.keep == 0 || self.reference {
+                optim::Screening::NONE
+            } else {
+                optim::Screening {
+                    steps: (self.steps / 6).max(1),
+                    keep: self.keep,
+                }
             },
             ..base
         };
@@ -386,6 +398,7 @@ pub fn optimize(
             history_total: &r.history.total,
             history_terms: &r.history.terms,
             steps: r.steps_done,
+            screened_out: r.screened_out,
         })
         .collect();
     let written = write_result(out, &bundle, &records, &info)?;

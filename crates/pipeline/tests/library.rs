@@ -29,8 +29,25 @@ fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
         .expect("the fit runs");
     assert_eq!(o.written, result);
     assert!(result.join("result.json").is_file() && result.join("poses.npy").is_file());
-    assert_eq!(o.restarts.len(), 2, "two search paths by default");
-    assert!(o.restarts.iter().all(|r| r.steps_done == 20));
+    assert_eq!(o.restarts.len(), 4, "four search paths by default");
+    // Successive halving: all take the first sixth of the steps, two go on to the end.
+    let full: Vec<usize> = (0..4).filter(|&k| o.restarts[k].steps_done == 20).collect();
+    assert_eq!(
+        full.len(),
+        2,
+        "{:?}",
+        o.restarts.iter().map(|r| r.steps_done).collect::<Vec<_>>()
+    );
+    for r in &o.restarts {
+        assert_eq!(
+            r.screened_out,
+            r.steps_done == 3,
+            "restart {}: {} steps",
+            r.index,
+            r.steps_done
+        );
+    }
+    assert!(!o.best().screened_out);
     assert!(o.best().final_evaluation.total.is_finite());
     assert!(!o.interrupted);
     assert!(o.timings["total_s"] >= o.timings["optimize_s"]);

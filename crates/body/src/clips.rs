@@ -63,10 +63,24 @@ impl Clip {
 
     /// The clip's parameters; `transl.y` is 0 (see [`grounded`]).
     pub fn motion(self) -> SmplxMotion {
-        let frames: Vec<Pose> = (0..CLIP_FRAMES)
+        self.motion_sampled(CLIP_FRAMES)
+    }
+
+    /// The clip's parameters at `frames` frames over the same duration (`CLIP_FRAMES` frames at
+    /// `CLIP_FPS`), that is at [`sampled_fps`]`(frames)`: a longer, denser video of one motion.
+    pub fn motion_sampled(self, frames: usize) -> SmplxMotion {
+        self.motion_sampled_from(frames, 0.0)
+    }
+
+    /// [`Clip::motion_sampled`] with the clip's periodic movements (the walk's gait, a
+    /// standing person's sway) `start_s` seconds ahead: two people playing one clip out of step.
+    pub fn motion_sampled_from(self, frames: usize, start_s: f64) -> SmplxMotion {
+        let frames = frames.max(2);
+        let fps = sampled_fps(frames);
+        let frames: Vec<Pose> = (0..frames)
             .map(|t| {
-                let time = t as f64 / CLIP_FPS;
-                let u = t as f64 / (CLIP_FRAMES - 1) as f64;
+                let time = t as f64 / fps + start_s;
+                let u = t as f64 / (frames - 1) as f64;
                 match self {
                     Clip::Walk => walk(time, 0.7, 25.0, 1.5),
                     Clip::StandHold => stand_hold(time),
@@ -93,6 +107,11 @@ impl Clip {
             hand_pose: Vec::new(),
         }
     }
+}
+
+/// The frame rate at which `frames` frames span a clip's duration.
+pub fn sampled_fps(frames: usize) -> f64 {
+    CLIP_FPS * (frames.max(2) - 1) as f64 / (CLIP_FRAMES - 1) as f64
 }
 
 /// `motion` with every frame lifted (or lowered) so that `model`'s lowest vertex is at y = 0.

@@ -221,7 +221,7 @@ pub fn write_bundle(
         "hoipage_bundle": ::bundle::manifest::BUNDLE_VERSION,
         "name": format!("synth {}", scene.spec.name),
         "frame_count": frames,
-        "fps": body::clips::CLIP_FPS,
+        "fps": scene.spec.fps(),
         "image_size": [IMAGE_SIZE.0, IMAGE_SIZE.1],
         "axes": "opencv",
         "pag": "pag.json",

@@ -20,6 +20,8 @@ pub enum ObjectKind {
     IroningBoard,
     /// Soleplate and handle.
     Iron,
+    /// A flat tray (base and a low rim), carried on flat hands.
+    Tray,
     /// A box with a handle cut-out on each side, `half` its half extents.
     Box {
         /// Half extents (x, y, z).
@@ -37,6 +39,7 @@ impl ObjectKind {
             ObjectKind::Stool => "stool",
             ObjectKind::IroningBoard => "ironing board",
             ObjectKind::Iron => "iron",
+            ObjectKind::Tray => "tray",
             ObjectKind::Box { .. } => "box",
         }
     }
@@ -63,6 +66,7 @@ impl ObjectKind {
             ObjectKind::Stool => &["seat", "legs"],
             ObjectKind::IroningBoard => &["board", "legs"],
             ObjectKind::Iron => &["soleplate", "handle"],
+            ObjectKind::Tray => &["base", "rim"],
             ObjectKind::Box { .. } => &["body", "handles"],
         }
     }
@@ -185,6 +189,28 @@ impl ObjectKind {
                     box_mesh(v(0.0, 0.11, 0.0), v(0.015, 0.015, 0.08), 2),
                 ),
             ]),
+            ObjectKind::Tray => {
+                // 50 × 36 cm, a 1.5 cm base standing on y = 0 and a 3 cm rim around it
+                let (hx, hz, t) = (0.25, 0.18, 0.006);
+                merge(&[
+                    ("base", box_mesh(v(0.0, 0.0075, 0.0), v(hx, 0.0075, hz), 3)),
+                    (
+                        "rim",
+                        merge(&[
+                            ("r", box_mesh(v(hx - t, 0.03, 0.0), v(t, 0.015, hz), 1)),
+                            ("r", box_mesh(v(-hx + t, 0.03, 0.0), v(t, 0.015, hz), 1)),
+                            (
+                                "r",
+                                box_mesh(v(0.0, 0.03, hz - t), v(hx - 2.0 * t, 0.015, t), 1),
+                            ),
+                            (
+                                "r",
+                                box_mesh(v(0.0, 0.03, -hz + t), v(hx - 2.0 * t, 0.015, t), 1),
+                            ),
+                        ]),
+                    ),
+                ])
+            }
             ObjectKind::Box { half } => {
                 let h = Vec3::from(half);
                 merge(&[
@@ -239,6 +265,7 @@ mod tests {
             ObjectKind::Stool,
             ObjectKind::IroningBoard,
             ObjectKind::Iron,
+            ObjectKind::Tray,
             ObjectKind::Box {
                 half: [0.25, 0.2, 0.2],
             },

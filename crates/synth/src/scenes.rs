@@ -5,7 +5,7 @@
 //! turns it into the camera's OpenCV frame that bundles use.
 
 use crate::objects::ObjectKind;
-use body::clips::{Clip, grounded};
+use body::clips::{CLIP_FRAMES, Clip, grounded};
 use body::parts::code;
 use body::{BodyModel, Skeleton, SmplxMotion};
 use glam::{DMat3, DVec3, Vec3};
@@ -27,6 +27,10 @@ pub struct PersonSpec {
     /// How far the person turns (about +y, evenly over the clip) by its last frame, degrees;
     /// what they carry turns with them.
     pub turn_deg: f64,
+    /// Seconds ahead in the clip's periodic movements (sway, gait): 0 for everyone but a person
+    /// who must move in step with another (two people facing each other and holding one box
+    /// sway the same way in the world when one is half a sway period ahead).
+    pub clip_start_s: f64,
 }
 
 /// How an object moves.
@@ -64,6 +68,12 @@ pub enum Placement {
     },
     /// A box on the floor just in front of a person's hands, sliding as they push.
     PushedBy {
+        /// Person index.
+        person: usize,
+    },
+    /// Resting on the tops of both hands of a person (a tray on flat hands): the bottom through
+    /// each hand's highest point, `GRIP_GAP` above it, level along the person's heading.
+    OnHands {
         /// Person index.
         person: usize,
     },
@@ -123,6 +133,16 @@ pub struct SceneSpec {
     pub edges: Vec<EdgeSpec>,
     /// Camera: distance from the action (m), azimuth from person 1's facing direction (deg).
     pub camera: (f64, f64),
+    /// Frames over the clips' duration (`CLIP_FRAMES` at `CLIP_FPS`; more frames, a higher
+    /// frame rate: [`body::clips::sampled_fps`]).
+    pub frames: usize,
+}
+
+impl SceneSpec {
+    /// The frame rate.
+    pub fn fps(&self) -> f64 {
+        body::clips::sampled_fps(self.frames)
+    }
 }
 
 /// A person with their motion and posed vertices, in the scene world.
@@ -163,7 +183,7 @@ fn yaw(deg: f64) -> DMat3 {
 }
 
 /// The suite's scene names.
-pub const SUITE: [&str; 11] = [
+pub const SUITE: [&str; 13] = [
     "suitcase-carry",
     "umbrella-walk",
     "suitcase-umbrella",
@@ -175,6 +195,8 @@ pub const SUITE: [&str; 11] = [
     "box-push",
     "suitcase-turn",
     "two-people-apart",
+    "tray-carry",
+    "suitcase-turn-long",
 ];
 
 fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpec {
@@ -184,6 +206,7 @@ fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpe
         position: DVec3::new(x, 0.0, z),
         heading_deg,
         turn_deg: 0.0,
+        clip_start_s: 0.0,
     }
 }
 
@@ -219,6 +242,20 @@ fn hand_edge(object: usize, part: &'static str, person: usize, hand: u8, cont: b
 
 /// The scene called `name`.
 pub fn scene(name: &str) -> Option<SceneSpec> {
+    // A long clip: the turning suitcase filmed at about 50 fps, 300 frames over the same 6 s.
+    if name == "suitcase-turn-long" {
+        let base = base_scene("suitcase-turn")?;
+        return Some(SceneSpec {
+            name: "suitcase-turn-long",
+            description: base.description,
+            frames: 300,
+            ..base
+        });
+    }
+    base_scene(name)
+}
+
+fn base_scene(name: &str) -> Option<SceneSpec> {
     let p1 = "person 1";
     let bx = ObjectKind::Box {
         half: [0.2, 0.12, 0.1],
@@ -238,6 +275,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
             }],
             edges: vec![hand_edge(0, "handle", 0, code::RIGHT_HAND, true)],
             camera: (5.5, -70.0),
+            frames: CLIP_FRAMES,
         },
         "umbrella-walk" => SceneSpec {
             name: "umbrella-walk",
@@ -252,6 +290,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
             }],
             edges: vec![hand_edge(0, "handle", 0, code::LEFT_HAND, true)],
             camera: (5.5, 70.0),
+            frames: CLIP_FRAMES,
         },
         "suitcase-umbrella" => SceneSpec {
             name: "suitcase-umbrella",
@@ -279,6 +318,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(1, "handle", 0, code::LEFT_HAND, true),
             ],
             camera: (6.0, -60.0),
+            frames: CLIP_FRAMES,
         },
         "box-lift" => SceneSpec {
             name: "box-lift",
@@ -296,6 +336,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(0, "handles", 0, code::RIGHT_HAND, false),
             ],
             camera: (3.5, 40.0),
+            frames: CLIP_FRAMES,
         },
         "dumbbell-hold" => SceneSpec {
             name: "dumbbell-hold",
@@ -310,6 +351,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(0, "handle", 0, code::RIGHT_HAND, true),
             ],
             camera: (3.2, 30.0),
+            frames: CLIP_FRAMES,
         },
         "stool-sit" => SceneSpec {
             name: "stool-sit",
@@ -326,6 +368,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 relatively_static: true,
             }],
             camera: (3.5, 60.0),
+            frames: CLIP_FRAMES,
         },
         "ironing" => SceneSpec {
             name: "ironing",
@@ -354,13 +397,19 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 },
             ],
             camera: (3.5, 35.0),
+            frames: CLIP_FRAMES,
         },
         "box-carry-two" => SceneSpec {
             name: "box-carry-two",
             description: "Two people face each other and hold a box between them by its sides.",
             people: vec![
                 person(p1, Clip::StandHold, 0.0, -0.5, 0.0),
-                person("person 2", Clip::StandHold, 0.0, 0.5, 180.0),
+                // Half the 4 s sway ahead: facing each other, both sway the same way in the
+                // world, so the box between their palms can follow all four.
+                PersonSpec {
+                    clip_start_s: 2.0,
+                    ..person("person 2", Clip::StandHold, 0.0, 0.5, 180.0)
+                },
             ],
             objects: vec![ObjectSpec {
                 kind: ObjectKind::Box {
@@ -378,6 +427,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(0, "body", 1, code::RIGHT_HAND, true),
             ],
             camera: (3.8, 90.0),
+            frames: CLIP_FRAMES,
         },
         "box-push" => SceneSpec {
             name: "box-push",
@@ -394,6 +444,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(0, "body", 0, code::RIGHT_HAND, true),
             ],
             camera: (4.5, -70.0),
+            frames: CLIP_FRAMES,
         },
         "suitcase-turn" => SceneSpec {
             name: "suitcase-turn",
@@ -412,6 +463,7 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
             }],
             edges: vec![hand_edge(0, "handle", 0, code::RIGHT_HAND, true)],
             camera: (6.0, -70.0),
+            frames: CLIP_FRAMES,
         },
         "two-people-apart" => SceneSpec {
             name: "two-people-apart",
@@ -440,6 +492,22 @@ pub fn scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(1, "handle", 1, code::RIGHT_HAND, true),
             ],
             camera: (6.5, -60.0),
+            frames: CLIP_FRAMES,
+        },
+        "tray-carry" => SceneSpec {
+            name: "tray-carry",
+            description: "A person stands holding a tray level on the flat of both hands.",
+            people: vec![person(p1, Clip::StandHold, 0.0, 0.0, 20.0)],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Tray,
+                placement: Placement::OnHands { person: 0 },
+            }],
+            edges: vec![
+                hand_edge(0, "base", 0, code::LEFT_HAND, true),
+                hand_edge(0, "base", 0, code::RIGHT_HAND, true),
+            ],
+            camera: (3.0, 35.0),
+            frames: CLIP_FRAMES,
         },
         _ => return None,
     })
@@ -451,7 +519,11 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
         .people
         .iter()
         .map(|p| {
-            let m = grounded(body, Skeleton::HoipageBody, &p.clip.motion());
+            let m = grounded(
+                body,
+                Skeleton::HoipageBody,
+                &p.clip.motion_sampled_from(spec.frames, p.clip_start_s),
+            );
             let r = yaw(p.heading_deg);
             let j0 = body.shape(&[]).joints[Skeleton::HoipageBody.smplx_root()];
             let motion = turned(m.transformed(r, p.position, j0), p.turn_deg, j0);
@@ -568,6 +640,34 @@ impl Ctx<'_> {
                     .collect();
                 (o.kind, poses)
             }
+            Placement::OnHands { person } => {
+                let top = |t: usize, hand: u8| {
+                    self.part(person, t, hand)
+                        .max_by(|a, b| a.y.total_cmp(&b.y))
+                        .unwrap_or_else(|| self.centroid(person, t, hand))
+                };
+                let poses = (0..frames)
+                    .map(|t| {
+                        let (l, rr) = (top(t, code::LEFT_HAND), top(t, code::RIGHT_HAND));
+                        let heading = self.heading_at(person, t);
+                        // Tilted about the heading so that both hands touch the base.
+                        let mut across = l - rr;
+                        across -= (heading * DVec3::Z) * across.dot(heading * DVec3::Z);
+                        let across = across.normalize_or(heading * DVec3::X);
+                        let r = DMat3::from_quat(glam::DQuat::from_rotation_arc(
+                            heading * DVec3::X,
+                            across,
+                        )) * heading;
+                        let mid = (self.centroid(person, t, code::LEFT_HAND)
+                            + self.centroid(person, t, code::RIGHT_HAND))
+                            / 2.0;
+                        let base = (l + rr) / 2.0;
+                        let centre = DVec3::new(mid.x, base.y, mid.z);
+                        (r, centre + r * DVec3::new(0.0, GRIP_GAP, 0.0))
+                    })
+                    .collect();
+                (o.kind, poses)
+            }
             Placement::UnderBothHands { person } => {
                 // The bar runs through both hands' centres (its +x from the right hand to the
                 // left), so the truth keeps both grips even when the hands are not level.
@@ -624,12 +724,11 @@ impl Ctx<'_> {
                         }
                     }
                 }
-                // Two people's hands sway apart and together; a rigid box can touch all four
-                // palms only on average: its sides are at the median over frames and hands of
-                // each palm's nearest vertex (palms press in by the sway's half amplitude, as
-                // hands pressing a box do, rather than hovering over it).
+                // The palms' nearest approach across is where the box's sides start (two
+                // people's clips sway in step, so the gap hardly changes); for two people the
+                // width is then refined below against the palms' true distances to the box.
                 nearest.sort_by(f64::total_cmp);
-                let inner = nearest.get(nearest.len() / 2).copied().unwrap_or(0.1);
+                let inner = nearest.first().copied().unwrap_or(0.1) - GRIP_GAP;
                 let mut half = half;
                 // One person grips the side handles (their centres at the hands); two people
                 // press their palms on the sides.
@@ -640,18 +739,37 @@ impl Ctx<'_> {
                 }
                 .max(0.05);
                 if two {
-                    // two people: the box spans the gap between their hands along the heading
+                    // two people: the box spans the gap between them along the heading, its
+                    // ends 3 cm past the palms' centres, so that the palms lie on its sides
                     let fwd = r * DVec3::Z;
                     let c = centre(0);
-                    let mut depth = f64::INFINITY;
+                    let mut depth: f64 = 0.0;
                     for &p in &who {
                         for h in [code::LEFT_HAND, code::RIGHT_HAND] {
-                            for v in self.part(p, 0, h) {
-                                depth = depth.min((v - c).dot(fwd).abs());
-                            }
+                            depth = depth.max((self.centroid(p, 0, h) - c).dot(fwd).abs());
                         }
                     }
-                    half[2] = half[2].max((depth + 0.02) as f32);
+                    half[2] = half[2].max((depth + 0.03) as f32);
+                    // Widen the box until the palm nearest to it over the held frames is
+                    // GRIP_GAP from its surface (the nearest vertex across need not be on a side).
+                    for _ in 0..8 {
+                        let h = Vec3::from(half).as_dvec3();
+                        let mut gap = f64::INFINITY;
+                        for t in hold.clone() {
+                            let c = centre(t);
+                            for &p in &who {
+                                for hand in [code::LEFT_HAND, code::RIGHT_HAND] {
+                                    for v in self.part(p, t, hand) {
+                                        let q = (r.transpose() * (v - c)).abs() - h;
+                                        let outside = q.max(DVec3::ZERO).length();
+                                        let inside = q.max_element().min(0.0);
+                                        gap = gap.min(outside + inside);
+                                    }
+                                }
+                            }
+                        }
+                        half[0] += (gap - GRIP_GAP) as f32;
+                    }
                 }
                 if !two && grab > 0 {
                     // Picked up from the floor: the handles (at 1.5 × the half height) are at

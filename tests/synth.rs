@@ -312,3 +312,51 @@ fn independent_objects_are_chosen_apart_and_both_end_right() {
         assert!(rot <= 2.0 && tr <= 3.0, "{}: {rot}° {tr} cm", e["object"]);
     }
 }
+
+/// A tray carried on the flat of both hands: a thin but wide part is a surface contact, so the
+/// hands stay under it and do not pass through it, and the fit stays close.
+#[test]
+fn a_tray_on_flat_hands_keeps_both_hands_under_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("tray");
+    synth("tray-carry", &dir, &[]);
+    let out = tmp.path().join("res");
+    run(&["optimize", arg(&dir), "-o", arg(&out), "--quiet"]);
+    let m = eval_json(&out);
+    let truth = eval_json(&dir);
+    let e = &m["pose_errors"][0];
+    let rot = e["rotation_sym_median_deg"].as_f64().unwrap();
+    let tr = e["translation_median_cm"].as_f64().unwrap();
+    // Measured 4.9° / 2.3 cm: the camera sees the tray nearly edge-on (docs/search.md).
+    assert!(rot <= 7.0 && tr <= 3.5, "{rot}° {tr} cm");
+    let acc3 = m["part_contact_accuracy"][1].as_f64().unwrap();
+    assert!(acc3 >= 0.95, "part contact @3 cm {acc3}");
+    let nc = m["non_collision"].as_f64().unwrap();
+    let nc_truth = truth["non_collision"].as_f64().unwrap();
+    assert!(
+        nc >= nc_truth - 0.03,
+        "non-collision {nc} (truth {nc_truth})"
+    );
+}
+
+/// 300 frames (the turning suitcase at about 50 fps): the search and the refinement scale to a
+/// real video's length and the fit stays right on every frame.
+#[test]
+fn a_300_frame_clip_is_right_on_every_frame() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("long");
+    synth("suitcase-turn-long", &dir, &[]);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("scene.json")).unwrap()).unwrap();
+    assert_eq!(manifest["frame_count"], 300);
+    assert!((manifest["fps"].as_f64().unwrap() - 8.0 * 299.0 / 48.0).abs() < 1e-9);
+    let out = tmp.path().join("res");
+    run(&["optimize", arg(&dir), "-o", arg(&out), "--quiet"]);
+    let e = eval_json(&out)["pose_errors"][0].clone();
+    let median = e["rotation_sym_median_deg"].as_f64().unwrap();
+    let worst = e["rotation_sym_max_deg"].as_f64().unwrap();
+    let worst_t = e["translation_max_cm"].as_f64().unwrap();
+    // Measured 2.0° / 9.0°, 6.9 cm worst (the 49-frame clip: 2.3° / 5.2°, 5.3 cm).
+    assert!(median <= 4.0 && worst <= 12.0, "{median}° / {worst}°");
+    assert!(worst_t <= 10.0, "{worst_t} cm");
+}

@@ -109,8 +109,11 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             &problem,
             &objective,
             &inits,
+            // The fixed workload of the figures (every restart to the end): the screening of
+            // `optimize` would make it a different one.
             &SolverSettings {
                 steps: args.steps,
+                screening: optim::Screening::NONE,
                 ..solver
             },
             &cancel,

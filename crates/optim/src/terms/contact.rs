@@ -515,14 +515,7 @@ mod tests {
     use crate::terms::testing::random_problem;
 
     fn drift(problem: &Problem, poses: &crate::state::Poses, settings: &ObjectiveSettings) -> f64 {
-        let ctx = Context {
-            problem,
-            poses,
-            settings,
-            contact_cache: None,
-        };
-        let mut grad = PoseGradient::zeros_like(poses);
-        ContactDrift.evaluate(&ctx, 1.0, &mut grad)
+        crate::terms::testing::term_value(&ContactDrift, problem, poses, settings)
     }
 
     #[test]

@@ -222,14 +222,7 @@ mod tests {
         };
         let value =
             |problem: &Problem, poses: &crate::state::Poses, settings: &ObjectiveSettings| {
-                let ctx = Context {
-                    problem,
-                    poses,
-                    settings,
-                    contact_cache: None,
-                };
-                let mut grad = PoseGradient::zeros_like(poses);
-                SmoothTranslation.evaluate(&ctx, 1.0, &mut grad)
+                crate::terms::testing::term_value(&SmoothTranslation, problem, poses, settings)
             };
         // The object follows the hand's centre exactly, 10 cm below it.
         let ctx = Context {

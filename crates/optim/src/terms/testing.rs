@@ -204,6 +204,23 @@ pub fn random_problem(
     (problem, poses)
 }
 
+/// A term's value at `poses` (its gradient discarded).
+pub fn term_value(
+    term: &dyn Term,
+    problem: &Problem,
+    poses: &Poses,
+    settings: &ObjectiveSettings,
+) -> f64 {
+    let ctx = Context {
+        problem,
+        poses,
+        settings,
+        contact_cache: None,
+    };
+    let mut grad = PoseGradient::zeros_like(poses);
+    term.evaluate(&ctx, 1.0, &mut grad)
+}
+
 /// Compares a term's analytic gradient with central differences in every pose coordinate;
 /// returns the worst relative error (relative to the gradient's largest entry).
 pub fn finite_difference_error(
@@ -229,19 +246,7 @@ pub fn finite_difference_error(
         .map(|v| v.abs().max_element())
         .fold(0.0, f64::max)
         .max(1e-12);
-    let eval = |p: &Poses| {
-        let mut g = PoseGradient::zeros_like(p);
-        term.evaluate(
-            &Context {
-                problem,
-                poses: p,
-                settings,
-                contact_cache: None,
-            },
-            1.0,
-            &mut g,
-        )
-    };
+    let eval = |p: &Poses| term_value(term, problem, p, settings);
     let mut worst = 0.0f64;
     for o in 0..poses.len() {
         for t in 0..poses[o].len() {

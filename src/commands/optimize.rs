@@ -34,7 +34,7 @@ pub struct OptimizeArgs {
     #[arg(long, value_enum)]
     pub init: Option<InitArg>,
     /// Paths the global search returns per object, one restart each.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 8)]
     pub paths: usize,
     /// Restarts kept per interaction component after the first sixth of the steps: the others
     /// stop there (successive halving, docs/search.md); 0 runs every restart to the end.

@@ -84,7 +84,7 @@ impl Default for OptimizeOptions {
             steps: 600,
             learning_rate: 1e-2,
             init: None,
-            paths: 4,
+            paths: 8,
             keep: 2,
             search_rotations: 2048,
             yaw: None,

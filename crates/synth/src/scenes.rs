@@ -707,7 +707,7 @@ impl Ctx<'_> {
                 // Width: the box's sides (or handles) stop GRIP_GAP short of the nearest hand
                 // vertex over all held frames.
                 let two = people[1].is_some();
-                let mut nearest: Vec<f64> = Vec::new();
+                let mut nearest = f64::INFINITY;
                 let mut handle_reach = f64::INFINITY;
                 let hold = grab.min(frames.saturating_sub(1))..frames;
                 for t in hold.clone() {
@@ -716,19 +716,17 @@ impl Ctx<'_> {
                         for h in [code::LEFT_HAND, code::RIGHT_HAND] {
                             handle_reach = handle_reach
                                 .min((self.centroid(p, t, h) - c).dot(right_axis).abs());
-                            nearest.push(
-                                self.part(p, t, h)
-                                    .map(|v| (v - c).dot(right_axis).abs())
-                                    .fold(f64::INFINITY, f64::min),
-                            );
+                            nearest = self
+                                .part(p, t, h)
+                                .map(|v| (v - c).dot(right_axis).abs())
+                                .fold(nearest, f64::min);
                         }
                     }
                 }
                 // The palms' nearest approach across is where the box's sides start (two
                 // people's clips sway in step, so the gap hardly changes); for two people the
                 // width is then refined below against the palms' true distances to the box.
-                nearest.sort_by(f64::total_cmp);
-                let inner = nearest.first().copied().unwrap_or(0.1) - GRIP_GAP;
+                let inner = if hold.is_empty() { 0.1 } else { nearest } - GRIP_GAP;
                 let mut half = half;
                 // One person grips the side handles (their centres at the hands); two people
                 // press their palms on the sides.

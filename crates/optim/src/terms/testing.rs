@@ -211,6 +211,16 @@ pub fn term_value(
     poses: &Poses,
     settings: &ObjectiveSettings,
 ) -> f64 {
+    term_value_and_gradient(term, problem, poses, settings).0
+}
+
+/// A term's value and gradient at `poses`, without a contact cache.
+fn term_value_and_gradient(
+    term: &dyn Term,
+    problem: &Problem,
+    poses: &Poses,
+    settings: &ObjectiveSettings,
+) -> (f64, PoseGradient) {
     let ctx = Context {
         problem,
         poses,
@@ -218,7 +228,8 @@ pub fn term_value(
         contact_cache: None,
     };
     let mut grad = PoseGradient::zeros_like(poses);
-    term.evaluate(&ctx, 1.0, &mut grad)
+    let value = term.evaluate(&ctx, 1.0, &mut grad);
+    (value, grad)
 }
 
 /// Compares a term's analytic gradient with central differences in every pose coordinate;
@@ -230,14 +241,7 @@ pub fn finite_difference_error(
     settings: &ObjectiveSettings,
     h: f64,
 ) -> (f64, f64) {
-    let ctx = Context {
-        problem,
-        poses,
-        settings,
-        contact_cache: None,
-    };
-    let mut grad = PoseGradient::zeros_like(poses);
-    let value = term.evaluate(&ctx, 1.0, &mut grad);
+    let (value, grad) = term_value_and_gradient(term, problem, poses, settings);
     let scale = grad
         .rotation
         .iter()

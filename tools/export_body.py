@@ -15,7 +15,9 @@ What it does:
    the `body` group (no eyes, teeth, tongue or clothes helpers);
 2. reads the `game_engine` rig (53 bones, Unreal-style names) and its CC0 skin weights;
 3. triangulates, then decimates the body's left half with pyfqmr (the midline border is kept)
-   and mirrors it, so the body is exactly left/right symmetric;
+   and mirrors it, so the body is exactly left/right symmetric; the decimation leaves one
+   fin of two coincident, opposite-wound triangles a side, which is dropped with the vertex
+   only it used (the result is checked closed and edge-manifold);
 4. carries skin weights from the nearest full-resolution vertex (mirrored: _l and _r bones
    swapped on the right half);
 5. converts to SMPL-X's canonical axes (metres, y up, facing +z, +x = the body's left) with the
@@ -152,6 +154,15 @@ def export(wheel, out):
     hv, hf, _ = simp.getMesh()
     hv = np.asarray(hv, dtype=np.float64)
     hf = np.asarray(hf, dtype=np.int64)
+    # The decimation folds one fin into two coincident triangles of opposite winding (a
+    # zero-volume flap hanging off one edge): drop every face whose three vertices another face
+    # also uses, then the vertices no face uses any more.
+    _, inv, counts = np.unique(np.sort(hf, axis=1), axis=0, return_inverse=True, return_counts=True)
+    hf = hf[counts[inv.ravel()] == 1]
+    kept = np.unique(hf)
+    hmap = -np.ones(len(hv), dtype=np.int64)
+    hmap[kept] = np.arange(len(kept))
+    hv, hf = hv[kept], hmap[hf]
     mid = np.abs(hv[:, 0]) < eps
     hv[mid, 0] = 0.0
     # right half: mirrored copies of the non-midline vertices
@@ -162,6 +173,10 @@ def export(wheel, out):
     verts = np.concatenate([hv, rv])
     rf = right_of[hf][:, ::-1]
     faces_out = np.concatenate([hf, rf])
+    # A closed, edge-manifold surface: every edge is shared by exactly two faces.
+    edges = np.sort(faces_out[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, edge_uses = np.unique(edges, axis=0, return_counts=True)
+    assert (edge_uses == 2).all(), "the body is not a closed edge-manifold surface"
 
     # Skin weights from the nearest full-resolution vertex; mirrored bones on the right.
     near = nearest(v, hv)

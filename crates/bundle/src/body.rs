@@ -308,6 +308,55 @@ mod shipped_body_tests {
     }
 
     #[test]
+    fn the_shipped_body_is_one_closed_surface_without_repeated_faces() {
+        let b = Body::shipped();
+        let faces = &b.model.faces;
+        assert_eq!((b.model.template.len(), faces.len()), (3450, 6896));
+        // no two faces on the same three vertices (a repeated face, of either winding, is what
+        // glTF importers drop and OBJ importers keep)
+        let mut sets: Vec<[u32; 3]> = faces
+            .iter()
+            .map(|f| {
+                let mut s = *f;
+                s.sort_unstable();
+                s
+            })
+            .collect();
+        sets.sort_unstable();
+        assert!(sets.windows(2).all(|w| w[0] != w[1]), "a repeated face");
+        // every edge in exactly two faces, once in each direction (closed, consistently wound)
+        let mut directed: Vec<(u32, u32)> = faces
+            .iter()
+            .flat_map(|f| [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])])
+            .collect();
+        directed.sort_unstable();
+        assert!(
+            directed.windows(2).all(|w| w[0] != w[1]),
+            "an edge used twice one way"
+        );
+        for &(a, c) in &directed {
+            assert!(
+                directed.binary_search(&(c, a)).is_ok(),
+                "edge {a}-{c} is open"
+            );
+        }
+        // every vertex on some face
+        let mut used = vec![false; b.model.template.len()];
+        for &i in faces.iter().flatten() {
+            used[i as usize] = true;
+        }
+        assert!(used.iter().all(|&u| u), "a vertex no face uses");
+        // part sizes (docs/bodies.md §4)
+        let count = |c: u8| b.part_labels.iter().filter(|&&l| l == c).count();
+        let counts: Vec<usize> = (0..=code::TORSO).map(count).collect();
+        assert_eq!(
+            counts,
+            [372, 372, 94, 94, 49, 49, 183, 183, 298, 298, 1053, 86, 319],
+            "hands, arms, shoulders, legs, feet (left, right), head, hips, torso"
+        );
+    }
+
+    #[test]
     fn the_smplx_zero_pose_puts_the_shipped_body_in_a_t_pose() {
         let b = Body::shipped();
         let names = Skeleton::HoipageBody.joint_names();

@@ -82,9 +82,10 @@ enum Command {
     /// Synthesize the default scene, optimise it and evaluate it, offline, in well under a minute.
     #[command(after_help = "Example:\n  hoipage demo -o out/demo")]
     Demo(commands::demo::DemoArgs),
-    /// Export a result to glTF (Blender, Unity, Unreal), an OBJ sequence, or npz (docs/export.md).
+    /// Export a result to glTF (Blender, Unity, Unreal), a Blender set-up script, an OBJ
+    /// sequence, or npz (docs/export.md).
     #[command(
-        after_help = "Example:\n  hoipage export out/demo/result -o scene.glb --part-colours\n  hoipage export out/demo/result --format obj -o frames/"
+        after_help = "Example:\n  hoipage export out/demo/result -o scene.glb\n  hoipage export out/demo/result --format blend-script -o scene.py\n  blender --python scene.py\n  hoipage export out/demo/result --format obj -o frames/"
     )]
     Export(commands::export::ExportArgs),
     /// Render a result to PNG frames (and GIFs) from fixed views, without a display.

@@ -28,7 +28,7 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
     run(&["synth", "box-carry-two", "-o", s]);
     run(&["optimize", s, "-o", r, "--steps", "20", "--quiet"]);
     let glb = exports_dir().join("box-carry-two.glb");
-    run(&["export", r, "-o", glb.to_str().unwrap(), "--part-colours"]);
+    run(&["export", r, "-o", glb.to_str().unwrap()]);
 
     let bundle = bundle::LoadedBundle::load(&scene, &bundle::LoadOptions::default()).unwrap();
     let (m, _) = bundle::read_result(&res).unwrap();
@@ -52,11 +52,58 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
         "person 2",
         "person 1 mesh",
         "person 2 mesh",
-        "person 1 pelvis",
+        "root",
+        "pelvis",
         "video camera",
     ] {
         assert!(names.iter().any(|m| m == n), "no node {n}: {names:?}");
     }
+    // Bones are named without the person (each rig is under its person's node).
+    assert_eq!(names.iter().filter(|m| *m == "pelvis").count(), 2);
+    // The scene says its frame rate, length and image size.
+    let glb_bytes = std::fs::read(&glb).unwrap();
+    let json_len = u32::from_le_bytes(glb_bytes[12..16].try_into().unwrap()) as usize;
+    let json: serde_json::Value = serde_json::from_slice(&glb_bytes[20..20 + json_len]).unwrap();
+    let extras = &json["scenes"][0]["extras"];
+    assert_eq!(&json["animations"][0]["extras"], extras);
+    assert_eq!(extras["fps"], 8.0);
+    assert_eq!(extras["frame_count"], 49);
+    assert_eq!(extras["image_size"], serde_json::json!([640, 480]));
+    // Rest pose upright: without animation, the rig's head is above its feet in glTF's y up,
+    // and no node above the joints turns it (the person's frame is in the root's animation).
+    for person in doc
+        .nodes()
+        .filter(|x| matches!(x.name(), Some("person 1" | "person 2")))
+    {
+        assert_eq!(person.transform().decomposed().1, [0.0, 0.0, 0.0, 1.0]);
+        let root = person.children().next().unwrap();
+        assert_eq!(root.name(), Some("root"));
+        let mut rest_y = std::collections::HashMap::new();
+        let mut stack = vec![(root, glam::Vec3::ZERO)];
+        while let Some((n, at)) = stack.pop() {
+            let (t, r, _) = n.transform().decomposed();
+            assert_eq!(r, [0.0, 0.0, 0.0, 1.0], "rest joints are not turned");
+            let here = at + glam::Vec3::from(t);
+            rest_y.insert(n.name().unwrap().to_string(), here.y);
+            stack.extend(n.children().map(|c| (c, here)));
+        }
+        assert!(rest_y["head"] - rest_y["foot_l"] > 1.2, "{rest_y:?}");
+    }
+    // Objects: welded, indexed, with unit normals and part colours (on by default).
+    let box_mesh = doc.meshes().find(|m| m.name() == Some("box")).unwrap();
+    let prim = box_mesh.primitives().next().unwrap();
+    let reader = prim.reader(|b| Some(&buffers[b.index()]));
+    let positions = reader.read_positions().unwrap().count();
+    let corners = reader.read_indices().unwrap().into_u32().count();
+    assert!(
+        positions * 2 < corners,
+        "{positions} vertices for {corners} corners"
+    );
+    for n in reader.read_normals().unwrap() {
+        assert!((glam::Vec3::from(n).length() - 1.0).abs() < 1e-5);
+    }
+    assert!(reader.read_colors(0).is_some());
+    assert_eq!(prim.material().name(), Some("box material"));
     let anim = doc.animations().next().expect("one animation");
     let mut checked = 0;
     for ch in anim.channels() {
@@ -190,6 +237,43 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
     let fy = bundle.cameras[0].fy;
     assert!((p.yfov() as f64 - 2.0 * (240.0 / fy).atan()).abs() < 1e-6);
 
+    // Without part colours, with a bone prefix: neutral named materials, prefixed bones.
+    let plain = exports_dir().join("box-carry-two-plain.glb");
+    run(&[
+        "export",
+        r,
+        "-o",
+        plain.to_str().unwrap(),
+        "--no-part-colours",
+        "--bone-prefix",
+        "p:",
+    ]);
+    let (pdoc, _, _) = gltf::import(&plain).unwrap();
+    assert!(pdoc.nodes().any(|n| n.name() == Some("p:pelvis")));
+    assert!(!pdoc.nodes().any(|n| n.name() == Some("pelvis")));
+    for m in pdoc.meshes() {
+        let prim = m.primitives().next().unwrap();
+        assert!(prim.get(&gltf::Semantic::Colors(0)).is_none());
+        let colour = prim.material().pbr_metallic_roughness().base_color_factor();
+        assert!(colour[0] < 1.0, "{:?}: {colour:?}", m.name());
+    }
+    let materials: Vec<_> = pdoc.materials().filter_map(|m| m.name()).collect();
+    assert_eq!(
+        materials,
+        ["box material", "person 1 skin", "person 2 skin"]
+    );
+    // A crease angle outside 0..180 is refused.
+    let (_, err, code) = hoipage(&[
+        "export",
+        r,
+        "-o",
+        plain.to_str().unwrap(),
+        "--crease-angle",
+        "200",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--crease-angle"), "{err}");
+
     // OBJ sequence: 49 files, each with every object's and person's vertices.
     let objs = tmp.path().join("frames");
     run(&["export", r, "--format", "obj", "-o", objs.to_str().unwrap()]);
@@ -200,9 +284,36 @@ fn a_two_person_result_exports_to_gltf_obj_and_npz_and_reads_back() {
     assert_eq!(files.len(), 49);
     let expect = bundle.objects[0].mesh.positions().len()
         + bundle.humans.iter().map(|h| h.vertex_count).sum::<usize>();
-    for f in ["frame_00000.obj", "frame_00048.obj"] {
+    for (f, t) in [("frame_00000.obj", 0), ("frame_00048.obj", 48)] {
         let text = std::fs::read_to_string(objs.join(f)).unwrap();
-        assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), expect);
+        let vertices: Vec<[f64; 3]> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("v "))
+            .map(|l| {
+                let v: Vec<f64> = l.split(' ').map(|x| x.parse().unwrap()).collect();
+                [v[0], v[1], v[2]]
+            })
+            .collect();
+        // the objects' welded positions, then every person's vertices
+        let welded = vertices.len() - (expect - bundle.objects[0].mesh.positions().len());
+        assert!(welded <= bundle.objects[0].mesh.positions().len());
+        // glTF's axes (y up): the person's first vertex is hoipage's with y and z negated
+        let want = bundle.humans[0].vertices[t * bundle.humans[0].vertex_count];
+        let got = vertices[welded];
+        for (g, w) in got.iter().zip([want.x, -want.y, -want.z]) {
+            assert!((g - w).abs() < 2e-6, "{f}: {got:?} vs {want}");
+        }
+        // names as in the glb; a normal per vertex, faces that use them
+        assert!(
+            text.contains("\no person 1\n") && text.contains("\no box\n"),
+            "{f}"
+        );
+        let normals = text.lines().filter(|l| l.starts_with("vn ")).count();
+        assert!(normals >= vertices.len() - welded, "{f}: {normals} normals");
+        assert!(
+            text.lines()
+                .any(|l| l.starts_with("f ") && l.contains("//"))
+        );
     }
     // npz: the poses in the bundle's axes, and AMASS-like files for both people.
     let npz = tmp.path().join("poses.npz");

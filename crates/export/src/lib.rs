@@ -1,21 +1,55 @@
 //! Results into the tools people animate with (`docs/export.md`): one glTF 2.0 binary with
-//! every object as an animated node, every person as a mesh whose frames are morph targets, part
-//! colours and the video camera; one OBJ per frame; an npz of poses and body parameters.
+//! every object as an animated node, every person as a skinned rig (the shipped body) or a mesh
+//! whose frames are morph targets, part colours, smooth normals and the video camera; a Blender
+//! script that sets the scene up around it; one OBJ per frame; an npz of poses and body
+//! parameters.
 //!
 //! Every exporter takes the loaded bundle (meshes, people, axes) and the result's poses in the
 //! internal (OpenCV) frame. glTF's world is y up, −z forward (OpenGL): a point `(x, y, z)` of
-//! the OpenCV camera frame is `(x, −y, −z)` there. OBJ and npz are written in the bundle's axes.
+//! the OpenCV camera frame is `(x, −y, −z)` there. OBJ uses glTF's axes too; npz the bundle's.
+
+pub mod shading;
 
 use body::parts::PART_PALETTE as PALETTE;
 use bundle::LoadedBundle;
 use geom::Poses;
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3, Vec3};
 
 /// Options of the glTF exporter.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct GlbOptions {
     /// Colour vertices by object part and body part.
     pub part_colours: bool,
+    /// Faces of an object that meet at a larger angle than this (degrees) get a hard edge.
+    pub crease_deg: f32,
+    /// Put before every bone name (e.g. `"person 1 "`, or `"mixamorig:"` for a tool that wants
+    /// it); empty by default, since each person's bones sit in an armature named after them.
+    pub bone_prefix: String,
+}
+
+impl Default for GlbOptions {
+    fn default() -> Self {
+        Self {
+            part_colours: true,
+            crease_deg: shading::DEFAULT_CREASE_DEG,
+            bone_prefix: String::new(),
+        }
+    }
+}
+
+/// The base colour of an object's material when parts are not coloured: light grey.
+const OBJECT_COLOUR: [f32; 4] = [0.72, 0.72, 0.74, 1.0];
+/// The base colour of a person's material when parts are not coloured: a warm grey.
+const PERSON_COLOUR: [f32; 4] = [0.80, 0.66, 0.58, 1.0];
+
+/// A bone's exported name: the shipped rig's names, all lower case (`Root` becomes `root`).
+fn bone_name(prefix: &str, joint: &str) -> String {
+    format!("{prefix}{}", joint.to_ascii_lowercase())
+}
+
+/// A name as one line of text (OBJ groups, glTF names): line breaks become spaces.
+fn one_line(name: &str) -> String {
+    name.replace(['\n', '\r'], " ").trim().to_string()
 }
 
 fn to_gl(v: DVec3) -> [f32; 3] {
@@ -85,26 +119,6 @@ impl Bin {
     }
 }
 
-/// Flat-shaded triangle soup: positions, normals and (optionally) colours, one vertex per
-/// corner so that each face keeps its own part colour.
-fn soup(
-    positions: &[[f32; 3]],
-    tris: &[[u32; 3]],
-    colour: impl Fn(usize) -> [f32; 3],
-) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
-    let (mut p, mut n, mut c) = (Vec::new(), Vec::new(), Vec::new());
-    for (f, t) in tris.iter().enumerate() {
-        let v = t.map(|i| glam::Vec3::from(positions[i as usize]));
-        let nn = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or(glam::Vec3::Y);
-        for q in v {
-            p.extend_from_slice(&q.to_array());
-            n.extend_from_slice(&nn.to_array());
-            c.extend_from_slice(&colour(f));
-        }
-    }
-    (p, n, c)
-}
-
 /// A person the exporter can skin: the shipped body (no pose correctives, so glTF skinning
 /// reproduces hoipage's vertices exactly) and its motion.
 struct SkinnedPerson {
@@ -132,8 +146,37 @@ fn quat(q: DQuat) -> [f32; 4] {
     [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
 }
 
+/// Scene facts a client cannot read from glTF itself, stored as `extras` on the scene and the
+/// animation (docs/export.md): glTF has no frame rate or image size.
+fn scene_extras(bundle: &LoadedBundle, t_count: usize) -> serde_json::Value {
+    serde_json::json!({
+        "fps": bundle.manifest.fps,
+        "frame_count": t_count,
+        "frame_start": 0,
+        "image_size": bundle.manifest.image_size,
+        "camera": "video camera",
+        "axes": "glTF: y up, -z forward, metres; from the bundle's OpenCV camera frame by (x, -y, -z)",
+        "generator": format!("hoipage {}", env!("CARGO_PKG_VERSION")),
+    })
+}
+
+fn material(name: String, colour: [f32; 4]) -> serde_json::Value {
+    serde_json::json!({
+        "name": name,
+        "pbrMetallicRoughness": {"baseColorFactor": colour, "metallicFactor": 0.0, "roughnessFactor": 0.8},
+        "doubleSided": true,
+    })
+}
+
+/// Part colours, one per vertex, from each vertex's part code.
+fn part_colours(labels: impl Iterator<Item = u8>) -> Vec<f32> {
+    labels
+        .flat_map(|l| PALETTE[(l as usize).min(PALETTE.len() - 1)])
+        .collect()
+}
+
 /// The whole result as one `.glb`.
-pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8> {
+pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: &GlbOptions) -> Vec<u8> {
     let t_count = poses.first().map_or(0, Vec::len);
     let fps = bundle.manifest.fps;
     let mut bin = Bin::default();
@@ -142,45 +185,60 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
     let mut channels = Vec::new();
     let mut samplers = Vec::new();
     let mut skins: Vec<serde_json::Value> = Vec::new();
+    let mut materials = Vec::new();
     let times: Vec<f32> = (0..t_count).map(|t| (t as f64 / fps) as f32).collect();
     let time_acc = bin.floats(&times, "SCALAR", 1, None, true);
-    let material = serde_json::json!([{"name": "hoipage", "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8}, "doubleSided": true}]);
+    let base_colour = |neutral: [f32; 4]| {
+        if options.part_colours {
+            [1.0, 1.0, 1.0, 1.0]
+        } else {
+            neutral
+        }
+    };
 
     for (o, obj) in bundle.objects.iter().enumerate() {
+        let name = one_line(&obj.name);
         let pos: Vec<[f32; 3]> = obj.mesh.positions().iter().map(|p| p.to_array()).collect();
         let groups = &obj.mesh.face_groups;
-        let (p, n, c) = soup(&pos, obj.mesh.triangles(), |f| {
-            PALETTE[groups.get(f).copied().unwrap_or(0) as usize % PALETTE.len()]
+        let part = |f: usize| groups.get(f).copied().unwrap_or(0);
+        let shaded = shading::shade(&pos, obj.mesh.triangles(), options.crease_deg, |f| {
+            if options.part_colours { part(f) } else { 0 }
         });
+        let p: Vec<f32> = shaded.positions.iter().flatten().copied().collect();
+        let n: Vec<f32> = shaded.normals.iter().flatten().copied().collect();
         let pa = bin.floats(&p, "VEC3", 3, Some(34962), true);
         let na = bin.floats(&n, "VEC3", 3, Some(34962), false);
         let mut attributes = serde_json::json!({"POSITION": pa, "NORMAL": na});
         if options.part_colours {
+            let mut label = vec![0u8; shaded.positions.len()];
+            for (tri, &f) in shaded.indices.iter().zip(&shaded.faces) {
+                for &i in tri {
+                    label[i as usize] = part(f) as u8;
+                }
+            }
+            let c: Vec<f32> = label
+                .iter()
+                .flat_map(|&l| PALETTE[l as usize % PALETTE.len()])
+                .collect();
             attributes["COLOR_0"] = bin.floats(&c, "VEC3", 3, Some(34962), false).into();
         }
-        meshes.push(serde_json::json!({"name": obj.name, "primitives": [{"attributes": attributes, "material": 0}]}));
+        let idx: Vec<u32> = shaded.indices.iter().flatten().copied().collect();
+        let ia = bin.indices(&idx);
+        materials.push(material(
+            format!("{name} material"),
+            base_colour(OBJECT_COLOUR),
+        ));
+        meshes.push(serde_json::json!({"name": name, "primitives": [{"attributes": attributes, "indices": ia, "material": materials.len() - 1}]}));
         let first = &poses[o][0];
         let q0 = DQuat::from_mat3(&rotation_to_gl(first.rotation)).normalize();
         nodes.push(serde_json::json!({
-            "name": obj.name, "mesh": meshes.len() - 1,
+            "name": name, "mesh": meshes.len() - 1,
             "translation": to_gl(first.translation),
-            "rotation": [q0.x as f32, q0.y as f32, q0.z as f32, q0.w as f32],
+            "rotation": quat(q0),
         }));
         let node = nodes.len() - 1;
         let tr: Vec<f32> = poses[o].iter().flat_map(|p| to_gl(p.translation)).collect();
-        // keep consecutive quaternions in one hemisphere so interpolation takes the short way
-        let mut prev = q0;
-        let rot: Vec<f32> = poses[o]
-            .iter()
-            .flat_map(|p| {
-                let mut q = DQuat::from_mat3(&rotation_to_gl(p.rotation)).normalize();
-                if q.dot(prev) < 0.0 {
-                    q = -q;
-                }
-                prev = q;
-                [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
-            })
-            .collect();
+        let rot = continuous_quats(poses[o].iter().map(|p| rotation_to_gl(p.rotation)));
         let ta = bin.floats(&tr, "VEC3", 3, None, false);
         let ra = bin.floats(&rot, "VEC4", 4, None, false);
         samplers
@@ -192,15 +250,17 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
     }
 
     for (hi, h) in bundle.humans.iter().enumerate() {
+        let name = one_line(&h.name);
         if let Some(sp) = skinnable(bundle, hi) {
             let model = &sp.body.model;
             let rest = model.shape(&[]).joints;
-            // the person's frame: declared world → internal (OpenCV) → glTF
-            let world = rotation_to_gl(bundle.axes.to_internal);
-            let wq = DQuat::from_mat3(&world).normalize();
+            // The person's frame (declared world → internal OpenCV → glTF) goes into the root
+            // joint's animation, so the rig's rest pose stays the body's own, upright in y up.
+            let world = DQuat::from_mat3(&rotation_to_gl(bundle.axes.to_internal)).normalize();
             let mut node_of = Vec::with_capacity(rest.len());
             let person_node = nodes.len();
-            nodes.push(serde_json::json!({"name": h.name, "rotation": quat(wq), "children": []}));
+            nodes.push(serde_json::json!({"name": name, "children": []}));
+            let joint_names = body::Skeleton::HoipageBody.joint_names();
             for (j, p) in model.parents.iter().enumerate() {
                 let offset = if *p < 0 {
                     rest[j]
@@ -209,21 +269,19 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
                 };
                 node_of.push(nodes.len());
                 nodes.push(serde_json::json!({
-                    "name": format!("{} {}", h.name, body::Skeleton::HoipageBody.joint_names()[j]),
+                    "name": bone_name(&options.bone_prefix, joint_names[j]),
                     "translation": [offset.x as f32, offset.y as f32, offset.z as f32],
                     "children": [],
                 }));
-                if *p < 0 {
-                    nodes[person_node]["children"]
-                        .as_array_mut()
-                        .expect("array")
-                        .push(node_of[j].into());
+                let parent = if *p < 0 {
+                    person_node
                 } else {
-                    nodes[node_of[*p as usize]]["children"]
-                        .as_array_mut()
-                        .expect("array")
-                        .push(node_of[j].into());
-                }
+                    node_of[*p as usize]
+                };
+                nodes[parent]["children"]
+                    .as_array_mut()
+                    .expect("array")
+                    .push(node_of[j].into());
             }
             // skin: inverse bind matrices take the mesh (model frame) to each rest joint's frame
             let ibm: Vec<f32> = rest
@@ -236,16 +294,16 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
                 .collect();
             let ibm_acc = bin.floats(&ibm, "MAT4", 16, None, false);
             // vertices in the model frame with up to 8 influences (two JOINTS/WEIGHTS sets)
+            let vcount = model.template.len();
             let pos: Vec<f32> = model.template.iter().flat_map(|p| p.to_array()).collect();
-            let mut joints = [
-                vec![0u16; model.template.len() * 4],
-                vec![0u16; model.template.len() * 4],
-            ];
-            let mut weights = [
-                vec![0f32; model.template.len() * 4],
-                vec![0f32; model.template.len() * 4],
-            ];
-            for vi in 0..model.template.len() {
+            let template = &model.template;
+            let normals: Vec<f32> = shading::vertex_normals(template, &model.faces)
+                .iter()
+                .flat_map(|n| n.to_array())
+                .collect();
+            let mut joints = [vec![0u16; vcount * 4], vec![0u16; vcount * 4]];
+            let mut weights = [vec![0f32; vcount * 4], vec![0f32; vcount * 4]];
+            for vi in 0..vcount {
                 let mut w: Vec<(u16, f32)> = model.vertex_weights(vi).to_vec();
                 w.sort_by(|a, b| b.1.total_cmp(&a.1));
                 w.truncate(8);
@@ -256,53 +314,44 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
                 }
             }
             let pa = bin.floats(&pos, "VEC3", 3, Some(34962), true);
-            let mut attributes = serde_json::json!({"POSITION": pa});
+            let na = bin.floats(&normals, "VEC3", 3, Some(34962), false);
+            let mut attributes = serde_json::json!({"POSITION": pa, "NORMAL": na});
             for set in 0..2 {
                 let jb: Vec<u8> = joints[set].iter().flat_map(|x| x.to_le_bytes()).collect();
                 let view = bin.view(&jb, Some(34962));
-                bin.accessors.push(serde_json::json!({"bufferView": view, "componentType": 5123, "count": model.template.len(), "type": "VEC4"}));
+                bin.accessors.push(serde_json::json!({"bufferView": view, "componentType": 5123, "count": vcount, "type": "VEC4"}));
                 attributes[format!("JOINTS_{set}")] = (bin.accessors.len() - 1).into();
                 attributes[format!("WEIGHTS_{set}")] = bin
                     .floats(&weights[set], "VEC4", 4, Some(34962), false)
                     .into();
             }
             if options.part_colours {
-                let c: Vec<f32> = sp
-                    .body
-                    .part_labels
-                    .iter()
-                    .flat_map(|&l| PALETTE[(l as usize).min(PALETTE.len() - 1)])
-                    .collect();
+                let c = part_colours(sp.body.part_labels.iter().copied());
                 attributes["COLOR_0"] = bin.floats(&c, "VEC3", 3, Some(34962), false).into();
             }
             let idx: Vec<u32> = model.faces.iter().flatten().copied().collect();
             let ia = bin.indices(&idx);
-            meshes.push(serde_json::json!({"name": h.name, "primitives": [{"attributes": attributes, "indices": ia, "material": 0}]}));
-            skins.push(serde_json::json!({"name": h.name, "inverseBindMatrices": ibm_acc, "skeleton": node_of[0], "joints": node_of}));
-            nodes.push(serde_json::json!({"name": format!("{} mesh", h.name), "mesh": meshes.len() - 1, "skin": skins.len() - 1}));
-            // animation: every joint's rotation, the root's translation
+            materials.push(material(format!("{name} skin"), base_colour(PERSON_COLOUR)));
+            meshes.push(serde_json::json!({"name": name, "primitives": [{"attributes": attributes, "indices": ia, "material": materials.len() - 1}]}));
+            skins.push(serde_json::json!({"name": name, "inverseBindMatrices": ibm_acc, "skeleton": node_of[0], "joints": node_of}));
+            nodes.push(serde_json::json!({"name": format!("{name} mesh"), "mesh": meshes.len() - 1, "skin": skins.len() - 1}));
+            // animation: every joint's rotation, the root's translation; the root's carry the
+            // person's frame
             let rt = body::Retarget::new(model, body::Skeleton::HoipageBody);
             let per_frame: Vec<Vec<glam::DVec3>> = (0..t_count)
                 .map(|t| rt.joint_rotations(&sp.motion.smplx_pose(t)))
                 .collect();
             for (j, &node) in node_of.iter().enumerate() {
-                let mut prev = DQuat::IDENTITY;
-                let r: Vec<f32> = per_frame
-                    .iter()
-                    .flat_map(|f| {
-                        let a = f[j];
-                        let mut q = if a.length() < 1e-12 {
-                            DQuat::IDENTITY
-                        } else {
-                            DQuat::from_axis_angle(a.normalize(), a.length())
-                        };
-                        if q.dot(prev) < 0.0 {
-                            q = -q;
-                        }
-                        prev = q;
-                        quat(q)
-                    })
-                    .collect();
+                let frame = if j == 0 { world } else { DQuat::IDENTITY };
+                let r = continuous_quats(per_frame.iter().map(|f| {
+                    let a = f[j];
+                    let local = if a.length() < 1e-12 {
+                        DQuat::IDENTITY
+                    } else {
+                        DQuat::from_axis_angle(a.normalize(), a.length())
+                    };
+                    DMat3::from_quat(frame * local)
+                }));
                 let ra = bin.floats(&r, "VEC4", 4, None, false);
                 samplers.push(
                     serde_json::json!({"input": time_acc, "output": ra, "interpolation": "LINEAR"}),
@@ -313,8 +362,9 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
                 .motion
                 .transl
                 .iter()
+                .take(t_count)
                 .flat_map(|t| {
-                    let x = rest[0] + *t;
+                    let x = world * (rest[0] + *t);
                     [x.x as f32, x.y as f32, x.z as f32]
                 })
                 .collect();
@@ -326,24 +376,26 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
             continue;
         }
         let v = h.vertex_count;
-        let frame = |t: usize| -> Vec<[f32; 3]> {
+        let frame = |t: usize| -> Vec<Vec3> {
             h.vertices[t * v..(t + 1) * v]
                 .iter()
-                .map(|&p| to_gl(p))
+                .map(|&p| Vec3::from(to_gl(p)))
                 .collect()
         };
         let base = frame(0);
         let faces = h.faces.clone().unwrap_or_default();
-        let labels = &h.part_labels;
-        // Smooth vertices (shared between faces) so that morph targets stay per vertex.
-        let p: Vec<f32> = base.iter().flatten().copied().collect();
+        let normals_of = |p: &[Vec3]| shading::vertex_normals(p, &faces);
+        let base_normals = normals_of(&base);
+        // Shared vertices (smooth shading), so that morph targets stay per vertex.
+        let p: Vec<f32> = base.iter().flat_map(|x| x.to_array()).collect();
         let pa = bin.floats(&p, "VEC3", 3, Some(34962), true);
         let mut attributes = serde_json::json!({"POSITION": pa});
+        if !faces.is_empty() {
+            let n: Vec<f32> = base_normals.iter().flat_map(|x| x.to_array()).collect();
+            attributes["NORMAL"] = bin.floats(&n, "VEC3", 3, Some(34962), false).into();
+        }
         if options.part_colours {
-            let c: Vec<f32> = labels
-                .iter()
-                .flat_map(|&l| PALETTE[(l as usize).min(PALETTE.len() - 1)])
-                .collect();
+            let c = part_colours(h.part_labels.iter().copied());
             attributes["COLOR_0"] = bin.floats(&c, "VEC3", 3, Some(34962), false).into();
         }
         let mut targets = Vec::new();
@@ -352,13 +404,23 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
             let d: Vec<f32> = f
                 .iter()
                 .zip(&base)
-                .flat_map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]])
+                .flat_map(|(a, b)| (*a - *b).to_array())
                 .collect();
-            targets.push(
-                serde_json::json!({"POSITION": bin.floats(&d, "VEC3", 3, Some(34962), true)}),
-            );
+            let mut target =
+                serde_json::json!({"POSITION": bin.floats(&d, "VEC3", 3, Some(34962), true)});
+            if !faces.is_empty() {
+                let dn: Vec<f32> = normals_of(&f)
+                    .iter()
+                    .zip(&base_normals)
+                    .flat_map(|(a, b)| (*a - *b).to_array())
+                    .collect();
+                target["NORMAL"] = bin.floats(&dn, "VEC3", 3, Some(34962), false).into();
+            }
+            targets.push(target);
         }
-        let mut prim = serde_json::json!({"attributes": attributes, "material": 0});
+        materials.push(material(format!("{name} skin"), base_colour(PERSON_COLOUR)));
+        let mut prim =
+            serde_json::json!({"attributes": attributes, "material": materials.len() - 1});
         if faces.is_empty() {
             prim["mode"] = 0.into(); // points
         } else {
@@ -368,12 +430,12 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
         if !targets.is_empty() {
             prim["targets"] = targets.into();
         }
-        let mut mesh = serde_json::json!({"name": h.name, "primitives": [prim]});
+        let mut mesh = serde_json::json!({"name": name, "primitives": [prim]});
         if t_count > 1 {
             mesh["weights"] = serde_json::json!(vec![0.0f32; t_count - 1]);
         }
         meshes.push(mesh);
-        nodes.push(serde_json::json!({"name": h.name, "mesh": meshes.len() - 1}));
+        nodes.push(serde_json::json!({"name": name, "mesh": meshes.len() - 1}));
         let node = nodes.len() - 1;
         if t_count > 1 {
             // frame t shows target t−1 alone (frame 0 is the base); STEP keeps frames exact
@@ -414,17 +476,20 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
         }
     }
     let roots: Vec<usize> = (0..nodes.len()).filter(|&i| !is_child[i]).collect();
+    let extras = scene_extras(bundle, t_count);
     let mut doc = serde_json::json!({
         "asset": {"version": "2.0", "generator": format!("hoipage {}", env!("CARGO_PKG_VERSION"))},
         "scene": 0,
-        "scenes": [{"name": bundle.manifest.name.clone().unwrap_or_else(|| "hoipage".into()), "nodes": roots}],
+        "scenes": [{"name": one_line(bundle.manifest.name.as_deref().unwrap_or("hoipage")), "nodes": roots, "extras": extras}],
         "nodes": nodes,
         "meshes": meshes,
-        "materials": material,
         "buffers": [{"byteLength": 0}],
         "bufferViews": bin.views,
         "accessors": bin.accessors,
     });
+    if !materials.is_empty() {
+        doc["materials"] = materials.into();
+    }
     if !cameras.is_empty() {
         doc["cameras"] = cameras.into();
     }
@@ -432,7 +497,7 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
         doc["skins"] = skins.into();
     }
     if t_count > 1 && !channels.is_empty() {
-        doc["animations"] = serde_json::json!([{"name": "interaction", "channels": channels, "samplers": samplers}]);
+        doc["animations"] = serde_json::json!([{"name": "interaction", "channels": channels, "samplers": samplers, "extras": extras}]);
     }
     while !bin.bytes.len().is_multiple_of(4) {
         bin.bytes.push(0);
@@ -456,50 +521,138 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: GlbOptions) -> Vec<u8>
     out
 }
 
-/// One OBJ per frame with every object (posed) and person, in the bundle's axes; file `t` is
-/// `frame_{t:05}.obj`. Returns `(file name, text)` per frame.
-pub fn obj_sequence(bundle: &LoadedBundle, poses: &Poses) -> Vec<(String, String)> {
+/// Rotations as xyzw quaternions, each in the hemisphere of the one before, so that linear
+/// interpolation between keys takes the short way.
+fn continuous_quats(rotations: impl Iterator<Item = DMat3>) -> Vec<f32> {
+    let mut prev = DQuat::IDENTITY;
+    let mut first = true;
+    rotations
+        .flat_map(|r| {
+            let mut q = DQuat::from_mat3(&r).normalize();
+            if !first && q.dot(prev) < 0.0 {
+                q = -q;
+            }
+            first = false;
+            prev = q;
+            quat(q)
+        })
+        .collect()
+}
+
+/// One OBJ per frame with every object (posed) and person, in glTF's axes (y up, −z forward:
+/// what Blender's and most tools' OBJ import expects by default), with smooth normals and the
+/// same names as the glTF; file `t` is `frame_{t:05}.obj`. Returns `(file name, text)` per
+/// frame.
+pub fn obj_sequence(
+    bundle: &LoadedBundle,
+    poses: &Poses,
+    crease_deg: f32,
+) -> Vec<(String, String)> {
+    use std::fmt::Write;
     let t_count = poses.first().map_or(0, Vec::len);
+    let shaded: Vec<shading::ShadedMesh> = bundle
+        .objects
+        .iter()
+        .map(|obj| {
+            let pos: Vec<[f32; 3]> = obj.mesh.positions().iter().map(|p| p.to_array()).collect();
+            shading::shade(&pos, obj.mesh.triangles(), crease_deg, |_| 0)
+        })
+        .collect();
     (0..t_count)
         .map(|t| {
-            let mut s = format!("# hoipage frame {t} of {t_count}, metres, bundle axes\n");
-            let mut base = 1usize;
+            let mut s = format!(
+                "# hoipage frame {t} of {t_count}; metres; axes y up, -z forward (glTF's, and \
+                 the OBJ import defaults of Blender: forward -Z, up Y)\n"
+            );
+            let (mut base_v, mut base_n) = (1usize, 1usize);
             for (o, obj) in bundle.objects.iter().enumerate() {
                 let p = &poses[o][t];
-                s.push_str(&format!("o {}\n", obj.name.replace(' ', "_")));
-                for v in obj.mesh.positions() {
-                    let w = bundle
-                        .axes
-                        .point_out(p.rotation * v.as_dvec3() + p.translation);
-                    s.push_str(&format!("v {:.6} {:.6} {:.6}\n", w.x, w.y, w.z));
+                let r = rotation_to_gl(p.rotation);
+                let m = &shaded[o];
+                let _ = writeln!(s, "o {}", one_line(&obj.name));
+                for v in &m.welded {
+                    let w = to_gl(p.rotation * Vec3::from(*v).as_dvec3() + p.translation);
+                    let _ = writeln!(s, "v {:.6} {:.6} {:.6}", w[0], w[1], w[2]);
                 }
-                for f in obj.mesh.triangles() {
-                    s.push_str(&format!(
-                        "f {} {} {}\n",
-                        f[0] as usize + base,
-                        f[1] as usize + base,
-                        f[2] as usize + base
-                    ));
+                for n in &m.normals {
+                    let w = r * Vec3::from(*n).as_dvec3();
+                    let _ = writeln!(s, "vn {:.6} {:.6} {:.6}", w.x, w.y, w.z);
                 }
-                base += obj.mesh.positions().len();
+                s.push_str("s 1\n");
+                for (tri, wtri) in m.indices.iter().zip(&m.welded_indices) {
+                    let _ = writeln!(
+                        s,
+                        "f {}//{} {}//{} {}//{}",
+                        wtri[0] as usize + base_v,
+                        tri[0] as usize + base_n,
+                        wtri[1] as usize + base_v,
+                        tri[1] as usize + base_n,
+                        wtri[2] as usize + base_v,
+                        tri[2] as usize + base_n,
+                    );
+                }
+                base_v += m.welded.len();
+                base_n += m.normals.len();
             }
             for h in &bundle.humans {
-                s.push_str(&format!("o {}\n", h.name.replace(' ', "_")));
-                for v in &h.vertices[t * h.vertex_count..(t + 1) * h.vertex_count] {
-                    let w = bundle.axes.point_out(*v);
-                    s.push_str(&format!("v {:.6} {:.6} {:.6}\n", w.x, w.y, w.z));
+                let _ = writeln!(s, "o {}", one_line(&h.name));
+                let frame: Vec<Vec3> = h.vertices[t * h.vertex_count..(t + 1) * h.vertex_count]
+                    .iter()
+                    .map(|v| Vec3::from(to_gl(*v)))
+                    .collect();
+                for w in &frame {
+                    let _ = writeln!(s, "v {:.6} {:.6} {:.6}", w.x, w.y, w.z);
                 }
-                for f in h.faces.iter().flatten() {
-                    s.push_str(&format!(
-                        "f {} {} {}\n",
-                        f[0] as usize + base,
-                        f[1] as usize + base,
-                        f[2] as usize + base
-                    ));
+                let faces = h.faces.as_deref().unwrap_or_default();
+                if !faces.is_empty() {
+                    for n in shading::vertex_normals(&frame, faces) {
+                        let _ = writeln!(s, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z);
+                    }
+                    s.push_str("s 1\n");
                 }
-                base += h.vertex_count;
+                for f in faces {
+                    let [a, b, c] = f.map(|i| i as usize);
+                    let _ = writeln!(
+                        s,
+                        "f {}//{} {}//{} {}//{}",
+                        a + base_v,
+                        a + base_n,
+                        b + base_v,
+                        b + base_n,
+                        c + base_v,
+                        c + base_n
+                    );
+                }
+                base_v += h.vertex_count;
+                if !faces.is_empty() {
+                    base_n += h.vertex_count;
+                }
             }
             (format!("frame_{t:05}.obj"), s)
         })
         .collect()
 }
+
+/// A Python script for Blender that imports the `.glb` beside it (or the one named after `--`
+/// on Blender's command line) and sets the scene up around it: frame rate, frames 0 to T − 1,
+/// the video camera as the active camera, the image size; with a second `.blend` argument it
+/// saves the scene there. `glb_name` is the file name the script looks for by default.
+pub fn blend_script(bundle: &LoadedBundle, t_count: usize, glb_name: &str) -> String {
+    let [w, h] = bundle.manifest.image_size;
+    let settings = serde_json::json!({
+        "glb": glb_name,
+        "fps": bundle.manifest.fps,
+        "frame_count": t_count,
+        "image_size": [w, h],
+        "camera": "video camera",
+    });
+    BLEND_SCRIPT.replace(
+        "SETTINGS = {}",
+        &format!(
+            "SETTINGS = {}",
+            serde_json::to_string(&settings).expect("JSON serialises")
+        ),
+    )
+}
+
+const BLEND_SCRIPT: &str = include_str!("blend_script.py");

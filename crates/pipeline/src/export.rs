@@ -1,5 +1,5 @@
-//! A result into files animation tools read (docs/export.md): one glTF binary, an OBJ sequence
-//! folder, or npz poses with AMASS-like body files.
+//! A result into files animation tools read (docs/export.md): one glTF binary, a Blender set-up
+//! script for it, an OBJ sequence folder, or npz poses with AMASS-like body files.
 
 use crate::error::{PipelineError, Result};
 use crate::fs::open_output;
@@ -12,8 +12,12 @@ use std::path::{Path, PathBuf};
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExportFormat {
-    /// One glTF 2.0 binary: animated object nodes, people as morph-target meshes, the camera.
+    /// One glTF 2.0 binary: animated object nodes, people as skinned rigs (the shipped body)
+    /// or morph-target meshes, the camera.
     Glb,
+    /// A Python script for Blender that imports the glb of the same name and sets the frame
+    /// rate, frame range, active camera and image size.
+    BlendScript,
     /// A folder with one OBJ per frame (objects and people).
     Obj,
     /// Object poses, and for people with motion parameters AMASS-like files beside them.
@@ -21,14 +25,35 @@ pub enum ExportFormat {
 }
 
 /// What to export.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ExportOptions {
     /// The format.
     pub format: ExportFormat,
     /// Colour vertices by object part and body part (glb).
     pub part_colours: bool,
+    /// Faces of an object meeting at more than this angle (degrees) get a hard edge (glb, obj).
+    pub crease_deg: f32,
+    /// Put before every bone name (glb).
+    pub bone_prefix: String,
+    /// The glTF file a blend script imports by default (its file name, beside the script);
+    /// `None`: the script's own name with `.glb`.
+    pub glb_name: Option<String>,
     /// Replace an earlier OBJ sequence folder hoipage wrote at the output.
     pub force: bool,
+}
+
+impl Default for ExportOptions {
+    fn default() -> Self {
+        let glb = export::GlbOptions::default();
+        Self {
+            format: ExportFormat::Glb,
+            part_colours: glb.part_colours,
+            crease_deg: glb.crease_deg,
+            bone_prefix: glb.bone_prefix,
+            glb_name: None,
+            force: false,
+        }
+    }
 }
 
 /// What [`export()`] wrote.
@@ -72,7 +97,7 @@ pub fn export(
             let out = obj_out
                 .ok_or_else(|| PipelineError::Failed("the OBJ folder was not opened".into()))?;
             let mut total = 0;
-            for (name, text) in export::obj_sequence(bundle, poses) {
+            for (name, text) in export::obj_sequence(bundle, poses, options.crease_deg) {
                 total += text.len();
                 out.write(&name, text.as_bytes())?;
             }
@@ -83,12 +108,27 @@ pub fn export(
             let bytes = export::glb(
                 bundle,
                 poses,
-                export::GlbOptions {
+                &export::GlbOptions {
                     part_colours: options.part_colours,
+                    crease_deg: options.crease_deg,
+                    bone_prefix: options.bone_prefix.clone(),
                 },
             );
             main_file()?.commit(&bytes)?;
             bytes.len()
+        }
+        ExportFormat::BlendScript => {
+            let glb_name = match &options.glb_name {
+                Some(n) => n.clone(),
+                None => output
+                    .with_extension("glb")
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "scene.glb".into()),
+            };
+            let text = export::blend_script(bundle, poses.first().map_or(0, Vec::len), &glb_name);
+            main_file()?.commit(text.as_bytes())?;
+            text.len()
         }
         ExportFormat::Npz => {
             let t = bundle.manifest.frame_count;

@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
 # Installs the system packages the tests need, when they are missing: numpy, pytest and venv
 # for the Python helpers' tests; lavapipe (software Vulkan) and Xvfb for the viewer's tests;
-# Node.js for the Khronos glTF Validator. As root with apt-get it installs them; otherwise it
-# names what to install and fails.
+# Node.js for the Khronos glTF Validator; Blender for the export's real-client test. As root
+# with apt-get it installs them; otherwise it names what to install and fails (for Blender it
+# only warns: tests/blender.rs then skips loudly, except under CI).
 set -euo pipefail
 
 pkgs=(python3-numpy python3-pytest python3-venv mesa-vulkan-drivers libvulkan1 libegl1
   libegl-mesa0 libgl1-mesa-dri libxkbcommon-x11-0 libx11-xcb1 libxcursor1 libxrandr2 libxi6
   xvfb xauth)
 command -v npm >/dev/null || pkgs+=(nodejs npm)
+# Debian 12's Blender 3.4 (about 170 packages, under a minute); its glTF importer needs the
+# system numpy above.
+optional=()
+command -v blender >/dev/null || optional+=(blender)
 
 missing=()
 if command -v dpkg-query >/dev/null; then
@@ -21,13 +26,16 @@ else
     command -v "$c" >/dev/null || missing+=("$c")
   done
 fi
-[ ${#missing[@]} -eq 0 ] && exit 0
+[ ${#missing[@]} -eq 0 ] && [ ${#optional[@]} -eq 0 ] && exit 0
 
 if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-  echo "tools/setup.sh: installing ${missing[*]}" >&2
+  echo "tools/setup.sh: installing ${missing[*]} ${optional[*]}" >&2
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq >/dev/null
-  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" "${optional[@]}" >/dev/null
+elif [ ${#missing[@]} -eq 0 ]; then
+  echo "tools/setup.sh: WARNING: Blender is not installed; the export's real-client test" >&2
+  echo "  (tests/blender.rs) will skip. Install it with: sudo apt-get install blender" >&2
 else
   echo "tools/setup.sh: the tests need these system packages: ${missing[*]}" >&2
   echo "  install them with: sudo apt-get install ${missing[*]}" >&2

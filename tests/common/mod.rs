@@ -229,3 +229,53 @@ pub fn write_png(path: &Path, bytes: &[u8], w: usize, h: usize, colour: image::E
         .expect("encodable");
     std::fs::write(path, out).expect("writable");
 }
+
+/// Rewrites the bundle at `dir` so that every person is given as per-frame vertices, faces and
+/// part labels (as SMPL-X people arrive) instead of the shipped body with motion parameters.
+pub fn people_as_vertices(dir: &Path) {
+    let bundle = bundle::LoadedBundle::load(dir, &bundle::LoadOptions::default()).unwrap();
+    let scene_path = dir.join("scene.json");
+    let mut scene: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&scene_path).unwrap()).unwrap();
+    let t = bundle.manifest.frame_count;
+    for (h, spec) in bundle
+        .humans
+        .iter()
+        .zip(scene["humans"].as_array_mut().unwrap())
+    {
+        let stem = h.name.replace(' ', "_");
+        let verts: Vec<f32> = h
+            .vertices
+            .iter()
+            .flat_map(|v| bundle.axes.point_out(*v).as_vec3().to_array())
+            .collect();
+        let faces: Vec<i32> = h
+            .faces
+            .iter()
+            .flatten()
+            .flatten()
+            .map(|&i| i as i32)
+            .collect();
+        let labels: Vec<i64> = h.part_labels.iter().map(|&l| l as i64).collect();
+        let files = [
+            (
+                format!("humans/{stem}_vertices.npy"),
+                bundle::npy::encode_npy(&[t, h.vertex_count, 3], &verts),
+            ),
+            (
+                format!("humans/{stem}_faces.npy"),
+                bundle::npy::encode_npy(&[faces.len() / 3, 3], &faces),
+            ),
+            (
+                format!("humans/{stem}_part_labels.npy"),
+                bundle::npy::encode_npy(&[labels.len()], &labels),
+            ),
+        ];
+        for (rel, bytes) in &files {
+            std::fs::write(dir.join(rel), bytes).unwrap();
+        }
+        *spec = serde_json::json!({"name": h.name, "vertices": files[0].0,
+            "faces": files[1].0, "part_labels": files[2].0});
+    }
+    std::fs::write(&scene_path, serde_json::to_vec_pretty(&scene).unwrap()).unwrap();
+}

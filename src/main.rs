@@ -82,6 +82,12 @@ enum Command {
     /// Synthesize the default scene, optimise it and evaluate it, offline, in well under a minute.
     #[command(after_help = "Example:\n  hoipage demo -o out/demo")]
     Demo(commands::demo::DemoArgs),
+    /// Fit many bundles: resumable, sharded across processes or a Slurm job array, with an
+    /// aggregated report (docs/batch.md).
+    #[command(
+        after_help = "Example:\n  hoipage batch bundles/ -o out/batch\n  hoipage batch jobs.jsonl -o out/batch --shard 0/4\n  hoipage batch jobs.jsonl -o /scratch/batch --slurm --partition cpu --time 4:00:00\n  hoipage batch status out/batch\n  hoipage batch report out/batch --group-by ablation"
+    )]
+    Batch(commands::batch::BatchArgs),
     /// Export a result to glTF (Blender, Unity, Unreal), a Blender set-up script, an OBJ
     /// sequence, or npz (docs/export.md).
     #[command(
@@ -129,6 +135,7 @@ fn main() -> ExitCode {
         Command::Synth(args) => commands::synth::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Demo(args) => commands::demo::run(args),
+        Command::Batch(args) => commands::batch::run(args),
         Command::Export(args) => commands::export::run(args),
         Command::Render(args) => commands::render::run(args),
         Command::View(args) => commands::view::run(args),

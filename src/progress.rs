@@ -3,19 +3,30 @@
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Set by Ctrl-C; every long stage polls it (a fit keeps its best so far, others stop with
 /// nothing written).
 static CANCEL: AtomicBool = AtomicBool::new(false);
+/// How many times Ctrl-C was pressed (a batch finishes its jobs on the first, abandons them on
+/// the second).
+static PRESSES: AtomicUsize = AtomicUsize::new(0);
 
 /// The process's cancel flag, with the Ctrl-C handler installed on first use.
 pub fn cancel_flag() -> &'static AtomicBool {
     static INSTALL: std::sync::Once = std::sync::Once::new();
     INSTALL.call_once(|| {
-        let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
+        let _ = ctrlc::set_handler(|| {
+            PRESSES.fetch_add(1, Ordering::Relaxed);
+            CANCEL.store(true, Ordering::Relaxed);
+        });
     });
     &CANCEL
+}
+
+/// How many times Ctrl-C was pressed since [`cancel_flag`] installed the handler.
+pub fn interrupts() -> usize {
+    PRESSES.load(Ordering::Relaxed)
 }
 
 /// Progress on stderr.
@@ -23,6 +34,8 @@ pub struct Bars {
     notes: bool,
     multi: MultiProgress,
     bars: Mutex<Vec<ProgressBar>>,
+    /// The current group counts jobs: its status is a job's name, not a loss.
+    counting_jobs: AtomicBool,
 }
 
 impl Bars {
@@ -37,6 +50,7 @@ impl Bars {
                 ProgressDrawTarget::stderr()
             }),
             bars: Mutex::new(Vec::new()),
+            counting_jobs: AtomicBool::new(false),
         }
     }
 
@@ -62,9 +76,13 @@ impl pipeline::Progress for Bars {
         } else {
             ""
         };
+        let jobs = task.unit == "jobs";
+        self.counting_jobs.store(jobs, Ordering::Relaxed);
         let template = format!(
-            "{}{numbered} [{{bar:30}}] {{pos}}/{{len}} {}  {{msg}}  {{elapsed}}",
-            task.label, task.unit
+            "{}{numbered} [{{bar:30}}] {{pos}}/{{len}} {}  {{msg}}  {{elapsed}}{}",
+            task.label,
+            task.unit,
+            if jobs { ", about {eta} left" } else { "" }
         );
         let style = ProgressStyle::with_template(&template)
             .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -83,7 +101,11 @@ impl pipeline::Progress for Bars {
         if let Some(b) = self.bars().get(bar) {
             b.set_position(position);
             if let Some(s) = status {
-                b.set_message(format!("loss {s}"));
+                if self.counting_jobs.load(Ordering::Relaxed) {
+                    b.set_message(format!("last: {s}"));
+                } else {
+                    b.set_message(format!("loss {s}"));
+                }
             }
         }
     }

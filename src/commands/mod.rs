@@ -1,6 +1,7 @@
 //! One module per subcommand; each turns flags into library calls and results into text.
 
 pub mod align;
+pub mod batch;
 pub mod bench;
 pub mod demo;
 pub mod eval;

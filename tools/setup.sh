@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs the system packages the tests need, when they are missing: numpy, pytest and venv
 # for the Python helpers' tests; lavapipe (software Vulkan) and Xvfb for the viewer's tests;
-# Node.js for the Khronos glTF Validator; Blender for the export's real-client test. As root
-# with apt-get it installs them; otherwise it names what to install and fails (for Blender it
-# only warns: tests/blender.rs then skips loudly, except under CI).
+# Node.js for the Khronos glTF Validator; Blender for the export's real-client test; Slurm and
+# munge for the batch's cluster test. As root with apt-get it installs them; otherwise it names
+# what to install and fails (for Blender and Slurm it only warns: tests/blender.rs and
+# tests/slurm.rs then skip loudly, except under CI).
 set -euo pipefail
 
 pkgs=(python3-numpy python3-pytest python3-venv mesa-vulkan-drivers libvulkan1 libegl1
@@ -11,9 +12,12 @@ pkgs=(python3-numpy python3-pytest python3-venv mesa-vulkan-drivers libvulkan1 l
   xvfb xauth)
 command -v npm >/dev/null || pkgs+=(nodejs npm)
 # Debian 12's Blender 3.4 (about 170 packages, under a minute); its glTF importer needs the
-# system numpy above.
+# system numpy above. Slurm and munge for the batch's real-cluster test (a one-node cluster the
+# test starts itself; about 10 s to install).
 optional=()
 command -v blender >/dev/null || optional+=(blender)
+command -v slurmctld >/dev/null || optional+=(slurm-wlm)
+command -v munged >/dev/null || optional+=(munge)
 
 missing=()
 if command -v dpkg-query >/dev/null; then
@@ -34,8 +38,8 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
   apt-get update -qq >/dev/null
   apt-get install -y -qq --no-install-recommends "${missing[@]}" "${optional[@]}" >/dev/null
 elif [ ${#missing[@]} -eq 0 ]; then
-  echo "tools/setup.sh: WARNING: Blender is not installed; the export's real-client test" >&2
-  echo "  (tests/blender.rs) will skip. Install it with: sudo apt-get install blender" >&2
+  echo "tools/setup.sh: WARNING: ${optional[*]} not installed; tests/blender.rs (Blender) and" >&2
+  echo "  tests/slurm.rs (Slurm, munge) skip without them. Install: sudo apt-get install ${optional[*]}" >&2
 else
   echo "tools/setup.sh: the tests need these system packages: ${missing[*]}" >&2
   echo "  install them with: sudo apt-get install ${missing[*]}" >&2

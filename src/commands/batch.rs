@@ -65,10 +65,10 @@ pub struct RunArgs {
     /// Terms left out, for jobs that set none (repeatable).
     #[arg(long, value_name = "TERM")]
     pub without: Vec<String>,
-    /// Jobs at a time [default: the cores / 2, each with 2 threads].
+    /// Jobs at a time [default: one per core, fewer when fewer jobs wait].
     #[arg(long = "jobs", value_name = "N")]
     pub parallel: Option<usize>,
-    /// Threads each job's restarts share [default: 2, or 1 on one core].
+    /// Threads each job's restarts share [default: 1, or the cores the jobs leave over].
     #[arg(long)]
     pub threads: Option<usize>,
     /// Run only every N-th job, starting at I (0-based): N processes cover the batch.
@@ -263,12 +263,8 @@ fn run_batch(a: RunArgs) -> Result<u8> {
     }
     let mut options = batch::BatchOptions::new(out);
     options.settings = base;
-    let (parallel, threads) = batch::run::default_split(batch::run::available_cores());
-    options.threads_per_job = a.threads.unwrap_or(threads).max(1);
-    options.parallel = a.parallel.unwrap_or_else(|| match a.threads {
-        Some(t) => (batch::run::available_cores() / t.max(1)).max(1),
-        None => parallel,
-    });
+    options.parallel = a.parallel;
+    options.threads_per_job = a.threads;
     options.shard = shard;
     options.redo = a.redo;
     options.retry_failed = a.retry_failed;
@@ -276,14 +272,19 @@ fn run_batch(a: RunArgs) -> Result<u8> {
     options.evaluate = !a.no_eval;
     let progress = crate::progress::Bars::new(a.quiet, a.json);
     use pipeline::Progress;
+    let in_shard = shard.map_or(jobs.len(), |(i, n)| batch::jobs::shard(&jobs, i, n).len());
+    let (p, t) = batch::run::split(
+        batch::run::available_cores(),
+        in_shard,
+        options.parallel,
+        options.threads_per_job,
+    );
     progress.note(&format!(
-        "{} job(s){}; {} at a time, {} thread(s) each",
+        "{} job(s){}; {p} at a time, {t} thread(s) each",
         jobs.len(),
         shard
-            .map(|(i, n)| format!(", shard {i}/{n}"))
+            .map(|(i, n)| format!(", shard {i}/{n}: {in_shard} of them"))
             .unwrap_or_default(),
-        options.parallel,
-        options.threads_per_job
     ));
     // Ctrl-C once: finish the jobs in flight; twice: abandon them.
     crate::progress::cancel_flag();

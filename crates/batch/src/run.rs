@@ -36,10 +36,10 @@ pub struct BatchOptions {
     pub out: PathBuf,
     /// Settings for every job that does not set them itself.
     pub settings: JobSettings,
-    /// Jobs at a time in this process.
-    pub parallel: usize,
-    /// Threads each job's restarts share.
-    pub threads_per_job: usize,
+    /// Jobs at a time in this process [`None`: see [`split`]].
+    pub parallel: Option<usize>,
+    /// Threads each job's restarts share [`None`: see [`split`]].
+    pub threads_per_job: Option<usize>,
     /// This process's shard `(I, N)`: jobs `I, I + N, …` of the list.
     pub shard: Option<(usize, usize)>,
     /// Run jobs again even when they are done (or failed).
@@ -53,14 +53,13 @@ pub struct BatchOptions {
 }
 
 impl BatchOptions {
-    /// Defaults for `out`: every core used, one or more jobs at a time ([`default_split`]).
+    /// Defaults for `out`: every core used ([`split`]).
     pub fn new(out: PathBuf) -> BatchOptions {
-        let (parallel, threads_per_job) = default_split(available_cores());
         BatchOptions {
             out,
             settings: JobSettings::default(),
-            parallel,
-            threads_per_job,
+            parallel: None,
+            threads_per_job: None,
             shard: None,
             redo: false,
             retry_failed: false,
@@ -75,12 +74,27 @@ pub fn available_cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// How `cores` are split between jobs and each job's restarts: two threads per job (after
-/// the screening a default fit runs two restarts per interaction component, so a third thread
-/// would mostly wait), as many jobs as that allows.
-pub fn default_split(cores: usize) -> (usize, usize) {
-    let threads = cores.clamp(1, 2);
-    ((cores / threads).max(1), threads)
+/// How `cores` are split between `jobs` waiting jobs and each job's restarts, `(jobs at a
+/// time, threads per job)`, where the caller fixed neither: one thread per job and as many jobs
+/// as cores (measured on 2 cores: 1.12× the throughput of one job on two threads, docs/batch.md),
+/// and the cores left over shared by the jobs when there are fewer jobs than cores. A value the
+/// caller fixed is kept; the other is derived from it.
+pub fn split(
+    cores: usize,
+    jobs: usize,
+    parallel: Option<usize>,
+    threads: Option<usize>,
+) -> (usize, usize) {
+    let cores = cores.max(1);
+    match (parallel, threads) {
+        (Some(p), Some(t)) => (p.max(1), t.max(1)),
+        (Some(p), None) => (p.max(1), (cores / p.max(1)).max(1)),
+        (None, Some(t)) => ((cores / t.max(1)).max(1), t.max(1)),
+        (None, None) => {
+            let p = cores.min(jobs.max(1));
+            (p, (cores / p).max(1))
+        }
+    }
 }
 
 /// What happened to a job in this run.
@@ -383,13 +397,17 @@ pub fn run_batch(
     });
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
-    let workers = options.parallel.clamp(1, mine.len().max(1));
+    let (workers, threads) = split(
+        available_cores(),
+        mine.len(),
+        options.parallel,
+        options.threads_per_job,
+    );
+    let workers = workers.clamp(1, mine.len().max(1));
     std::thread::scope(|s| {
         for _ in 0..workers {
             s.spawn(|| {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(options.threads_per_job.max(1))
-                    .build();
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
                 loop {
                     let k = next.fetch_add(1, Ordering::SeqCst);
                     let Some((_, job)) = mine.get(k) else { break };
@@ -632,11 +650,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn cores_are_split_two_threads_a_job() {
-        assert_eq!(default_split(1), (1, 1));
-        assert_eq!(default_split(2), (1, 2));
-        assert_eq!(default_split(3), (1, 2));
-        assert_eq!(default_split(8), (4, 2));
+    fn cores_go_to_jobs_first_then_to_their_restarts() {
+        assert_eq!(split(2, 10, None, None), (2, 1));
+        assert_eq!(split(8, 10, None, None), (8, 1));
+        assert_eq!(split(8, 2, None, None), (2, 4));
+        assert_eq!(split(2, 1, None, None), (1, 2));
+        assert_eq!(split(1, 5, None, None), (1, 1));
+        assert_eq!(split(8, 10, Some(2), None), (2, 4));
+        assert_eq!(split(8, 10, None, Some(2)), (4, 2));
+        assert_eq!(split(8, 10, Some(3), Some(5)), (3, 5));
     }
 
     #[test]

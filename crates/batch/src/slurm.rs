@@ -85,9 +85,9 @@ pub fn script(
         "--shard".into(),
         format!("\"${{SLURM_ARRAY_TASK_ID}}/{n}\""),
         "--jobs".into(),
-        "1".into(),
-        "--threads".into(),
         o.cpus_per_task.max(1).to_string(),
+        "--threads".into(),
+        "1".into(),
         "--no-report".into(),
     ];
     cmd.extend(batch_args.iter().map(|a| quote(a)));
@@ -199,7 +199,7 @@ mod tests {
             "#SBATCH --partition=gpu\n",
             "#SBATCH --time=1:00:00\n",
             "#SBATCH --output=/scratch/out/slurm/%A_%a.log\n",
-            "exec /opt/hoipage batch '/data/my jobs.jsonl' -o /scratch/out --shard \"${SLURM_ARRAY_TASK_ID}/3\" --jobs 1 --threads 4 --no-report --steps 300\n",
+            "exec /opt/hoipage batch '/data/my jobs.jsonl' -o /scratch/out --shard \"${SLURM_ARRAY_TASK_ID}/3\" --jobs 4 --threads 1 --no-report --steps 300\n",
         ] {
             assert!(s.contains(want), "{want}\n{s}");
         }

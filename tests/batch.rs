@@ -383,3 +383,57 @@ fn bad_batch_inputs_are_refused_with_nothing_written() {
     assert!(err.contains("--shard"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn a_dry_run_writes_the_slurm_script_and_submits_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    bundles(&tmp.path().join("bundles"), 3);
+    let out = tmp.path().join("out");
+    let j = tmp.path().join("bundles");
+    let stdout = run(&[
+        "batch",
+        j.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--slurm",
+        "--dry-run",
+        "--array-size",
+        "2",
+        "--cpus-per-task",
+        "4",
+        "--time",
+        "0:30:00",
+        "--steps",
+        "50",
+    ]);
+    assert!(stdout.contains("not submitted"), "{stdout}");
+    let script = std::fs::read_to_string(out.join("slurm/batch.sbatch")).unwrap();
+    for want in [
+        "#SBATCH --array=0-1\n",
+        "#SBATCH --cpus-per-task=4\n",
+        "#SBATCH --time=0:30:00\n",
+        "--shard \"${SLURM_ARRAY_TASK_ID}/2\" --jobs 4 --threads 1",
+        "--steps 50",
+    ] {
+        assert!(script.contains(want), "{want}:\n{script}");
+    }
+    assert!(!out.join("slurm/jobs.txt").exists());
+    // the folder is a batch already; status reads it
+    let (s, e, code) = hoipage(&["batch", "status", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{e}");
+    assert!(
+        s.contains("3 job(s): 0 done, 0 failed, 0 running, 0 stale"),
+        "{s}"
+    );
+    // --redo and --shard make no sense with --slurm
+    let (_, e, code) = hoipage(&[
+        "batch",
+        j.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--slurm",
+        "--redo",
+    ]);
+    assert_eq!(code, 2);
+    assert!(e.contains("--redo"), "{e}");
+}

@@ -199,10 +199,15 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: &GlbOptions) -> Vec<u8
     for (o, obj) in bundle.objects.iter().enumerate() {
         let name = one_line(&obj.name);
         let pos: Vec<[f32; 3]> = obj.mesh.positions().iter().map(|p| p.to_array()).collect();
-        let groups = &obj.mesh.face_groups;
-        let part = |f: usize| groups.get(f).copied().unwrap_or(0);
+        // PAG part per triangle (groups, face labels or labelled points); −1 = none
+        let parts = obj.triangle_parts();
+        let part = |f: usize| parts.get(f).copied().unwrap_or(-1);
         let shaded = shading::shade(&pos, obj.mesh.triangles(), options.crease_deg, |f| {
-            if options.part_colours { part(f) } else { 0 }
+            if options.part_colours {
+                (part(f) + 1) as u32
+            } else {
+                0
+            }
         });
         let p: Vec<f32> = shaded.positions.iter().flatten().copied().collect();
         let n: Vec<f32> = shaded.normals.iter().flatten().copied().collect();
@@ -210,16 +215,16 @@ pub fn glb(bundle: &LoadedBundle, poses: &Poses, options: &GlbOptions) -> Vec<u8
         let na = bin.floats(&n, "VEC3", 3, Some(34962), false);
         let mut attributes = serde_json::json!({"POSITION": pa, "NORMAL": na});
         if options.part_colours {
-            let mut label = vec![0u8; shaded.positions.len()];
+            // the palette by PAG part, as the viewer colours objects; unlabelled faces grey
+            let mut colour = vec![[0.6f32, 0.6, 0.6]; shaded.positions.len()];
             for (tri, &f) in shaded.indices.iter().zip(&shaded.faces) {
-                for &i in tri {
-                    label[i as usize] = part(f) as u8;
+                if let Ok(p) = usize::try_from(part(f)) {
+                    for &i in tri {
+                        colour[i as usize] = PALETTE[p % PALETTE.len()];
+                    }
                 }
             }
-            let c: Vec<f32> = label
-                .iter()
-                .flat_map(|&l| PALETTE[l as usize % PALETTE.len()])
-                .collect();
+            let c: Vec<f32> = colour.iter().flatten().copied().collect();
             attributes["COLOR_0"] = bin.floats(&c, "VEC3", 3, Some(34962), false).into();
         }
         let idx: Vec<u32> = shaded.indices.iter().flatten().copied().collect();

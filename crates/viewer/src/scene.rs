@@ -118,6 +118,9 @@ pub struct ViewScene {
     pub pag_lines: Vec<String>,
     sdfs: Vec<(MeshSdf, Vec3, Vec3)>,
     trees: Vec<KdTree<3>>,
+    /// Every object's PAG part per triangle (`-1`: none), from groups, face labels or labelled
+    /// points.
+    triangle_parts: Vec<Vec<i32>>,
     /// Floor height (display y) and the scene's bounds.
     pub floor_y: f32,
     /// Bounds of everything over all frames (display frame).
@@ -302,6 +305,7 @@ impl ViewScene {
                 ));
             }
         }
+        let triangle_parts = bundle.objects.iter().map(|o| o.triangle_parts()).collect();
         Ok(ViewScene {
             bundle,
             problem,
@@ -309,6 +313,7 @@ impl ViewScene {
             pag_lines,
             sdfs,
             trees,
+            triangle_parts,
             floor_y,
             bounds: (lo, hi),
         })
@@ -337,22 +342,8 @@ impl ViewScene {
         // objects: flat-shaded, coloured by part or by object
         for (o, obj) in self.bundle.objects.iter().enumerate() {
             let p = &poses[o][t];
-            // part of each face: its label, or its group's name among the object's parts
-            let labels = obj.mesh.face_labels().or_else(|| {
-                (!obj.mesh.face_groups.is_empty()).then(|| {
-                    obj.mesh
-                        .face_groups
-                        .iter()
-                        .map(|&g| {
-                            obj.mesh
-                                .group_names
-                                .get(g as usize)
-                                .and_then(|n| obj.parts.iter().position(|p| p == n))
-                                .map_or(-1, |i| i as i32)
-                        })
-                        .collect()
-                })
-            });
+            // part of each face: from the mesh's groups or face labels, or the labelled points
+            let labels = &self.triangle_parts[o];
             let base = PALETTE[(o + 2) % PALETTE.len()];
             for (f, tri) in obj.mesh.triangles().iter().enumerate() {
                 let v = tri.map(|i| {
@@ -361,8 +352,8 @@ impl ViewScene {
                     )
                 });
                 let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or(Vec3::Y);
-                let colour = match (&labels, opts.part_colours) {
-                    (Some(l), true) if l[f] >= 0 => PALETTE[l[f] as usize % PALETTE.len()],
+                let colour = match labels.get(f) {
+                    Some(&l) if opts.part_colours && l >= 0 => PALETTE[l as usize % PALETTE.len()],
                     _ => base,
                 };
                 for q in v {

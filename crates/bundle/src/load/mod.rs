@@ -119,6 +119,43 @@ pub struct LoadedObject {
     pub frames: Vec<ObjectObservation>,
 }
 
+impl LoadedObject {
+    /// The PAG part index of every mesh triangle (`-1` where none), for colouring by part:
+    /// the mesh's own parts (groups or face labels) where it has them, else those of the
+    /// labelled points, each triangle taking the part of the labelled point nearest its
+    /// centroid.
+    pub fn triangle_parts(&self) -> Vec<i32> {
+        if let Some(f) = &self.face_part {
+            return f.clone();
+        }
+        let labelled: Vec<(usize, [f64; 3])> = self
+            .points
+            .iter()
+            .zip(&self.point_part)
+            .enumerate()
+            .filter(|(_, (_, part))| **part >= 0)
+            .map(|(i, (p, _))| (i, p.to_array()))
+            .collect();
+        let tris = self.mesh.triangles();
+        if labelled.is_empty() {
+            return vec![-1; tris.len()];
+        }
+        let tree = geom::KdTree::<3>::new(&labelled.iter().map(|(_, p)| *p).collect::<Vec<_>>());
+        let pos = self.mesh.positions();
+        tris.iter()
+            .map(|t| {
+                let c = t
+                    .iter()
+                    .map(|&i| pos.get(i as usize).map_or(DVec3::ZERO, |p| p.as_dvec3()))
+                    .sum::<DVec3>()
+                    / 3.0;
+                tree.nearest(&c.to_array())
+                    .map_or(-1, |(k, _)| self.point_part[labelled[k].0])
+            })
+            .collect()
+    }
+}
+
 /// A person as loaded, internal world frame.
 #[derive(Debug, Clone)]
 pub struct LoadedHuman {

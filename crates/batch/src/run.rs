@@ -214,24 +214,10 @@ pub fn read_batch_file(out: &Path) -> Result<BatchFile, BatchError> {
     Ok(file)
 }
 
-/// Writes `bytes` to `path` through a uniquely named temporary sibling and a rename.
+/// Writes `bytes` to `path` atomically, with the bundle crate's one in-place writer (a
+/// temporary sibling, then a rename: docs/outputs.md).
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BatchError> {
-    use std::sync::atomic::AtomicU64;
-    static N: AtomicU64 = AtomicU64::new(0);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(
-        ".{name}.{}.{}.tmp",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    ));
-    std::fs::write(&tmp, bytes).map_err(|e| BatchError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        BatchError::io(path, e)
-    })
+    bundle::write::write_in_place(path, bytes).map_err(|e| BatchError::io(path, e))
 }
 
 /// Checks that `out` can hold this batch and makes it: a new or empty folder, or an earlier
@@ -269,12 +255,12 @@ pub fn prepare_output(out: &Path, jobs: &[Job]) -> Result<PathBuf, BatchError> {
     }
     std::fs::create_dir_all(&out).map_err(|e| BatchError::io(&out, e))?;
     if !out.join(BATCH_FILE).exists() {
-        // empty, or only another shard's batch file being written
+        // empty, or only another shard's batch file being written (a `.hoipage-` temporary)
         let foreign = std::fs::read_dir(&out)
             .map_err(|e| BatchError::io(&out, e))?
             .filter_map(Result::ok)
             .map(|e| e.file_name().to_string_lossy().into_owned())
-            .find(|n| !n.starts_with(&format!(".{BATCH_FILE}.")));
+            .find(|n| !n.starts_with(".hoipage-"));
         if let Some(n) = foreign {
             return Err(BatchError::Output {
                 path: out,

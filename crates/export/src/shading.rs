@@ -61,18 +61,10 @@ pub fn shade(
     crease_deg: f32,
     key: impl Fn(usize) -> u32,
 ) -> ShadedMesh {
-    // 1. weld bit-equal positions (−0.0 and 0.0 count as equal)
-    let mut welded: Vec<[f32; 3]> = Vec::new();
-    let mut weld_of: HashMap<[u32; 3], u32> = HashMap::new();
-    let mut remap = Vec::with_capacity(positions.len());
-    for p in positions {
-        let bits = p.map(|x| (x + 0.0).to_bits());
-        let id = *weld_of.entry(bits).or_insert_with(|| {
-            welded.push(*p);
-            welded.len() as u32 - 1
-        });
-        remap.push(id);
-    }
+    // 1. weld bit-equal positions (the mesh check's welding)
+    let points: Vec<Vec3> = positions.iter().map(|p| Vec3::from(*p)).collect();
+    let (wp, remap) = geom::mesh::topology::weld_positions(&points);
+    let welded: Vec<[f32; 3]> = wp.iter().map(|p| p.to_array()).collect();
     let n_in = positions.len() as u32;
     let faces: Vec<(usize, [u32; 3])> = tris
         .iter()
@@ -80,7 +72,6 @@ pub fn shade(
         .filter(|(_, t)| t.iter().all(|&i| i < n_in))
         .map(|(f, t)| (f, t.map(|i| remap[i as usize])))
         .collect();
-    let wp: Vec<Vec3> = welded.iter().map(|p| Vec3::from(*p)).collect();
     let normals: Vec<Option<Vec3>> = faces
         .iter()
         .map(|(_, t)| corners(&wp, t).and_then(|v| face_normal(&v)))

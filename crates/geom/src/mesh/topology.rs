@@ -74,15 +74,14 @@ pub struct WeldedMesh {
     pub original_triangle: Vec<u32>,
 }
 
-/// Merges vertices with bit-identical positions and drops degenerate and duplicate triangles.
-pub fn weld(mesh: &TriMesh) -> (WeldedMesh, usize, usize) {
-    let mut map: HashMap<[u32; 3], u32> = HashMap::with_capacity(mesh.positions().len());
+/// Merges bit-identical positions (−0.0 and 0.0 count as one): the distinct positions in order
+/// of first appearance, and each input position's index among them.
+pub fn weld_positions(points: &[Vec3]) -> (Vec<Vec3>, Vec<u32>) {
+    let mut map: HashMap<[u32; 3], u32> = HashMap::with_capacity(points.len());
     let mut positions = Vec::new();
-    let remap: Vec<u32> = mesh
-        .positions()
+    let remap = points
         .iter()
         .map(|p| {
-            // -0.0 and 0.0 are the same point.
             let key = (*p + Vec3::ZERO).to_array().map(f32::to_bits);
             *map.entry(key).or_insert_with(|| {
                 positions.push(*p);
@@ -90,6 +89,12 @@ pub fn weld(mesh: &TriMesh) -> (WeldedMesh, usize, usize) {
             })
         })
         .collect();
+    (positions, remap)
+}
+
+/// Merges vertices with bit-identical positions and drops degenerate and duplicate triangles.
+pub fn weld(mesh: &TriMesh) -> (WeldedMesh, usize, usize) {
+    let (positions, remap) = weld_positions(mesh.positions());
     let (mut degenerate, mut duplicate) = (0, 0);
     let mut seen: HashMap<[u32; 3], ()> = HashMap::with_capacity(mesh.triangles().len());
     let mut triangles = Vec::with_capacity(mesh.triangles().len());

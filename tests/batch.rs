@@ -232,6 +232,7 @@ fn shards_and_racing_processes_never_run_a_job_twice() {
         c.spawn().unwrap()
     };
     let (a, b) = (spawn(), spawn());
+    let racers = [a.id() as u64, b.id() as u64];
     let mut ran: Vec<String> = Vec::new();
     for child in [a, b] {
         let o = child.wait_with_output().unwrap();
@@ -251,10 +252,14 @@ fn shards_and_racing_processes_never_run_a_job_twice() {
         (0..6).map(|i| format!("scene{i}")).collect::<Vec<_>>(),
         "every job ran exactly once"
     );
-    let pids: std::collections::BTreeSet<u64> = (0..6)
-        .map(|i| record(&out, &format!("scene{i}"))["pid"].as_u64().unwrap())
-        .collect();
-    assert!(!pids.is_empty());
+    // and each record names the racer that fitted it
+    for i in 0..6 {
+        let pid = record(&out, &format!("scene{i}"))["pid"].as_u64().unwrap();
+        assert!(
+            racers.contains(&pid),
+            "scene{i}: pid {pid} is neither racer {racers:?}"
+        );
+    }
 }
 
 #[cfg(unix)]

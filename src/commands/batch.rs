@@ -1,8 +1,9 @@
 //! `hoipage batch`: many fits, resumable, sharded, on one machine or a Slurm cluster
 //! (docs/batch.md).
 
+use crate::commands::optimize::AblationArg;
 use anyhow::{Result, bail};
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -24,17 +25,6 @@ pub enum BatchCommand {
     Status(StatusArgs),
     /// Write OUT/report.json, report.csv and report.md and print the summary.
     Report(ReportArgs),
-}
-
-/// The paper's ablations.
-#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
-pub enum AblationArg {
-    /// Without part-level fitting.
-    Pf,
-    /// Without part-level contact.
-    Pc,
-    /// Without object motion states.
-    Oms,
 }
 
 /// Running a batch.
@@ -163,14 +153,9 @@ fn settings(a: &RunArgs) -> batch::JobSettings {
         steps: a.steps,
         paths: a.paths,
         keep: a.keep,
-        ablation: a.ablation.map(|x| {
-            match x {
-                AblationArg::Pf => "pf",
-                AblationArg::Pc => "pc",
-                AblationArg::Oms => "oms",
-            }
-            .to_string()
-        }),
+        ablation: a
+            .ablation
+            .map(|x| pipeline::optimize::ablation_name(x.ablation()).to_string()),
         without: a.without.clone(),
     }
 }

@@ -135,6 +135,17 @@ pub enum AblationArg {
     Oms,
 }
 
+impl AblationArg {
+    /// The ablation the flag names.
+    pub fn ablation(self) -> Ablation {
+        match self {
+            AblationArg::Pf => Ablation::NoPartFitting,
+            AblationArg::Pc => Ablation::NoPartContact,
+            AblationArg::Oms => Ablation::NoMotionStates,
+        }
+    }
+}
+
 impl OptimizeArgs {
     /// The options the flags ask for.
     pub fn options(&self) -> Result<OptimizeOptions> {
@@ -165,11 +176,7 @@ impl OptimizeArgs {
                 SmoothFrameArg::World => SmoothFrame::World,
                 SmoothFrameArg::Holder => SmoothFrame::Holder,
             }),
-            ablation: self.ablation.map(|a| match a {
-                AblationArg::Pf => Ablation::NoPartFitting,
-                AblationArg::Pc => Ablation::NoPartContact,
-                AblationArg::Oms => Ablation::NoMotionStates,
-            }),
+            ablation: self.ablation.map(AblationArg::ablation),
             without: self.without.clone(),
             align: self.align,
             lift: self.lift.settings()?,

@@ -52,7 +52,7 @@ impl JobSettings {
 
     fn check(&self) -> Result<(), String> {
         if let Some(a) = &self.ablation
-            && !["pf", "pc", "oms"].contains(&a.as_str())
+            && pipeline::optimize::ablation_named(a).is_none()
         {
             return Err(format!(
                 "\"ablation\" is {a:?}; expected \"pf\", \"pc\" or \"oms\""

@@ -5,7 +5,6 @@
 use crate::claim::{self, Claimed};
 use crate::error::BatchError;
 use crate::jobs::{Job, JobSettings};
-use optim::objective::Ablation;
 use pipeline::{OptimizeOptions, Progress, Task};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -311,12 +310,10 @@ pub fn optimize_options(settings: &JobSettings, result: PathBuf) -> OptimizeOpti
     if let Some(v) = settings.keep {
         o.keep = v;
     }
-    o.ablation = settings.ablation.as_deref().and_then(|a| match a {
-        "pf" => Some(Ablation::NoPartFitting),
-        "pc" => Some(Ablation::NoPartContact),
-        "oms" => Some(Ablation::NoMotionStates),
-        _ => None,
-    });
+    o.ablation = settings
+        .ablation
+        .as_deref()
+        .and_then(pipeline::optimize::ablation_named);
     o.without = settings.without.clone();
     o
 }
@@ -634,6 +631,7 @@ fn fit_and_evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use optim::objective::Ablation;
 
     #[test]
     fn cores_go_to_jobs_first_then_to_their_restarts() {

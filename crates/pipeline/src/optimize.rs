@@ -139,6 +139,13 @@ impl OptimizeOutcome {
     }
 }
 
+/// Every ablation, in the paper's order.
+pub const ABLATIONS: [Ablation; 3] = [
+    Ablation::NoPartFitting,
+    Ablation::NoPartContact,
+    Ablation::NoMotionStates,
+];
+
 /// The short name of an ablation (`pf`, `pc`, `oms`), as flags and result.json spell it.
 pub fn ablation_name(a: Ablation) -> &'static str {
     match a {
@@ -146,6 +153,11 @@ pub fn ablation_name(a: Ablation) -> &'static str {
         Ablation::NoPartContact => "pc",
         Ablation::NoMotionStates => "oms",
     }
+}
+
+/// The ablation a short name (`pf`, `pc`, `oms`) stands for.
+pub fn ablation_named(name: &str) -> Option<Ablation> {
+    ABLATIONS.into_iter().find(|&a| ablation_name(a) == name)
 }
 
 /// The objective, the static structures and the solver a fit uses.

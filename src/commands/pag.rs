@@ -29,7 +29,8 @@ pub struct CheckArgs {
     /// The PAG file or raw LLM reply to check.
     pub file: PathBuf,
     /// Repair what has one reading (case, spacing, body-part synonyms, missing nodes,
-    /// duplicates) and report each change.
+    /// duplicates, relative stillness on an edge that is not continuous) and report each change.
+    /// The schema and every check: docs/pag.md.
     #[arg(long)]
     pub repair: bool,
     /// Print the report as JSON instead of text.

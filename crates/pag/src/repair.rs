@@ -1,8 +1,10 @@
 //! Opt-in repair of common LLM slips, each change reported.
 //!
 //! Repairs only what has one reading: case and spacing, synonyms of the 12 body parts, nodes that
-//! edges use but the lists forgot, nodes filed in the wrong list, exact duplicates, and motion
-//! flags left out (set to true, as the reference code does). Anything else stays an error.
+//! edges use but the lists forgot, nodes filed in the wrong list, exact duplicates, motion
+//! flags left out (set to true, as the reference code does), and `is_rel_static` on an edge that
+//! is not continuous (set to false: what `hoipage optimize` does with it anyway). Anything else
+//! stays an error.
 
 use crate::body_part::{BodyPart, BodyPartKind, Side};
 use crate::document::{PagDocument, split_node};
@@ -196,6 +198,19 @@ pub fn repair(doc: &mut PagDocument, map: &SourceMap) -> Vec<RepairAction> {
         }
     }
     doc.interaction_edges = edges;
+
+    // Relative stillness without continuous contact: the paper defines the flag only for parts
+    // in continuous contact, and holding them still over every frame drags the object along
+    // with a body part that is still reaching for it.
+    for (i, e) in doc.interaction_edges.iter_mut().enumerate() {
+        if e.is_rel_static == Some(true) && e.is_continuous == Some(false) {
+            e.is_rel_static = Some(false);
+            act(
+                at("interaction edges", &map.interaction_edges, i).key("is_rel_static"),
+                "true → false: the edge is not continuous, and relative stillness is defined only for continuous contact (holding the parts still over every frame would drag the object with a hand still reaching for it)".to_string(),
+            );
+        }
+    }
     actions
 }
 

@@ -319,7 +319,7 @@ impl Validator<'_> {
                 self.warn(
                     Code::StaticNotContinuous,
                     path.key("is_rel_static"),
-                    "is_rel_static is true but is_continuous is false: the paper defines relative stillness only for continuous contact, so hoipage optimize holds these parts still only if the edge is continuous and treats this one as sliding (--reference holds them still over every frame, which drags the object along with a hand still reaching for it)".into(),
+                    "is_rel_static is true but is_continuous is false: the paper defines relative stillness only for continuous contact, so hoipage optimize holds these parts still only if the edge is continuous and treats this one as sliding (--reference holds them still over every frame, which drags the object along with a hand still reaching for it); --repair sets the flag to false".into(),
                 );
             }
             edges.push(edge);

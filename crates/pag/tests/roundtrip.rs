@@ -98,3 +98,48 @@ proptest! {
         prop_assert_eq!(plain.document, repaired.document);
     }
 }
+
+/// `--repair` clears relative stillness on an edge that is not continuous, says so at the flag's
+/// path, and leaves continuous relatively static edges alone.
+#[test]
+fn repair_clears_relative_stillness_without_continuous_contact() {
+    let path = format!(
+        "{}/../../assets/pag/umbrella_suitcase.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut doc = check(&text, &CheckOptions::default()).document.unwrap();
+    assert!(doc.interaction_edges.len() >= 2);
+    doc.interaction_edges[0].is_continuous = Some(false);
+    doc.interaction_edges[0].is_rel_static = Some(true);
+    doc.interaction_edges[1].is_continuous = Some(true);
+    doc.interaction_edges[1].is_rel_static = Some(true);
+    let text = doc.to_json_string();
+
+    let plain = check(&text, &CheckOptions::default());
+    assert!(plain.is_valid());
+    let codes: Vec<_> = plain.diagnostics.iter().map(|d| d.code.as_str()).collect();
+    assert!(codes.contains(&"static-not-continuous"), "{codes:?}");
+    assert!(plain.pag.unwrap().edges[0].is_rel_static);
+
+    let repaired = check(&text, &CheckOptions { repair: true });
+    let pag = repaired.pag.expect("the repaired graph is valid");
+    assert!(!pag.edges[0].is_rel_static && !pag.edges[0].is_continuous);
+    assert!(pag.edges[1].is_rel_static && pag.edges[1].is_continuous);
+    assert!(
+        repaired
+            .diagnostics
+            .iter()
+            .all(|d| d.code.as_str() != "static-not-continuous")
+    );
+    let fixes: Vec<String> = repaired
+        .repairs
+        .iter()
+        .map(|r| format!("{} {}", r.path, r.message))
+        .collect();
+    assert_eq!(fixes.len(), 1, "{fixes:?}");
+    assert!(
+        fixes[0].starts_with("$[\"interaction edges\"][0].is_rel_static true → false"),
+        "{fixes:?}"
+    );
+}

@@ -102,7 +102,12 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         let yaws: Vec<Vec<f64>> = (0..args.restarts)
             .map(|k| vec![360.0 * k as f64 / args.restarts as f64])
             .collect();
-        let inits = optim::InitialRotations::from_yaws(&yaws, &[-glam::DVec3::Y], -glam::DVec3::Y);
+        // The reference scene's object is stored upright in the world's axes: no turn at yaw 0.
+        let inits = optim::InitialRotations::from_yaws(
+            &yaws,
+            &[optim::UprightFrame::OPENCV_WORLD],
+            optim::UprightFrame::OPENCV_WORLD,
+        );
         let cancel = AtomicBool::new(false);
         let t = Instant::now();
         let results = optimize_restarts(

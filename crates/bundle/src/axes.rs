@@ -121,9 +121,43 @@ pub fn parse_up(s: &str) -> Option<DVec3> {
     })
 }
 
+/// An object's forward axis (its front) when its entry names none, by its up axis: `+y` up →
+/// `+z` (glTF's and OBJ's front, towards an OpenGL camera); `−y` up → `−z` (a mesh in OpenCV
+/// axes facing the camera); `+z` up → `−y` (Blender's and most CAD tools' front view); `−z` up →
+/// `+y`; `+x` up → `+z`; `−x` up → `−z`.
+pub fn default_forward(up: DVec3) -> DVec3 {
+    if up.z > 0.5 {
+        -DVec3::Y
+    } else if up.z < -0.5 {
+        DVec3::Y
+    } else if up.x + up.y > 0.0 {
+        DVec3::Z
+    } else {
+        -DVec3::Z
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_default_forward_is_perpendicular_to_every_up() {
+        for up in [
+            DVec3::X,
+            -DVec3::X,
+            DVec3::Y,
+            -DVec3::Y,
+            DVec3::Z,
+            -DVec3::Z,
+        ] {
+            assert_eq!(default_forward(up).dot(up), 0.0, "{up}");
+        }
+        assert_eq!(default_forward(DVec3::Y), DVec3::Z);
+        assert_eq!(default_forward(-DVec3::Y), -DVec3::Z);
+        assert_eq!(default_forward(DVec3::Z), -DVec3::Y);
+        assert_eq!(default_forward(-DVec3::Z), DVec3::Y);
+    }
 
     #[test]
     fn named_and_explicit_conventions() {

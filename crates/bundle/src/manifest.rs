@@ -95,6 +95,10 @@ pub struct ObjectSpec {
     /// Canonical up axis.
     #[serde(default = "plus_y", skip_serializing_if = "is_plus_y")]
     pub up: String,
+    /// Canonical forward axis (the object's front), perpendicular to `up`; default from `up`
+    /// ([`crate::axes::default_forward`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forward: Option<String>,
     /// Where part labels come from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parts: Option<PartsSpec>,

@@ -3,9 +3,8 @@
 //! of the solver.
 
 use crate::problem::{ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectModel, Problem};
-use crate::solver::InitialRotations;
+use crate::solver::{InitialRotations, UprightFrame};
 use bundle::{BundleError, InitialCandidates, LoadedBundle};
-use glam::DVec3;
 
 /// The optimisation problem of a loaded bundle: each object's model and observations, each
 /// person's track, and the PAG's contact edges by object and person index. Errors name the
@@ -111,8 +110,15 @@ pub fn initial_rotations(
     Ok(match bundle.initial_candidates(default_yaws)? {
         InitialCandidates::Rotations(rotations) => InitialRotations { rotations },
         InitialCandidates::Yaws(yaws) => {
-            let ups: Vec<DVec3> = bundle.objects.iter().map(|o| o.up).collect();
-            InitialRotations::from_yaws(&yaws, &ups, -DVec3::Y)
+            let frames: Vec<UprightFrame> = bundle
+                .objects
+                .iter()
+                .map(|o| UprightFrame {
+                    up: o.up,
+                    forward: o.forward,
+                })
+                .collect();
+            InitialRotations::from_yaws(&yaws, &frames, UprightFrame::OPENCV_WORLD)
         }
     })
 }

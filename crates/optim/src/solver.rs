@@ -200,29 +200,45 @@ pub struct InitialRotations {
     pub rotations: Vec<Vec<DMat3>>,
 }
 
-/// The rotation that turns `up_object` onto `up_world` (the shortest arc; 180° about an axis
-/// perpendicular to both when they are opposite).
-pub fn align_up(up_object: DVec3, up_world: DVec3) -> DMat3 {
-    let (a, b) = (up_object.normalize(), up_world.normalize());
-    let axis = a.cross(b);
-    let c = a.dot(b).clamp(-1.0, 1.0);
-    if axis.length() < 1e-12 {
-        if c > 0.0 {
-            return DMat3::IDENTITY;
-        }
-        let perp = a.any_orthonormal_vector();
-        return exp(perp * std::f64::consts::PI);
+/// An orthonormal frame given by its up and forward directions (forward made perpendicular to up).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UprightFrame {
+    /// Up.
+    pub up: DVec3,
+    /// Forward (the front of an object; towards the camera for the world).
+    pub forward: DVec3,
+}
+
+impl UprightFrame {
+    /// The world's: up is the camera's up (−y in OpenCV axes), forward points at the camera
+    /// (−z), so that an object at yaw 0 shows its front to the camera.
+    pub const OPENCV_WORLD: UprightFrame = UprightFrame {
+        up: DVec3::NEG_Y,
+        forward: DVec3::NEG_Z,
+    };
+
+    /// Columns forward, up, forward × up.
+    fn matrix(&self) -> DMat3 {
+        let up = self.up.normalize();
+        let f = (self.forward - up * self.forward.dot(up)).normalize();
+        DMat3::from_cols(f, up, f.cross(up))
     }
-    exp(axis.normalize() * c.acos())
+}
+
+/// The rotation that stands an object upright facing the world's forward: it turns the
+/// object's up onto the world's up and its forward onto the world's forward.
+pub fn upright(object: UprightFrame, world: UprightFrame) -> DMat3 {
+    world.matrix() * object.matrix().transpose()
 }
 
 impl InitialRotations {
-    /// Yaw candidates: object up to world up, then a turn of `yaw_deg[k][object]` degrees about
-    /// world up (right-handed about the up direction).
+    /// Yaw candidates: each object stood upright facing the world's forward ([`upright`]),
+    /// then turned by `yaw_deg[k][object]` degrees about world up (right-handed about the up
+    /// direction).
     pub fn from_yaws(
         yaw_deg: &[Vec<f64>],
-        object_up: &[DVec3],
-        world_up: DVec3,
+        objects: &[UprightFrame],
+        world: UprightFrame,
     ) -> InitialRotations {
         InitialRotations {
             rotations: yaw_deg
@@ -230,9 +246,9 @@ impl InitialRotations {
                 .map(|per_object| {
                     per_object
                         .iter()
-                        .zip(object_up)
-                        .map(|(&y, &up)| {
-                            exp(world_up.normalize() * y.to_radians()) * align_up(up, world_up)
+                        .zip(objects)
+                        .map(|(&y, &object)| {
+                            exp(world.up.normalize() * y.to_radians()) * upright(object, world)
                         })
                         .collect()
                 })
@@ -704,18 +720,39 @@ mod tests {
     use crate::terms::testing::random_problem;
 
     #[test]
-    fn align_up_maps_up_to_up() {
-        for (a, b) in [
-            (DVec3::Y, -DVec3::Y),
+    fn upright_turns_up_to_up_and_forward_to_forward() {
+        let world = UprightFrame::OPENCV_WORLD;
+        for (up, forward) in [
+            (DVec3::Y, DVec3::Z),
             (DVec3::Z, -DVec3::Y),
-            (DVec3::X, DVec3::X),
+            (-DVec3::Y, DVec3::Z),
+            (DVec3::X, DVec3::Z),
             (DVec3::new(1.0, 2.0, 3.0), DVec3::new(-1.0, 0.5, 0.0)),
         ] {
-            assert!((align_up(a, b) * a.normalize() - b.normalize()).length() < 1e-12);
+            let r = upright(UprightFrame { up, forward }, world);
+            assert!((r.determinant() - 1.0).abs() < 1e-12);
+            assert!((r * up.normalize() - world.up).length() < 1e-12);
+            let f = (forward - up.normalize() * forward.dot(up.normalize())).normalize();
+            assert!((r * f - world.forward).length() < 1e-12);
         }
-        // Yaw about OpenCV up (−y) by θ is Ry(−θ), the reference's candidate.
-        let r = InitialRotations::from_yaws(&[vec![30.0]], &[-DVec3::Y], -DVec3::Y).rotations[0][0];
+        // An object already upright and facing the camera is not turned; yaw about OpenCV up
+        // (−y) by θ is then Ry(−θ), the reference's candidate.
+        let facing = UprightFrame {
+            up: -DVec3::Y,
+            forward: -DVec3::Z,
+        };
+        let r = InitialRotations::from_yaws(&[vec![0.0]], &[facing], world).rotations[0][0];
+        assert!(r.abs_diff_eq(DMat3::IDENTITY, 1e-12));
+        let r = InitialRotations::from_yaws(&[vec![30.0]], &[facing], world).rotations[0][0];
         assert!(r.abs_diff_eq(DMat3::from_rotation_y((-30f64).to_radians()), 1e-12));
+        // A y-up glTF object (front +z) at yaw 90° faces image right (+x): right-handed about up.
+        let gltf = UprightFrame {
+            up: DVec3::Y,
+            forward: DVec3::Z,
+        };
+        let r = InitialRotations::from_yaws(&[vec![90.0]], &[gltf], world).rotations[0][0];
+        assert!((r * DVec3::Z - DVec3::X).length() < 1e-12);
+        assert!((r * DVec3::Y - world.up).length() < 1e-12);
     }
 
     #[test]

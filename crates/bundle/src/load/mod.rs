@@ -102,6 +102,8 @@ pub struct LoadedObject {
     pub mesh: TriMesh,
     /// Canonical up axis.
     pub up: DVec3,
+    /// Canonical forward axis (perpendicular to `up`): at yaw 0 it faces the camera.
+    pub forward: DVec3,
     /// Part names, in PAG order.
     pub parts: Vec<String>,
     /// Canonical points.

@@ -35,6 +35,29 @@ pub(crate) fn load_object(
             format!("{:?}; expected one of +x -x +y -y +z -z", spec.up),
         )
     })?;
+    let forward = match &spec.forward {
+        None => crate::axes::default_forward(up),
+        Some(f) => {
+            let forward = parse_up(f).ok_or_else(|| {
+                BundleError::new(
+                    mp,
+                    key("forward"),
+                    format!("{f:?}; expected one of +x -x +y -y +z -z"),
+                )
+            })?;
+            if forward.dot(up) != 0.0 {
+                return Err(BundleError::new(
+                    mp,
+                    key("forward"),
+                    format!(
+                        "{f:?} is along the object's up axis {:?}; expected an axis perpendicular to it",
+                        spec.up
+                    ),
+                ));
+            }
+            forward
+        }
+    };
     let mesh_path = files.dir.join(&spec.mesh);
     let mut mesh = TriMesh::load_with(&mesh_path, m.allow_outside_paths)
         .map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
@@ -158,6 +181,9 @@ pub(crate) fn load_object(
             )
         }
     };
+    if spec.points.is_some() || spec.sdf.is_some() {
+        check_units(&mesh, spec, i, mp, &points)?;
+    }
     // Observations (lifted form).
     let t = m.frame_count;
     let frames = match m.observations.objects.get(&spec.name) {
@@ -179,6 +205,7 @@ pub(crate) fn load_object(
         name: spec.name.clone(),
         mesh,
         up,
+        forward,
         parts: pag_parts.to_vec(),
         points,
         point_part,
@@ -187,4 +214,69 @@ pub(crate) fn load_object(
         sdf_source,
         frames,
     })
+}
+
+/// Given `points` and `sdf` must fit the mesh after `scale`: the points near its surface (they
+/// are mesh positions, in the file's units, scaled with it), the grid's box around it (its
+/// `min`/`max` are metres, like its values). A mismatch is nearly always a unit slip (points
+/// already in metres, a box in file units), which would silently wreck every term.
+fn check_units(
+    mesh: &TriMesh,
+    spec: &ObjectSpec,
+    i: usize,
+    mp: &std::path::Path,
+    points: &[DVec3],
+) -> Result<(), BundleError> {
+    let key = |k: &str| Some(format!("objects[{i}].{k}"));
+    let (lo, hi) = mesh.bounds();
+    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+    let diagonal = (hi - lo).length();
+    if mesh.triangles().is_empty() || !diagonal.is_finite() || diagonal <= 0.0 {
+        return Ok(());
+    }
+    let fmt = |v: DVec3| format!("[{:.3}, {:.3}, {:.3}]", v.x, v.y, v.z);
+    if let Some(s) = &spec.sdf {
+        let (smin, smax) = (DVec3::from_array(s.min), DVec3::from_array(s.max));
+        let slack = 0.02 * diagonal;
+        if (lo - smin).min_element() < -slack || (smax - hi).min_element() < -slack {
+            return Err(BundleError::new(
+                mp,
+                key("sdf"),
+                format!(
+                    "the grid's box {} to {} does not contain the mesh, which spans {} to {} after scale {}; \
+                     min and max are metres in the mesh's frame after scale",
+                    fmt(smin),
+                    fmt(smax),
+                    fmt(lo),
+                    fmt(hi),
+                    spec.scale
+                ),
+            ));
+        }
+    }
+    if spec.points.is_some() {
+        let bvh = geom::MeshBvh::new(mesh);
+        let step = points.len().div_ceil(256).max(1);
+        let mut d: Vec<f64> = points
+            .iter()
+            .step_by(step)
+            .map(|&p| bvh.distance_exact(p))
+            .collect();
+        let k = d.len() / 2;
+        let median = *d.select_nth_unstable_by(k, f64::total_cmp).1;
+        let limit = (0.02 * diagonal).max(0.005);
+        if median > limit {
+            return Err(BundleError::new(
+                mp,
+                key("points"),
+                format!(
+                    "the points lie a median {median:.3} m from the mesh surface after scale {} \
+                     (at most {limit:.3} m expected); positions are in the mesh file's coordinates, \
+                     before scale",
+                    spec.scale
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

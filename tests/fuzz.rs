@@ -214,6 +214,38 @@ fn targets() -> Vec<Target> {
             }),
         },
         Target {
+            name: "vertex-labels",
+            seeds: vec![br#"{"seat": [0, 2, 3], "leg": [1, 4], "back": []}"#.to_vec()],
+            parse: Box::new(|b, _| {
+                let _ = bundle::load::vertex_labels::parse_vertex_labels(
+                    Path::new("labels.json"),
+                    b,
+                    6,
+                    &[],
+                );
+                let parts = ["a".to_string(), "b".to_string()];
+                let _ = bundle::load::vertex_labels::parse_vertex_labels(
+                    Path::new("labels.npy"),
+                    b,
+                    6,
+                    &parts,
+                );
+            }),
+        },
+        Target {
+            name: "obj-vertices",
+            seeds: vec![read("assets/examples/suitcase/objects/suitcase.obj")],
+            parse: file_parser("obj", |p| {
+                if let (Ok(mesh), Ok(v)) = (
+                    geom::TriMesh::load(p),
+                    geom::mesh::vertex_labels::file_vertex_positions(p),
+                ) {
+                    let labels: Vec<i32> = (0..v.len()).map(|i| (i % 3) as i32 - 1).collect();
+                    let _ = geom::mesh::vertex_labels::faces_from_vertex_labels(&mesh, &v, &labels);
+                }
+            }),
+        },
+        Target {
             name: "png",
             seeds: vec![png(8, 6)],
             parse: file_parser("png", |p| {

@@ -17,15 +17,20 @@ pub struct SegmentArgs {
     /// Write the 8 views for a part detector into this new (or empty) folder: view_NNN.png, the
     /// visible sampled point of every pixel (view_NNN_points.npy) and the camera
     /// (view_NNN_camera.json).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["masks", "from_names"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["masks", "from_names", "from_vertex_labels"])]
     pub render: Option<PathBuf>,
     /// Vote the part masks in DIR/masks/PART/view_NNN.png onto the points of a folder that
     /// --render wrote.
-    #[arg(long, value_name = "DIR", conflicts_with = "from_names")]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["from_names", "from_vertex_labels"])]
     pub masks: Option<PathBuf>,
     /// Label parts by the mesh's OBJ group or glTF node names instead of masks.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "from_vertex_labels")]
     pub from_names: bool,
+    /// Label parts from per-vertex labels of an OBJ or PLY mesh file: a JSON
+    /// {"part": [vertex indices]} (PHOSA's layout; 0-based, in the file's `v` order) or a (V,)
+    /// int .npy indexing --parts. Faces take their vertices' majority label.
+    #[arg(long, value_name = "FILE")]
+    pub from_vertex_labels: Option<PathBuf>,
     /// Write points.npy, labels.npy, labels.json and labels.ply into this new (or empty) folder.
     #[arg(short, long, value_name = "DIR")]
     pub output: Option<PathBuf>,
@@ -64,6 +69,7 @@ pub fn run(args: SegmentArgs) -> Result<u8> {
         render: args.render.clone(),
         masks: args.masks.clone(),
         from_names: args.from_names,
+        from_vertex_labels: args.from_vertex_labels.clone(),
         output: args.output.clone(),
         force: args.force,
         bundle: args.bundle.clone(),

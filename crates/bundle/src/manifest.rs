@@ -171,6 +171,15 @@ pub enum PartsSpec {
         /// Names of the labels.
         parts: Vec<String>,
     },
+    /// From per-vertex labels of the mesh file: a (V,) int array indexing `parts`, or a JSON
+    /// object `{"part": [vertex indices]}` whose keys are the parts.
+    VertexLabels {
+        /// `.npy` or `.json` file.
+        labels: String,
+        /// Names of the labels (the `.npy` form only).
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        parts: Vec<String>,
+    },
     /// From the labels of `points`.
     PointLabels,
 }

@@ -462,6 +462,9 @@ fn load_for_fit(
     };
     let mut bundle =
         LoadedBundle::from_manifest(dir.clone(), manifest_path, manifest, &options, &in_memory)?;
+    for note in bundle.objects.iter().flat_map(|o| &o.label_notes) {
+        progress.note(&format!("note: {note}"));
+    }
     if opts.align {
         let defaults = crate::align::AlignOptions::default();
         let problem = crate::align::align_problem(&bundle, defaults.pixels, &in_memory)?;

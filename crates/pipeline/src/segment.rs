@@ -33,6 +33,9 @@ pub struct SegmentOptions {
     pub masks: Option<PathBuf>,
     /// Label parts by the mesh's OBJ group or glTF node names instead of masks.
     pub from_names: bool,
+    /// Label parts from per-vertex labels of the mesh file (docs/bundle.md §3): a (V,) int
+    /// `.npy` indexing `parts`, or a JSON `{"part": [vertex indices]}`.
+    pub from_vertex_labels: Option<PathBuf>,
     /// Write points.npy, labels.npy, labels.json and labels.ply into this new (or empty) folder.
     pub output: Option<PathBuf>,
     /// Replace an earlier views or labels folder hoipage segment wrote.
@@ -61,6 +64,7 @@ impl Default for SegmentOptions {
             render: None,
             masks: None,
             from_names: false,
+            from_vertex_labels: None,
             output: None,
             force: false,
             bundle: None,
@@ -137,9 +141,13 @@ pub fn segment(options: &SegmentOptions, progress: &dyn Progress) -> Result<Segm
     {
         return Err(opt_fmt!("--parts names {:?} twice", dup.1));
     }
-    if args.render.is_none() && args.masks.is_none() && !args.from_names {
+    if args.render.is_none()
+        && args.masks.is_none()
+        && !args.from_names
+        && args.from_vertex_labels.is_none()
+    {
         return Err(opt_fmt!(
-            "give one of --render DIR, --masks DIR or --from-names"
+            "give one of --render DIR, --masks DIR, --from-names or --from-vertex-labels FILE"
         ));
     }
     if args.render.is_none() && args.output.is_none() && args.bundle.is_none() {
@@ -149,6 +157,7 @@ pub fn segment(options: &SegmentOptions, progress: &dyn Progress) -> Result<Segm
     }
     let mut inputs = vec![args.mesh.clone()];
     inputs.extend(args.masks.iter().cloned());
+    inputs.extend(args.from_vertex_labels.iter().cloned());
     inputs.extend(args.bundle.iter().cloned());
     let open = |dir: &PathBuf, kind| open_output(dir, kind, args.force, &inputs, progress);
     let render_out = args
@@ -178,6 +187,16 @@ pub fn segment(options: &SegmentOptions, progress: &dyn Progress) -> Result<Segm
             parts,
             serde_json::to_value(report).unwrap_or_default(),
         )
+    } else if let Some(file) = &args.from_vertex_labels {
+        let (labels, parts, details) =
+            labels_from_vertex_file(&args.mesh, &mesh, file, &parts, progress)?;
+        let samples = sample_surface(&mesh, args.samples, args.seed);
+        let points = samples.iter().map(|s| s.position.as_dvec3()).collect();
+        let labels = samples
+            .iter()
+            .map(|s| labels[s.triangle as usize])
+            .collect();
+        (points, labels, parts, details)
     } else {
         if parts.is_empty() {
             return Err(opt_fmt!("--from-names needs --parts"));
@@ -235,6 +254,76 @@ pub fn segment(options: &SegmentOptions, progress: &dyn Progress) -> Result<Segm
         labels_dir,
         bundle_manifest,
     })
+}
+
+/// Face labels (indices into the returned parts) from a per-vertex label file of the mesh file.
+/// The JSON form names its parts; `parts`, when given, keeps and orders them (other names become
+/// unlabeled). The `.npy` form needs `parts` for its label names.
+fn labels_from_vertex_file(
+    mesh_path: &Path,
+    mesh: &TriMesh,
+    file: &Path,
+    parts: &[String],
+    progress: &dyn Progress,
+) -> Result<(Vec<i32>, Vec<String>, serde_json::Value)> {
+    let positions = geom::mesh::vertex_labels::file_vertex_positions(mesh_path)?;
+    let bytes =
+        geom::file::read(file).map_err(|e| opt_fmt!("{}: cannot read: {e}", file.display()))?;
+    let is_json = file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let given: &[String] = if is_json { &[] } else { parts };
+    if !is_json && parts.is_empty() {
+        return Err(opt_fmt!(
+            "--from-vertex-labels with an .npy needs --parts, the names of its labels"
+        ));
+    }
+    let read =
+        bundle::load::vertex_labels::parse_vertex_labels(file, &bytes, positions.len(), given)?;
+    let faces = geom::mesh::vertex_labels::faces_from_vertex_labels(mesh, &positions, &read.labels)
+        .map_err(|e| opt_fmt!("{}: {e}", mesh_path.display()))?;
+    let out_parts: Vec<String> = if parts.is_empty() {
+        read.parts.clone()
+    } else {
+        parts.to_vec()
+    };
+    let map: Vec<i32> = read
+        .parts
+        .iter()
+        .map(|n| {
+            out_parts
+                .iter()
+                .position(|p| p == n)
+                .map_or(UNLABELED, |i| i as i32)
+        })
+        .collect();
+    for (n, _) in read
+        .parts
+        .iter()
+        .zip(&map)
+        .filter(|(_, m)| **m == UNLABELED)
+    {
+        progress.warn(&format!(
+            "warning: {}: part {n:?} is not in --parts; its vertices are unlabeled",
+            file.display()
+        ));
+    }
+    for p in out_parts.iter().filter(|p| !read.parts.contains(p)) {
+        progress.warn(&format!(
+            "warning: {}: no vertex is labelled {p:?}",
+            file.display()
+        ));
+    }
+    let labels = faces
+        .faces
+        .iter()
+        .map(|&l| if l < 0 { UNLABELED } else { map[l as usize] })
+        .collect();
+    let details = serde_json::json!({
+        "vertex_labels": file, "file_parts": read.parts, "repeated_vertices": read.repeated,
+        "tied_faces": faces.tied_faces, "conflicting_vertices": faces.conflicting_vertices,
+    });
+    Ok((labels, out_parts, details))
 }
 
 fn render_views(

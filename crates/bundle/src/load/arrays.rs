@@ -44,6 +44,17 @@ impl<'a> BundleFiles<'a> {
         Ok((path, a))
     }
 
+    /// The bytes of the file at `rel`, with the path messages name.
+    pub fn bytes(&self, rel: &str) -> Result<(PathBuf, Vec<u8>), BundleError> {
+        let path = self.dir.join(rel);
+        let bytes = match self.in_memory.get(rel) {
+            Some(bytes) => bytes.clone(),
+            None => geom::file::read(&path)
+                .map_err(|e| BundleError::new(&path, None, format!("cannot read: {e}")))?,
+        };
+        Ok((path, bytes))
+    }
+
     /// The `.npz` archive at `rel`.
     pub fn npz(&self, rel: &str) -> Result<Npz, BundleError> {
         let path = self.dir.join(rel);

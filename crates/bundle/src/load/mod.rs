@@ -13,6 +13,7 @@ mod observations;
 mod poses;
 #[cfg(test)]
 mod tests;
+pub mod vertex_labels;
 
 pub use crate::error::BundleError;
 pub use arrays::{BundleFiles, InMemoryFiles};
@@ -104,6 +105,8 @@ pub struct LoadedObject {
     pub up: DVec3,
     /// Canonical forward axis (perpendicular to `up`): at yaw 0 it faces the camera.
     pub forward: DVec3,
+    /// What loading the part labels had to decide (ties, repeated vertices), for the user.
+    pub label_notes: Vec<String>,
     /// Part names, in PAG order.
     pub parts: Vec<String>,
     /// Canonical points.

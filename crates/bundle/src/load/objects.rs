@@ -61,6 +61,50 @@ pub(crate) fn load_object(
     let mesh_path = files.dir.join(&spec.mesh);
     let mut mesh = TriMesh::load_with(&mesh_path, m.allow_outside_paths)
         .map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
+    let mut label_notes = Vec::new();
+    // Vertex labels are matched to the file's vertices before scaling.
+    let vertex_face_labels = match &spec.parts {
+        Some(PartsSpec::VertexLabels { labels, parts }) => {
+            let file_positions = geom::mesh::vertex_labels::file_vertex_positions(&mesh_path)
+                .map_err(|e| BundleError::new(&mesh_path, None, e.to_string()))?;
+            let (lp, bytes) = files.bytes(labels)?;
+            let read = super::vertex_labels::parse_vertex_labels(
+                &lp,
+                &bytes,
+                file_positions.len(),
+                parts,
+            )?;
+            let faces = geom::mesh::vertex_labels::faces_from_vertex_labels(
+                &mesh,
+                &file_positions,
+                &read.labels,
+            )
+            .map_err(|e| BundleError::new(&mesh_path, None, e))?;
+            if read.repeated > 0 {
+                label_notes.push(format!(
+                    "{}: {} vertices are listed under two parts and keep the first",
+                    lp.display(),
+                    read.repeated
+                ));
+            }
+            if faces.tied_faces > 0 {
+                label_notes.push(format!(
+                    "{}: {} faces have three differently labelled vertices and take the part listed first",
+                    lp.display(),
+                    faces.tied_faces
+                ));
+            }
+            if faces.conflicting_vertices > 0 {
+                label_notes.push(format!(
+                    "{}: {} mesh vertices sit where file vertices of different parts coincide and take the first one's",
+                    lp.display(),
+                    faces.conflicting_vertices
+                ));
+            }
+            Some((faces.faces, read.parts))
+        }
+        _ => None,
+    };
     mesh.scale(spec.scale as f32);
     let part_index = |name: &str| {
         pag_parts
@@ -77,6 +121,13 @@ pub(crate) fn load_object(
             labelled.label_faces_from_groups(pag_parts);
             labelled.face_labels()
         }
+        Some(PartsSpec::VertexLabels { .. }) => vertex_face_labels.map(|(faces, parts)| {
+            let map: Vec<i32> = parts.iter().map(|n| part_index(n)).collect();
+            faces
+                .iter()
+                .map(|&l| if l < 0 { -1 } else { map[l as usize] })
+                .collect()
+        }),
         Some(PartsSpec::FaceLabels { labels, parts }) => {
             let (p, a) = files.array(labels)?;
             shaped(&p, &a, &[Some(mesh.triangles().len())])?;
@@ -206,6 +257,7 @@ pub(crate) fn load_object(
         mesh,
         up,
         forward,
+        label_notes,
         parts: pag_parts.to_vec(),
         points,
         point_part,

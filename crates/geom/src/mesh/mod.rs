@@ -4,6 +4,7 @@ mod gltf_file;
 mod obj;
 mod ply;
 pub mod topology;
+pub mod vertex_labels;
 
 use glam::Vec3;
 use std::path::{Path, PathBuf};

@@ -253,14 +253,21 @@ pub fn prepare_output(out: &Path, jobs: &[Job]) -> Result<PathBuf, BatchError> {
         });
     }
     std::fs::create_dir_all(&out).map_err(|e| BatchError::io(&out, e))?;
-    if !out.join(BATCH_FILE).exists() {
-        // empty, or only another shard's batch file being written (a `.hoipage-` temporary)
-        let foreign = std::fs::read_dir(&out)
-            .map_err(|e| BatchError::io(&out, e))?
-            .filter_map(Result::ok)
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .find(|n| !n.starts_with(".hoipage-"));
-        if let Some(n) = foreign {
+    if out.join(BATCH_FILE).exists() {
+        read_batch_file(&out)?;
+        return Ok(out);
+    }
+    // Empty, or only another shard's batch file being written (a `.hoipage-` temporary).
+    let foreign = std::fs::read_dir(&out)
+        .map_err(|e| BatchError::io(&out, e))?
+        .filter_map(Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .find(|n| !n.starts_with(".hoipage-") && n != BATCH_FILE);
+    if let Some(n) = foreign {
+        // Another shard may have written its batch file (and claimed jobs) between the looks.
+        if out.join(BATCH_FILE).exists() {
+            read_batch_file(&out)?;
+        } else {
             return Err(BatchError::Output {
                 path: out,
                 message: format!(
@@ -269,8 +276,6 @@ pub fn prepare_output(out: &Path, jobs: &[Job]) -> Result<PathBuf, BatchError> {
                 ),
             });
         }
-    } else {
-        read_batch_file(&out)?;
     }
     Ok(out)
 }

@@ -75,8 +75,14 @@ impl Clip {
     /// [`Clip::motion_sampled`] with the clip's periodic movements (the walk's gait, a
     /// standing person's sway) `start_s` seconds ahead: two people playing one clip out of step.
     pub fn motion_sampled_from(self, frames: usize, start_s: f64) -> SmplxMotion {
+        self.motion_at(frames, sampled_fps(frames.max(2)), start_s)
+    }
+
+    /// The clip as a video of `frames` frames at `fps` shows it: its periodic movements (the
+    /// walk's gait and speed, a sway, a push) in real time from `start_s` seconds on, its one-off
+    /// actions (a lift, sitting down) spread over the whole video.
+    pub fn motion_at(self, frames: usize, fps: f64, start_s: f64) -> SmplxMotion {
         let frames = frames.max(2);
-        let fps = sampled_fps(frames);
         let frames: Vec<Pose> = (0..frames)
             .map(|t| {
                 let time = t as f64 / fps + start_s;

@@ -36,6 +36,28 @@ impl SmplxMotion {
         self.global_orient.len()
     }
 
+    /// This motion turned by `turn_deg · t/(T − 1)` about +y in frame t, about its first frame's
+    /// root (`root_rest` is the body's rest root joint): the person walks a curve and faces along
+    /// it.
+    pub fn turned_about_start(&self, turn_deg: f64, root_rest: DVec3) -> SmplxMotion {
+        let n = self.frame_count();
+        if turn_deg == 0.0 || n < 2 {
+            return self.clone();
+        }
+        let centre = root_rest + self.transl[0];
+        let mut out = self.clone();
+        for t in 0..n {
+            let r = DMat3::from_rotation_y((turn_deg * t as f64 / (n - 1) as f64).to_radians());
+            let (axis, angle) = DQuat::from_mat3(&(r * rodrigues(self.global_orient[t])))
+                .normalize()
+                .to_axis_angle();
+            out.global_orient[t] = axis * angle;
+            let world = root_rest + self.transl[t];
+            out.transl[t] = centre + r * (world - centre) - root_rest;
+        }
+        out
+    }
+
     /// The same motion seen in another world frame, `x' = rotation · x + translation`. The root
     /// turns about its rest joint `root_rest` (the model's joint SMPL-X's pelvis drives), so
     /// the translation changes as well as the orientation.

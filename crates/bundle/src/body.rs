@@ -14,6 +14,63 @@ pub use body::file::{Body, SHIPPED_BODY_PATH, load_body_model};
 use glam::DVec3;
 use std::path::Path;
 
+/// A built-in clip played by `body` at `fps` for `frames` frames and placed as `spec` says
+/// (docs/bundle.md §4), in the bundle's declared world axes like a motion file: the clip's
+/// y-up floor frame stood on world up facing the camera, turned by `heading_deg` about up, its
+/// floor point under the pelvis at frame 0 moved to `start`.
+pub fn clip_motion(
+    body: &Body,
+    spec: &crate::manifest::ClipSpec,
+    frames: usize,
+    fps: f64,
+    axes: &crate::axes::Axes,
+) -> Result<SmplxMotion, String> {
+    let clip = body::clips::Clip::from_name(&spec.clip).ok_or_else(|| {
+        let names: Vec<&str> = body::clips::Clip::ALL.iter().map(|c| c.name()).collect();
+        format!(
+            "{:?} is no built-in clip; expected one of {}",
+            spec.clip,
+            names.join(", ")
+        )
+    })?;
+    for (k, v) in [
+        ("heading_deg", spec.heading_deg),
+        ("turn_deg", spec.turn_deg),
+        ("start_s", spec.start_s),
+    ] {
+        if !v.is_finite() {
+            return Err(format!("{k} is {v}; expected a finite number"));
+        }
+    }
+    if !spec.start.iter().all(|v| v.is_finite()) {
+        return Err(format!(
+            "start is {:?}; expected three finite numbers",
+            spec.start
+        ));
+    }
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(format!(
+            "the bundle's fps is {fps}; a clip needs a positive rate"
+        ));
+    }
+    let played = body::clips::grounded(
+        &body.model,
+        body.skeleton,
+        &clip.motion_at(frames, fps, spec.start_s),
+    );
+    let root_rest = body.model.shape(&[]).joints[body.skeleton.smplx_root()];
+    let played = played.turned_about_start(spec.turn_deg, root_rest);
+    // Clip frame (y up, facing +z) → internal OpenCV world (up −y, facing the camera at −z),
+    // then the heading about world up (Ry(−θ) in OpenCV axes), then to the declared axes.
+    let stand = glam::DMat3::from_diagonal(DVec3::new(1.0, -1.0, -1.0));
+    let heading = glam::DMat3::from_rotation_y(-spec.heading_deg.to_radians());
+    let rotation = axes.to_internal.transpose() * heading * stand;
+    let pelvis = root_rest + played.transl[0];
+    let floor = DVec3::new(pelvis.x, 0.0, pelvis.z);
+    let translation = DVec3::from_array(spec.start) - rotation * floor;
+    Ok(played.transformed(rotation, translation, root_rest))
+}
+
 /// Reads a GVHMR-style motion; every error names the file and the array.
 pub fn read_motion(path: &Path) -> Result<SmplxMotion, BundleError> {
     let z = Npz::read(path)?;

@@ -280,7 +280,10 @@ fn paths(m: &Manifest) -> Vec<(String, String)> {
             ("vertices", &h.vertices),
             ("faces", &h.faces),
             ("part_labels", &h.part_labels),
-            ("motion", &h.motion),
+            (
+                "motion",
+                &h.motion.as_ref().and_then(|m| m.file()).map(String::from),
+            ),
         ] {
             if let Some(p) = v {
                 add(format!("humans[{i}].{k}"), p);

@@ -228,9 +228,70 @@ pub struct HumanSpec {
     /// A body model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub body_model: Option<BodyModelSpec>,
-    /// Motion parameters for the body model.
+    /// Motion for the body model: a parameter file or a built-in clip.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub motion: Option<String>,
+    pub motion: Option<MotionSpec>,
+}
+
+/// A person's motion (docs/bundle.md §4): a GVHMR-style `.npz` of SMPL-X parameters, or one of
+/// the built-in clips (docs/bodies.md §6) placed in the world.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum MotionSpec {
+    /// The `.npz` file, relative to the bundle.
+    File(String),
+    /// A built-in clip.
+    Clip(ClipSpec),
+}
+
+impl MotionSpec {
+    /// The parameter file, when the motion is one.
+    pub fn file(&self) -> Option<&str> {
+        match self {
+            MotionSpec::File(f) => Some(f),
+            MotionSpec::Clip(_) => None,
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for MotionSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<MotionSpec, D::Error> {
+        use serde::de::Error;
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::String(s) => Ok(MotionSpec::File(s)),
+            v @ serde_json::Value::Object(_) => serde_json::from_value(v)
+                .map(MotionSpec::Clip)
+                .map_err(|e| D::Error::custom(format!("a clip motion: {e}"))),
+            other => Err(D::Error::custom(format!(
+                "expected the path of a motion .npz or a clip {{\"clip\": \"walk\", \"start\": [x, y, z], …}}, found {other}"
+            ))),
+        }
+    }
+}
+
+/// A built-in clip placed in the world: the person starts standing at `start` (the floor point
+/// under the pelvis, in the bundle's axes, metres) facing the camera, turned by `heading_deg`
+/// about world up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClipSpec {
+    /// The clip's name (`walk`, `stand-hold`, `lift`, `push`, `sit`).
+    pub clip: String,
+    /// The floor point under the pelvis at frame 0, world frame in the bundle's axes, metres.
+    pub start: [f64; 3],
+    /// Turn about world up from facing the camera, degrees, right-handed about up.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub heading_deg: f64,
+    /// Turn about world up spread evenly over the clip, degrees: a walk along a curve.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub turn_deg: f64,
+    /// Start this many seconds into the clip's periodic movements.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub start_s: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// A body model file.

@@ -138,7 +138,7 @@ fn skinnable(bundle: &LoadedBundle, h: usize) -> Option<SkinnedPerson> {
             bundle::body::Body::load(&bundle.dir.join(rel), body::Skeleton::HoipageBody).ok()?
         }
     };
-    let motion = bundle::body::read_motion(&bundle.dir.join(spec.motion.as_ref()?)).ok()?;
+    let motion = bundle.humans.get(h)?.motion.clone()?;
     (motion.frame_count() == bundle.manifest.frame_count).then_some(SkinnedPerson { body, motion })
 }
 

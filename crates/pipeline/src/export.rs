@@ -141,16 +141,15 @@ pub fn export(
             // People with motion parameters: one AMASS-like file each, checked before any is
             // written.
             let mut people = Vec::new();
-            for h in &bundle.manifest.humans {
-                let Some(rel) = &h.motion else { continue };
-                let m = bundle::body::read_motion(&bundle.dir.join(rel))?;
+            for h in &bundle.humans {
+                let Some(m) = &h.motion else { continue };
                 let name = PathBuf::from(format!(
                     "{}_{}.npz",
                     output.with_extension("").display(),
                     h.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
                 ));
                 let file = OutputFile::create(&name, &file_rules)?;
-                people.push((file, amass_like(&m, t, bundle.manifest.fps)));
+                people.push((file, amass_like(m, t, bundle.manifest.fps)));
             }
             main_file()?.commit(&main)?;
             for (file, bytes) in people {

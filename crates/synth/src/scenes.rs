@@ -210,27 +210,6 @@ fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpe
     }
 }
 
-/// `motion` turned by `turn_deg · t/(T − 1)` about +y in frame t, about its first frame's root:
-/// the person walks a curve and faces along it.
-fn turned(motion: SmplxMotion, turn_deg: f64, root_rest: DVec3) -> SmplxMotion {
-    let n = motion.frame_count();
-    if turn_deg == 0.0 || n < 2 {
-        return motion;
-    }
-    let centre = root_rest + motion.transl[0];
-    let mut out = motion.clone();
-    for t in 0..n {
-        let r = yaw(turn_deg * t as f64 / (n - 1) as f64);
-        let (axis, angle) = glam::DQuat::from_mat3(&(r * body::rodrigues(motion.global_orient[t])))
-            .normalize()
-            .to_axis_angle();
-        out.global_orient[t] = axis * angle;
-        let world = root_rest + motion.transl[t];
-        out.transl[t] = centre + r * (world - centre) - root_rest;
-    }
-    out
-}
-
 fn hand_edge(object: usize, part: &'static str, person: usize, hand: u8, cont: bool) -> EdgeSpec {
     EdgeSpec {
         object: (object, part),
@@ -526,7 +505,9 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
             );
             let r = yaw(p.heading_deg);
             let j0 = body.shape(&[]).joints[Skeleton::HoipageBody.smplx_root()];
-            let motion = turned(m.transformed(r, p.position, j0), p.turn_deg, j0);
+            let motion = m
+                .transformed(r, p.position, j0)
+                .turned_about_start(p.turn_deg, j0);
             let vertices = body::pose_motion(body, Skeleton::HoipageBody, &motion);
             ScenePerson {
                 name: p.name.clone(),

@@ -2,7 +2,7 @@
 
 use super::arrays::{floats, ints, rows3, shaped};
 use super::{BundleError, LoadContext, LoadedHuman};
-use crate::manifest::{BodyModelSpec, HumanSpec};
+use crate::manifest::{BodyModelSpec, HumanSpec, MotionSpec};
 
 /// Person `i` of the manifest: per-frame vertices (given, or posed from a body model and its
 /// motion), triangles and body-part codes, in the internal frame.
@@ -89,6 +89,7 @@ pub(crate) fn load_human(
         vertex_count,
         faces,
         part_labels,
+        motion: None,
     })
 }
 
@@ -127,22 +128,31 @@ fn load_model_human(
             ));
         }
     };
-    let rel = spec.motion.as_ref().ok_or_else(|| {
-        BundleError::new(
-            mp,
-            key("motion"),
-            "missing; a body model needs an .npz of motion parameters",
-        )
-    })?;
-    let motion_path = dir.join(rel);
-    let motion = crate::body::read_motion(&motion_path)?;
-    if motion.frame_count() != t {
-        return Err(BundleError::new(
-            &motion_path,
-            Some("global_orient".into()),
-            format!("has {} frames; the bundle has {t}", motion.frame_count()),
-        ));
-    }
+    let motion = match spec.motion.as_ref() {
+        None => {
+            return Err(BundleError::new(
+                mp,
+                key("motion"),
+                "missing; a body model needs an .npz of motion parameters or a clip {\"clip\": \"walk\", \"start\": [x, y, z]}",
+            ));
+        }
+        Some(MotionSpec::File(rel)) => {
+            let motion_path = dir.join(rel);
+            let motion = crate::body::read_motion(&motion_path)?;
+            if motion.frame_count() != t {
+                return Err(BundleError::new(
+                    &motion_path,
+                    Some("global_orient".into()),
+                    format!("has {} frames; the bundle has {t}", motion.frame_count()),
+                ));
+            }
+            motion
+        }
+        Some(MotionSpec::Clip(clip)) => {
+            crate::body::clip_motion(&body, clip, t, ctx.manifest.fps, axes)
+                .map_err(|m| BundleError::new(mp, key("motion.clip"), m))?
+        }
+    };
     let frames = body.pose_motion(&motion);
     let vertex_count = body.model.template.len();
     let vertices = frames
@@ -156,5 +166,6 @@ fn load_model_human(
         vertex_count,
         faces: Some(body.model.faces.clone()),
         part_labels: body.part_labels,
+        motion: Some(motion),
     })
 }

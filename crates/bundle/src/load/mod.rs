@@ -174,6 +174,9 @@ pub struct LoadedHuman {
     pub faces: Option<Vec<[u32; 3]>>,
     /// Body-part code per vertex.
     pub part_labels: Vec<u8>,
+    /// The SMPL-X parameters that posed the vertices, in the bundle's declared world axes
+    /// (from the motion file, or the placed clip); `None` for people given as vertices.
+    pub motion: Option<body::SmplxMotion>,
 }
 
 /// A loaded and checked bundle.

@@ -23,7 +23,8 @@ What it does:
 5. converts to SMPL-X's canonical axes (metres, y up, facing +z, +x = the body's left) with the
    pelvis joint at the origin, and writes the npz layout that hoipage's body loader reads:
    `v_template` (V,3) f32, `f` (F,3) i32, `joints` (53,3) f32 (rest joint positions, used instead
-   of a `J_regressor`), `weights` (V,53) f32, `kintree_table` (2,53) i64.
+   of a `J_regressor`), `weights` (V,53) f32, `kintree_table` (2,53) i64, `joint_names` the
+   53 bone names joined by newlines, UTF-8 bytes (u8).
 """
 
 import argparse
@@ -211,6 +212,7 @@ def export(wheel, out):
         joints=joints.astype(np.float32),
         weights=weights.astype(np.float32),
         kintree_table=kintree,
+        joint_names=np.frombuffer("\n".join(BONES).encode(), dtype=np.uint8),
     )
     with open(out, "wb") as fh:
         fh.write(buf.getvalue())

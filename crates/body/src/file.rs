@@ -34,6 +34,7 @@ impl Body {
         let npz = Npz::from_bytes(Path::new(SHIPPED_BODY_PATH), SHIPPED_BODY)
             .expect("the built-in body is a valid npz");
         let model = model_from_npz(&npz).expect("the built-in body is a valid model");
+        check_joint_names(&npz, Skeleton::HoipageBody).expect("the built-in body names its joints");
         Body::new(model, Skeleton::HoipageBody).expect("the built-in body has 53 joints")
     }
 
@@ -41,6 +42,7 @@ impl Body {
     pub fn load(path: &Path, skeleton: Skeleton) -> Result<Body, NpyError> {
         let npz = Npz::read(path)?;
         let model = model_from_npz(&npz)?;
+        check_joint_names(&npz, skeleton)?;
         let mut body = Body::new(model, skeleton).map_err(|e| NpyError {
             path: path.into(),
             array: Some("kintree_table".into()),
@@ -82,6 +84,57 @@ impl Body {
         }
         crate::motion::pose_motion_with(&self.model, &rt, motion)
     }
+}
+
+/// The joint names a body file stores (`joint_names`: UTF-8 names joined by newlines, as u8
+/// bytes), when it stores them; `None` for files without them (SMPL-X's).
+pub fn stored_joint_names(z: &Npz) -> Result<Option<Vec<String>>, NpyError> {
+    if !z.arrays.contains_key("joint_names") {
+        return Ok(None);
+    }
+    let a = z.get("joint_names")?;
+    let err = |message: String| NpyError {
+        path: z.path.clone(),
+        array: Some("joint_names".into()),
+        message,
+    };
+    let bytes: Vec<u8> = a
+        .to_i64()
+        .ok_or_else(|| err(format!("has dtype {}; expected u8", a.dtype.name())))?
+        .into_iter()
+        .map(|b| u8::try_from(b).map_err(|_| err(format!("holds {b}; expected bytes"))))
+        .collect::<Result<_, _>>()?;
+    let text = String::from_utf8(bytes).map_err(|e| err(format!("is not UTF-8: {e}")))?;
+    Ok(Some(text.split('\n').map(str::to_string).collect()))
+}
+
+/// A body file that stores its joint names must list the layout's, in its order: a file with
+/// another joint order would drive the wrong bones.
+fn check_joint_names(z: &Npz, skeleton: Skeleton) -> Result<(), NpyError> {
+    let Some(names) = stored_joint_names(z)? else {
+        return Ok(());
+    };
+    let want = skeleton.joint_names();
+    let bad = names.len() != want.len() || names.iter().zip(want).any(|(a, b)| a != b);
+    if bad {
+        let first = names
+            .iter()
+            .zip(want)
+            .position(|(a, b)| a != b)
+            .unwrap_or(names.len().min(want.len()));
+        return Err(NpyError {
+            path: z.path.clone(),
+            array: Some("joint_names".into()),
+            message: format!(
+                "lists {} joints, {:?} at index {first}; the {skeleton:?} layout has {} joints, {:?} there (docs/bodies.md §7)",
+                names.len(),
+                names.get(first).map_or("nothing", String::as_str),
+                want.len(),
+                want.get(first).copied().unwrap_or("nothing"),
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Reads a body model; every error names the file and the array.
@@ -169,4 +222,41 @@ fn model_from_npz(z: &Npz) -> Result<BodyModel, NpyError> {
         array: Some(e.array.to_string()),
         message: e.message,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_body_stores_its_joint_names_and_a_reordered_file_is_refused() {
+        let z = Npz::from_bytes(Path::new(SHIPPED_BODY_PATH), SHIPPED_BODY).unwrap();
+        let names = stored_joint_names(&z).unwrap().unwrap();
+        assert_eq!(names, Skeleton::HoipageBody.joint_names());
+        // The same file with two joints' names swapped.
+        let mut swapped = names.clone();
+        swapped.swap(7, 8);
+        let mut w = npy::NpzWriter::new();
+        for key in ["v_template", "joints", "weights"] {
+            let a = z.get(key).unwrap();
+            w.add(key, &a.shape, &a.to_f32());
+        }
+        let f = z.get("f").unwrap();
+        let fi: Vec<i32> = f.to_i64().unwrap().iter().map(|&v| v as i32).collect();
+        w.add("f", &f.shape, &fi);
+        let k = z.get("kintree_table").unwrap();
+        w.add("kintree_table", &k.shape, &k.to_i64().unwrap());
+        let text = swapped.join("\n").into_bytes();
+        w.add("joint_names", &[text.len()], &text);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("body.npz");
+        std::fs::write(&path, w.finish()).unwrap();
+        let err = Body::load(&path, Skeleton::HoipageBody)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("joint_names") && err.contains("index 7") && err.contains("\"hand_l\""),
+            "{err}"
+        );
+    }
 }

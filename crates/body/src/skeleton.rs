@@ -282,6 +282,55 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_joint_tables_of_the_docs_match_the_skeletons() {
+        let doc = include_str!("../../../docs/bodies.md");
+        let section = &doc[doc
+            .find("## 7. Joints by index")
+            .expect("docs/bodies.md §7")..];
+        // Rows "| index | `name` | parent or — | other index `other name` or — |".
+        let rows: Vec<Vec<String>> = section
+            .lines()
+            .filter(|l| l.starts_with("| ") && l.as_bytes().get(2).is_some_and(u8::is_ascii_digit))
+            .map(|l| {
+                l.trim_matches('|')
+                    .split('|')
+                    .map(|c| c.trim().replace('`', ""))
+                    .collect()
+            })
+            .collect();
+        assert_eq!(rows.len(), 53 + 55, "rows of the two tables");
+        let (shipped, smplx) = rows.split_at(53);
+        let to_shipped = Skeleton::HoipageBody.from_smplx();
+        for (skeleton, table) in [(Skeleton::HoipageBody, shipped), (Skeleton::Smplx, smplx)] {
+            for (i, row) in table.iter().enumerate() {
+                assert_eq!(row[0], i.to_string());
+                assert_eq!(row[1], skeleton.joint_names()[i], "{skeleton:?} joint {i}");
+                let parent = skeleton.parents()[i];
+                let want = if parent < 0 {
+                    "—".to_string()
+                } else {
+                    parent.to_string()
+                };
+                assert_eq!(row[2], want, "{skeleton:?} joint {i}'s parent");
+                let other = match skeleton {
+                    Skeleton::HoipageBody => to_shipped
+                        .iter()
+                        .position(|m| *m == Some(i))
+                        .map(|j| format!("{j} {}", SMPLX_JOINT_NAMES[j])),
+                    Skeleton::Smplx => {
+                        to_shipped[i].map(|j| format!("{j} {}", HOIPAGE_BODY_JOINT_NAMES[j]))
+                    }
+                };
+                assert_eq!(
+                    row[3],
+                    other.unwrap_or_else(|| "—".into()),
+                    "{skeleton:?} joint {i}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn fifty_two_smplx_joints_map_to_the_shipped_body_and_keep_their_parents() {
         let map = Skeleton::HoipageBody.from_smplx();
         let mapped: Vec<usize> = (0..55).filter(|&j| map[j].is_some()).collect();

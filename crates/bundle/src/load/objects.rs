@@ -89,14 +89,14 @@ pub(crate) fn load_object(
             }
             if faces.tied_faces > 0 {
                 label_notes.push(format!(
-                    "{}: {} faces have three differently labelled vertices and take the part listed first",
+                    "{}: {} faces have no majority part among their vertices and take the part listed first",
                     lp.display(),
                     faces.tied_faces
                 ));
             }
             if faces.conflicting_vertices > 0 {
                 label_notes.push(format!(
-                    "{}: {} mesh vertices sit where file vertices of different parts coincide and take the first one's",
+                    "{}: {} mesh vertices sit where file vertices of different parts coincide; each face there takes the part its other corners share",
                     lp.display(),
                     faces.conflicting_vertices
                 ));

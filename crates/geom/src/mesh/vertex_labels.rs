@@ -56,17 +56,17 @@ pub fn file_vertex_positions(path: &Path) -> Result<Vec<Vec3>, MeshError> {
 pub struct FacesFromVertexLabels {
     /// One label per triangle of the mesh, `-1` unlabeled.
     pub faces: Vec<i32>,
-    /// Triangles whose three vertices carry three different labels: they take the smallest
-    /// label among them that is not `-1`.
+    /// Triangles with no majority label (three vertices of three labels): they take the
+    /// smallest label among the leaders that is not `-1`.
     pub tied_faces: usize,
-    /// Loaded vertices at one position with file vertices of different labels (duplicated
-    /// seam vertices labelled apart): they take the first such file vertex's label.
+    /// Loaded vertices at a position where file vertices of different labels coincide (parts
+    /// that touch, seams labelled apart): their faces take the label the other corners share.
     pub conflicting_vertices: usize,
 }
 
 /// Labels `mesh`'s triangles from `labels`, one per vertex of `file_positions` (the file's
-/// order, [`file_vertex_positions`]): each loaded vertex takes the label of the file vertex at
-/// its position, each triangle the label most of its three vertices carry. `mesh` must be in the
+/// order, [`file_vertex_positions`]): each loaded vertex carries the labels of the file
+/// vertices at its position, each triangle the label most of its three corners carry. `mesh` must be in the
 /// file's coordinates (before any scale).
 pub fn faces_from_vertex_labels(
     mesh: &TriMesh,
@@ -88,43 +88,53 @@ pub fn faces_from_vertex_labels(
             .map(|p| p.as_dvec3().to_array())
             .collect::<Vec<_>>(),
     );
+    // Each loaded vertex's candidate labels: those of every file vertex at its position (more
+    // than one where parts touch and their vertices coincide).
     let mut conflicting_vertices = 0;
-    let mut vertex_label = Vec::with_capacity(mesh.positions().len());
+    let mut candidates: Vec<Vec<i32>> = Vec::with_capacity(mesh.positions().len());
     for (i, p) in mesh.positions().iter().enumerate() {
         let near = tree.k_nearest(&p.as_dvec3().to_array(), 8);
-        let within: Vec<usize> = near
+        let mut here: Vec<i32> = near
             .iter()
             .filter(|(_, d2)| d2.sqrt() <= tolerance)
-            .map(|(j, _)| *j)
+            .map(|(j, _)| labels[*j])
             .collect();
-        let Some(&first) = within.iter().min() else {
+        if here.is_empty() {
             return Err(format!(
                 "loaded vertex {i} at ({}, {}, {}) is no vertex of the file",
                 p.x, p.y, p.z
             ));
-        };
-        if within.iter().any(|&j| labels[j] != labels[first]) {
+        }
+        here.sort_unstable();
+        here.dedup();
+        if here.len() > 1 {
             conflicting_vertices += 1;
         }
-        vertex_label.push(labels[first]);
+        candidates.push(here);
     }
+    // A face takes the label most of its corners can carry: the majority of its vertices'
+    // labels, and at coincident vertices the part the face's other corners belong to.
     let mut tied_faces = 0;
     let faces = mesh
         .triangles()
         .iter()
         .map(|t| {
-            let [a, b, c] = t.map(|v| vertex_label[v as usize]);
-            if a == b || a == c {
-                a
-            } else if b == c {
-                b
+            let mut counts: Vec<(i32, usize)> = Vec::new();
+            for &v in t {
+                for &l in &candidates[v as usize] {
+                    match counts.iter_mut().find(|(m, _)| *m == l) {
+                        Some(c) => c.1 += 1,
+                        None => counts.push((l, 1)),
+                    }
+                }
+            }
+            let top = counts.iter().map(|c| c.1).max().unwrap_or(0);
+            let best: Vec<i32> = counts.iter().filter(|c| c.1 == top).map(|c| c.0).collect();
+            if best.len() == 1 {
+                best[0]
             } else {
                 tied_faces += 1;
-                [a, b, c]
-                    .into_iter()
-                    .filter(|&l| l >= 0)
-                    .min()
-                    .unwrap_or(-1)
+                best.iter().copied().filter(|&l| l >= 0).min().unwrap_or(-1)
             }
         })
         .collect();
@@ -194,9 +204,26 @@ mod tests {
         let mesh = TriMesh::load(&path).unwrap();
         let positions = file_vertex_positions(&path).unwrap();
         let out = faces_from_vertex_labels(&mesh, &positions, &[2, -1, 1, 0]).unwrap();
-        assert_eq!(out.faces, vec![1]);
+        // Corners {2}, {−1}, {0, 1}: no majority; the smallest part label leads.
+        assert_eq!(out.faces, vec![0]);
         assert_eq!((out.tied_faces, out.conflicting_vertices), (1, 1));
         assert!(faces_from_vertex_labels(&mesh, &positions, &[0, 0]).is_err());
+    }
+
+    #[test]
+    fn touching_parts_keep_their_faces_where_their_vertices_coincide() {
+        let dir = tempfile::tempdir().unwrap();
+        // Two triangles of two parts sharing an edge's positions, each with its own vertices.
+        let path = obj(
+            dir.path(),
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 4 6 5\n",
+        );
+        let mesh = TriMesh::load(&path).unwrap();
+        let positions = file_vertex_positions(&path).unwrap();
+        let out = faces_from_vertex_labels(&mesh, &positions, &[0, 0, 0, 1, 1, 1]).unwrap();
+        assert_eq!(out.faces, vec![0, 1]);
+        // Two positions, each held by a vertex of either triangle: four loaded vertices.
+        assert_eq!((out.tied_faces, out.conflicting_vertices), (0, 4));
     }
 
     #[test]

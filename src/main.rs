@@ -30,6 +30,14 @@ enum Command {
         after_help = "Example:\n  hoipage pag check --repair reply.txt -o pag.json"
     )]
     Pag(commands::pag::PagCommand),
+    /// Bundles from your own pieces: `bundle new` writes one from a PAG, meshes, labels,
+    /// motions or clips and a camera; `bundle check` reports what a fit would stumble on
+    /// (docs/bundle.md §11).
+    #[command(
+        subcommand,
+        after_help = "Example:\n  hoipage bundle new -o chair_sit --pag pag.json --mesh \"chair=chair.obj\" \\\n    --clip \"person 1=sit\" --start \"person 1=0,1.0,3.2\" --frames 49 --fps 8\n  hoipage bundle check chair_sit"
+    )]
+    Bundle(commands::bundle::BundleCommand),
     /// Ask an LLM (any OpenAI-compatible endpoint) for a part affordance graph and the video
     /// prompt; invalid replies are sent back with the validation report (docs/plan.md).
     ///
@@ -126,6 +134,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Pag(cmd) => commands::pag::run(cmd),
+        Command::Bundle(cmd) => commands::bundle::run(cmd),
         Command::Plan(args) => commands::plan::run(args),
         Command::Lift(args) => commands::lift::run(args),
         Command::Align(args) => commands::align::run(args),

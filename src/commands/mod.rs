@@ -3,6 +3,7 @@
 pub mod align;
 pub mod batch;
 pub mod bench;
+pub mod bundle;
 pub mod demo;
 pub mod eval;
 pub mod export;

@@ -5,6 +5,7 @@
 // User data never reaches a panic: no `unwrap` outside tests (docs/robustness.md).
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
+pub mod audit;
 pub mod axes;
 pub mod body;
 pub mod check;

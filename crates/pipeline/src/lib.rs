@@ -24,6 +24,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
 pub mod align;
+pub mod bundle_new;
 pub mod demo;
 pub mod error;
 pub mod eval;

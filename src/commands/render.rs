@@ -35,6 +35,11 @@ pub struct RenderArgs {
     /// Plain colours instead of part colours.
     #[arg(long)]
     pub no_part_colours: bool,
+    /// Draw the objects and people semi-transparent over the bundle's video frames (its
+    /// "video" key), through the video camera, into overlay/frame_TTTTT.png at the video's
+    /// size; --size and --views do not apply.
+    #[arg(long)]
+    pub overlay: bool,
 }
 
 /// Parses "640x480".
@@ -60,6 +65,7 @@ pub fn run(args: RenderArgs) -> Result<u8> {
         ground_truth: args.ground_truth,
         part_colours: !args.no_part_colours,
         force: args.force,
+        overlay: args.overlay,
     };
     let o = pipeline::render(
         &args.path,

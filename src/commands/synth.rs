@@ -49,6 +49,10 @@ pub struct SynthArgs {
     /// `hoipage lift` and `hoipage align`, instead of lifted sets.
     #[arg(long)]
     pub raw: bool,
+    /// Also write the video's shaded RGB frames (video/frame_NNNNN.png, the manifest's
+    /// "video"), for `hoipage render --overlay`.
+    #[arg(long)]
+    pub video: bool,
     /// List the scenes and exit.
     #[arg(long)]
     pub list: bool,
@@ -112,6 +116,7 @@ pub fn run(args: SynthArgs) -> Result<u8> {
             noise: args.noise(),
             form,
             force: args.force,
+            video: args.video,
         },
         &crate::progress::Bars::new(false, false),
     )?;

@@ -225,6 +225,9 @@ fn check_templates(
 ) -> Result<(), BundleError> {
     let o = &m.observations;
     let mut templates: Vec<(String, &str)> = Vec::new();
+    if let Some(v) = &m.video {
+        templates.push(("video.frames".into(), &v.frames));
+    }
     if let Some(p) = &o.point_maps {
         templates.push(("observations.point_maps.path".into(), &p.path));
     }
@@ -299,6 +302,9 @@ fn paths(m: &Manifest) -> Vec<(String, String)> {
     }
     for (n, s) in &o.humans {
         add(format!("observations.humans.{n}.path"), &s.path);
+    }
+    if let Some(v) = &m.video {
+        add("video.frames".into(), &v.frames);
     }
     if let Some(p) = &o.point_maps {
         add("observations.point_maps.path".into(), &p.path);

@@ -46,10 +46,21 @@ pub struct Manifest {
     /// Ground-truth poses.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_truth: Option<GroundTruthSpec>,
+    /// The reference video's RGB frames, for overlays (`hoipage render --overlay`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub video: Option<VideoSpec>,
     /// Follow paths that are absolute or leave the bundle folder (meshes kept in a shared
     /// library, say); refused by default (docs/bundle.md §2).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub allow_outside_paths: bool,
+}
+
+/// The reference video as image files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VideoSpec {
+    /// One PNG or JPEG per frame, a `{frame}` / `{frame:05}` template relative to the bundle.
+    pub frames: String,
 }
 
 /// Camera intrinsics.

@@ -246,6 +246,7 @@ pub fn bundle_new(
         alignment: None,
         init: None,
         ground_truth: None,
+        video: None,
         // The user's SMPL-X file stays where it is, outside the bundle.
         allow_outside_paths: o.smplx.is_some(),
     };

@@ -26,6 +26,9 @@ pub struct RenderOptions {
     pub part_colours: bool,
     /// Replace an earlier render folder at the output.
     pub force: bool,
+    /// Draw over the bundle's video frames through the video camera instead of from fixed
+    /// views.
+    pub overlay: bool,
 }
 
 impl Default for RenderOptions {
@@ -38,6 +41,7 @@ impl Default for RenderOptions {
             ground_truth: false,
             part_colours: true,
             force: false,
+            overlay: false,
         }
     }
 }
@@ -97,7 +101,50 @@ pub fn render(
             scene.frame_count()
         )));
     }
+    let video_frames = if options.overlay {
+        let Some(video) = &scene.bundle.manifest.video else {
+            return Err(PipelineError::NothingToDo {
+                path: path.to_path_buf(),
+                message: "the bundle names no video frames to draw over (\"video\": {\"frames\": \"video/frame_{frame:05}.png\"}, docs/bundle.md §2)".into(),
+            });
+        };
+        let frames: Vec<usize> = options
+            .frames
+            .clone()
+            .filter(|f| !f.is_empty())
+            .unwrap_or_else(|| (0..scene.frame_count()).collect());
+        Some(
+            frames
+                .into_iter()
+                .map(|t| {
+                    (
+                        t,
+                        lift::images::frame_path(&scene.bundle.dir, &video.frames, t),
+                    )
+                })
+                .collect::<Vec<_>>(),
+        )
+    } else {
+        None
+    };
     let mut renderer = Renderer::headless()?;
+    if let Some(frames) = video_frames {
+        let files = viewer::headless::render_overlays(
+            &scene,
+            &mut renderer,
+            out.root(),
+            &frames,
+            sequence,
+            options.part_colours,
+            0.6,
+        )?;
+        let dir = out.commit()?;
+        return Ok(RenderOutcome {
+            dir,
+            files,
+            adapter: renderer.adapter.to_string(),
+        });
+    }
     let settings = RenderSettings {
         size: options.size,
         views: options.views,

@@ -19,6 +19,8 @@ pub struct SynthOptions {
     pub form: ObservationForm,
     /// Replace an earlier bundle folder at the output.
     pub force: bool,
+    /// Also write the video's shaded RGB frames (`video/frame_NNNNN.png`), for overlays.
+    pub video: bool,
 }
 
 impl Default for SynthOptions {
@@ -29,6 +31,7 @@ impl Default for SynthOptions {
             noise: NoiseSettings::default(),
             form: ObservationForm::Lifted,
             force: false,
+            video: false,
         }
     }
 }
@@ -82,6 +85,7 @@ pub fn synthesize(
         options.seed,
         &options.noise,
         options.form,
+        options.video,
     )
     .map_err(|e| match e {
         synth::SynthError::Bundle(b) => PipelineError::Bundle(b),

@@ -98,6 +98,7 @@ pub fn write_bundle(
     seed: u64,
     shipped: &bundle::body::Body,
     form: ObservationForm,
+    video: bool,
 ) -> Result<PathBuf, bundle::BundleError> {
     let cam = scene_camera(scene);
     let k = cam.intrinsics;
@@ -215,6 +216,31 @@ pub fn write_bundle(
         ObservationForm::Raw => write_raw_observations(scene, &cam, noise, seed, shipped, &out)?,
     };
 
+    // The video: every frame shaded, as a video model would have drawn it.
+    let video = if video {
+        let meshes: Vec<geom::TriMesh> = scene.objects.iter().map(|o| o.kind.mesh()).collect();
+        let floor_axes = [cam.rotation * DVec3::X, cam.rotation * DVec3::Z];
+        for t in 0..frames {
+            let f = render(scene, &cam, &meshes, shipped, t);
+            let rgb = f.shaded(&k, floor_axes);
+            let mut png = Vec::new();
+            image::codecs::png::PngEncoder::new(&mut png)
+                .write_image(
+                    &rgb,
+                    f.width as u32,
+                    f.height as u32,
+                    image::ExtendedColorType::Rgb8,
+                )
+                .map_err(|e| {
+                    ::bundle::BundleError::new(&out.path("video"), None, format!("PNG: {e}"))
+                })?;
+            out.write(&format!("video/frame_{t:05}.png"), &png)?;
+        }
+        serde_json::json!({"frames": "video/frame_{frame:05}.png"})
+    } else {
+        serde_json::Value::Null
+    };
+
     // Written through the typed manifest, the one writer of `scene.json` (its version, its key
     // order): a synthetic bundle is what a user's bundle would be.
     let manifest: ::bundle::Manifest = serde_json::from_value(serde_json::json!({
@@ -230,6 +256,7 @@ pub fn write_bundle(
         "humans": humans,
         "observations": observations,
         "ground_truth": {"poses": "gt/poses.npy", "alignment": "gt/alignment.npy"},
+        "video": video,
     }))
     .map_err(|e| {
         ::bundle::BundleError::new(

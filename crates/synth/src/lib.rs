@@ -109,22 +109,26 @@ pub fn synthesize(
     noise: &NoiseSettings,
 ) -> Result<std::path::PathBuf, SynthError> {
     let out = ::bundle::AtomicDir::new(dir, ::bundle::OutputKind::Bundle)?;
-    synthesize_as(name, out, seed, noise, ObservationForm::Lifted)
+    synthesize_as(name, out, seed, noise, ObservationForm::Lifted, false)
 }
 
 /// [`synthesize`] into an opened bundle folder (see [`::bundle::AtomicDir::create`] for which
-/// existing folders it may replace), with a choice of observation form.
+/// existing folders it may replace), with a choice of observation form, and the video's shaded
+/// RGB frames when `video` is set (`video/frame_NNNNN.png`).
 pub fn synthesize_as(
     name: &str,
     dir: ::bundle::AtomicDir,
     seed: u64,
     noise: &NoiseSettings,
     form: ObservationForm,
+    video: bool,
 ) -> Result<std::path::PathBuf, SynthError> {
     let spec = scenes::scene(name).ok_or_else(|| SynthError::UnknownScene {
         name: name.to_string(),
     })?;
     let body = ::bundle::body::Body::shipped();
     let posed = scenes::pose_scene(&spec, &body.model, &body.part_labels);
-    Ok(bundle::write_bundle(dir, &posed, noise, seed, &body, form)?)
+    Ok(bundle::write_bundle(
+        dir, &posed, noise, seed, &body, form, video,
+    )?)
 }

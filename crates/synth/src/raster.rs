@@ -119,6 +119,84 @@ impl Frame {
     }
 }
 
+impl Frame {
+    /// An RGB picture of the frame, as a video would show it: each surface in its own colour
+    /// (the floor a checkerboard of 50 cm tiles measured along `floor_axes`, people a skin tone,
+    /// objects a colour per part), lit by a light from the camera, with the shading of each
+    /// pixel's surface normal (from the depths of its neighbours).
+    pub fn shaded(&self, cam: &PinholeCamera, floor_axes: [DVec3; 2]) -> Vec<u8> {
+        let (w, h) = (self.width, self.height);
+        let point = |x: usize, y: usize| {
+            let z = self.depth[y * w + x];
+            DVec3::new(
+                (x as f64 - cam.cx) / cam.fx * z,
+                (y as f64 - cam.cy) / cam.fy * z,
+                z,
+            )
+        };
+        let mut rgb = vec![0u8; w * h * 3];
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                let base: [f64; 3] = match self.hits[i] {
+                    Hit::None => [0.62, 0.74, 0.86],
+                    Hit::Floor => {
+                        let p = point(x, y);
+                        let (a, b) = (p.dot(floor_axes[0]), p.dot(floor_axes[1]));
+                        if ((a / 0.5).floor() + (b / 0.5).floor()) as i64 % 2 == 0 {
+                            [0.55, 0.52, 0.48]
+                        } else {
+                            [0.42, 0.4, 0.37]
+                        }
+                    }
+                    Hit::Person(_) => [0.85, 0.68, 0.56],
+                    Hit::Object(_, part) => {
+                        const PARTS: [[f64; 3]; 4] = [
+                            [0.2, 0.35, 0.7],
+                            [0.75, 0.3, 0.2],
+                            [0.25, 0.6, 0.3],
+                            [0.7, 0.6, 0.2],
+                        ];
+                        PARTS[(part.max(0) as usize) % PARTS.len()]
+                    }
+                };
+                let light = if matches!(self.hits[i], Hit::None) {
+                    1.0
+                } else {
+                    // The normal from the neighbours' depths (one-sided at edges and where a
+                    // neighbour sees something else).
+                    let same = |xx: usize, yy: usize| {
+                        self.hits[yy * w + xx] == self.hits[i]
+                            && self.depth[yy * w + xx].is_finite()
+                    };
+                    let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                    let (yu, yd) = (y.saturating_sub(1), (y + 1).min(h - 1));
+                    let (xl, xr) = (
+                        if same(xl, y) { xl } else { x },
+                        if same(xr, y) { xr } else { x },
+                    );
+                    let (yu, yd) = (
+                        if same(x, yu) { yu } else { y },
+                        if same(x, yd) { yd } else { y },
+                    );
+                    let n = (point(xr, y) - point(xl, y)).cross(point(x, yd) - point(x, yu));
+                    if n.length_squared() > 0.0 {
+                        let n = n.normalize();
+                        let view = -point(x, y).normalize();
+                        0.35 + 0.65 * n.dot(view).abs()
+                    } else {
+                        1.0
+                    }
+                };
+                for c in 0..3 {
+                    rgb[i * 3 + c] = (base[c] * light * 255.0).round().clamp(0.0, 255.0) as u8;
+                }
+            }
+        }
+        rgb
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -79,3 +79,132 @@ pub fn render_to_dir(
     }
     Ok(written)
 }
+
+/// The video camera's view-projection in the display frame: the camera at the origin looking
+/// along display −z (OpenCV +z), pinhole `k` on a `w × h` image, pixel centres at integer pixel
+/// coordinates (as the bundle's masks and the synthetic video use), depth 0..1 from 5 cm to
+/// 200 m as the renderer wants.
+pub fn video_camera_view_proj(k: &geom::PinholeCamera, w: u32, h: u32) -> glam::Mat4 {
+    let (w, h) = (w as f64, h as f64);
+    let (near, far) = (0.05f64, 200.0f64);
+    // Window x of a point is u + 0.5 (a pixel's centre is half a pixel into it).
+    let (cx, cy) = (k.cx + 0.5, k.cy + 0.5);
+    let rows = [
+        [2.0 * k.fx / w, 0.0, 1.0 - 2.0 * cx / w, 0.0],
+        [0.0, 2.0 * k.fy / h, 2.0 * cy / h - 1.0, 0.0],
+        [0.0, 0.0, far / (near - far), near * far / (near - far)],
+        [0.0, 0.0, -1.0, 0.0],
+    ];
+    glam::Mat4::from_cols_array_2d(&rows.map(|r| r.map(|v| v as f32))).transpose()
+}
+
+/// The key colour overlays clear to: what the renderer never shades.
+const OVERLAY_KEY: [u8; 3] = [255, 0, 255];
+
+/// Draws sequence `sequence` of `scene` through the video camera over each video frame
+/// (`frames`: frame index and image file), objects and people at `opacity`, into
+/// `dir/overlay/frame_TTTTT.png`; returns the files. A frame of another size than the bundle's
+/// `image_size` is an error naming it.
+pub fn render_overlays(
+    scene: &ViewScene,
+    renderer: &mut Renderer,
+    dir: &Path,
+    frames: &[(usize, PathBuf)],
+    sequence: usize,
+    part_colours: bool,
+    opacity: f32,
+) -> Result<Vec<PathBuf>, RenderError> {
+    let failed = |path: &Path, e: &dyn std::fmt::Display| RenderError::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let [w, h] = scene.bundle.manifest.image_size;
+    let odir = dir.join("overlay");
+    std::fs::create_dir_all(&odir).map_err(|e| failed(&odir, &e))?;
+    let options = ViewOptions {
+        part_colours,
+        observed: false,
+        frustum: false,
+        penetration: false,
+        contacts: false,
+        grid: false,
+    };
+    let background = renderer.background;
+    renderer.background = OVERLAY_KEY.map(|c| c as f64 / 255.0);
+    let mut written = Vec::new();
+    let result = (|| {
+        for (t, path) in frames {
+            let video = image::open(path)
+                .map_err(|e| failed(path, &format!("cannot read the video frame: {e}")))?
+                .to_rgb8();
+            if video.dimensions() != (w, h) {
+                return Err(failed(
+                    path,
+                    &format!(
+                        "is {}×{}; the bundle's image_size is {w}×{h}",
+                        video.width(),
+                        video.height()
+                    ),
+                ));
+            }
+            let k = scene
+                .bundle
+                .cameras
+                .get(*t)
+                .or(scene.bundle.cameras.first())
+                .ok_or(RenderError::NothingDrawn)?;
+            let (g, _) = scene.geometry(sequence, *t, &options);
+            renderer.draw(&g, video_camera_view_proj(k, w, h), (w, h));
+            let drawn = renderer.read_image()?;
+            let mut out = image::RgbImage::new(w, h);
+            for (x, y, p) in out.enumerate_pixels_mut() {
+                let v = video.get_pixel(x, y).0;
+                let d = drawn.get_pixel(x, y).0;
+                *p = if [d[0], d[1], d[2]] == OVERLAY_KEY {
+                    image::Rgb(v)
+                } else {
+                    image::Rgb(std::array::from_fn(|c| {
+                        (v[c] as f32 * (1.0 - opacity) + d[c] as f32 * opacity).round() as u8
+                    }))
+                };
+            }
+            let file = odir.join(format!("frame_{t:05}.png"));
+            out.save(&file).map_err(|e| failed(&file, &e))?;
+            written.push(file);
+        }
+        Ok(())
+    })();
+    renderer.background = background;
+    result.map(|()| written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_video_camera_projects_as_the_pinhole_does() {
+        let k = geom::PinholeCamera {
+            fx: 600.0,
+            fy: 590.0,
+            cx: 330.0,
+            cy: 236.0,
+        };
+        let (w, h) = (640u32, 480u32);
+        let vp = video_camera_view_proj(&k, w, h);
+        for p in [
+            glam::DVec3::new(0.3, -0.2, 2.5),
+            glam::DVec3::new(-1.0, 0.7, 6.0),
+            glam::DVec3::new(0.0, 0.0, 0.5),
+        ] {
+            let c = vp * crate::scene::to_display(p).extend(1.0);
+            let ndc = c / c.w;
+            // Window coordinates (y down), minus the half-pixel of the pixel centre.
+            let u = (ndc.x + 1.0) * 0.5 * w as f32 - 0.5;
+            let v = (1.0 - ndc.y) * 0.5 * h as f32 - 0.5;
+            let want = (k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy);
+            assert!((u as f64 - want.0).abs() < 1e-3 && (v as f64 - want.1).abs() < 1e-3);
+            assert!(ndc.z > 0.0 && ndc.z < 1.0);
+        }
+    }
+}

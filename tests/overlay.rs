@@ -59,25 +59,10 @@ fn the_truth_drawn_over_the_video_covers_its_people_and_objects() {
     }
     let iou = both as f64 / either.max(1) as f64;
     assert!(either > 2000, "only {either} pixels of people and objects");
+    eprintln!("drawn against seen: IoU {iou:.4} over {either} pixels");
     assert!(iou > 0.95, "drawn and seen pixels overlap by IoU {iou:.3}");
 
-    if std::env::var_os("HOIPAGE_UPDATE_GOLDEN").is_some() {
-        got.save(golden()).unwrap();
-    }
-    let want = image::open(golden())
-        .expect("golden image (HOIPAGE_UPDATE_GOLDEN=1)")
-        .to_rgb8();
-    assert_eq!(got.dimensions(), want.dimensions());
-    let differing = got
-        .pixels()
-        .zip(want.pixels())
-        .filter(|(a, b)| a.0.iter().zip(b.0.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
-        .count();
-    let total = (got.width() * got.height()) as usize;
-    assert!(
-        differing * 200 < total,
-        "{differing} of {total} pixels differ"
-    );
+    common::assert_like_golden(&image::DynamicImage::from(got).to_rgba8(), &golden());
 }
 
 #[test]
@@ -87,16 +72,19 @@ fn an_overlay_needs_video_frames_of_the_bundles_size() {
     let (_, err, code) = hoipage(&["synth", "stool-sit", "-o", arg(&b), "--clean"]);
     assert_eq!(code, 0, "{err}");
     let out = tmp.path().join("r");
-    let (_, err, code) = hoipage(&[
-        "render",
-        arg(&b),
-        "--overlay",
-        "--ground-truth",
-        "--frames",
-        "0",
-        "-o",
-        arg(&out),
-    ]);
+    let overlay = || {
+        hoipage(&[
+            "render",
+            arg(&b),
+            "--overlay",
+            "--ground-truth",
+            "--frames",
+            "0",
+            "-o",
+            arg(&out),
+        ])
+    };
+    let (_, err, code) = overlay();
     assert_ne!(code, 0);
     assert!(err.contains("no video frames"), "{err}");
     assert!(!out.exists());
@@ -110,16 +98,7 @@ fn an_overlay_needs_video_frames_of_the_bundles_size() {
     image::RgbImage::new(32, 24)
         .save(b.join("video/000.png"))
         .unwrap();
-    let (_, err, code) = hoipage(&[
-        "render",
-        arg(&b),
-        "--overlay",
-        "--ground-truth",
-        "--frames",
-        "0",
-        "-o",
-        arg(&out),
-    ]);
+    let (_, err, code) = overlay();
     assert_ne!(code, 0);
     assert!(err.contains("000.png") && err.contains("32×24"), "{err}");
     assert!(!out.exists());

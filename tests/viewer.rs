@@ -43,25 +43,8 @@ fn a_fixed_scene_renders_like_its_golden_image() {
         .unwrap()
         .to_rgba8();
     assert!(out.join("view_1/frame_00030.png").exists() && out.join("view_0.gif").exists());
-    if std::env::var_os("HOIPAGE_UPDATE_GOLDEN").is_some() {
-        std::fs::create_dir_all(golden().parent().unwrap()).unwrap();
-        got.save(golden()).unwrap();
-    }
-    let want = image::open(golden())
-        .expect("golden image (HOIPAGE_UPDATE_GOLDEN=1)")
-        .to_rgba8();
-    assert_eq!(got.dimensions(), want.dimensions());
-    // Small tolerance: another adapter or driver may round a few edge pixels differently.
-    let differing = got
-        .pixels()
-        .zip(want.pixels())
-        .filter(|(a, b)| a.0.iter().zip(b.0.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
-        .count();
+    let want = common::assert_like_golden(&got, &golden());
     let total = (got.width() * got.height()) as usize;
-    assert!(
-        differing * 200 < total,
-        "{differing} of {total} pixels differ"
-    );
     // The image is not blank: the scene covers a good part of it with several colours.
     let background = want.get_pixel(0, 0);
     let covered = got.pixels().filter(|p| *p != background).count();

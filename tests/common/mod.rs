@@ -279,3 +279,29 @@ pub fn people_as_vertices(dir: &Path) {
     }
     std::fs::write(&scene_path, serde_json::to_vec_pretty(&scene).unwrap()).unwrap();
 }
+
+/// Compares a rendered image with its golden file (rewritten with `HOIPAGE_UPDATE_GOLDEN=1`),
+/// allowing a few edge pixels to round differently on another adapter or driver; returns the
+/// golden image.
+pub fn assert_like_golden(got: &image::RgbaImage, golden: &Path) -> image::RgbaImage {
+    if std::env::var_os("HOIPAGE_UPDATE_GOLDEN").is_some() {
+        std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
+        got.save(golden).unwrap();
+    }
+    let want = image::open(golden)
+        .expect("golden image (HOIPAGE_UPDATE_GOLDEN=1)")
+        .to_rgba8();
+    assert_eq!(got.dimensions(), want.dimensions());
+    let differing = got
+        .pixels()
+        .zip(want.pixels())
+        .filter(|(a, b)| a.0.iter().zip(b.0.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    let total = (got.width() * got.height()) as usize;
+    assert!(
+        differing * 200 < total,
+        "{differing} of {total} pixels differ from {}",
+        golden.display()
+    );
+    want
+}

@@ -97,3 +97,56 @@ fn the_window_starts_under_xvfb_draws_and_closes_by_itself() {
         "the screenshot is nearly uniform"
     );
 }
+
+/// Through the video camera (`view --video`), the window shows the bundle's video frame with
+/// the scene drawn over it: the synthetic video's sky and floor colours fill most of the picture.
+#[test]
+fn the_window_shows_the_fit_over_the_video_through_the_video_camera() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = tmp.path().join("b");
+    let (_, err, code) = hoipage(&[
+        "synth",
+        "suitcase-carry",
+        "-o",
+        b.to_str().unwrap(),
+        "--video",
+        "--clean",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let shot = tmp.path().join("shot.png");
+    let runtime = std::env::temp_dir().join("hoipage-xdg");
+    let _ = std::fs::create_dir_all(&runtime);
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24"])
+        .arg(env!("CARGO_BIN_EXE_hoipage"))
+        .args([
+            "view",
+            b.to_str().unwrap(),
+            "--video",
+            "--size",
+            "960x540",
+            "--exit-after-frames",
+            "10",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ])
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .output()
+        .expect("xvfb-run is installed (apt-get install xvfb)");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let img = image::open(&shot).expect("a screenshot").to_rgba8();
+    // The video's sky (158, 189, 219) is in the top of the picture, its checkerboard floor in
+    // the bottom; the viewer's own background is neither.
+    let video = image::open(b.join("video/frame_00000.png"))
+        .unwrap()
+        .to_rgb8();
+    let sky = video.get_pixel(5, 5).0;
+    let near = |p: &image::Rgba<u8>, c: [u8; 3]| (0..3).all(|i| p.0[i].abs_diff(c[i]) <= 3);
+    let skyish = img.pixels().filter(|p| near(p, sky)).count();
+    let total = (img.width() * img.height()) as usize;
+    assert!(
+        skyish * 8 > total,
+        "only {skyish} of {total} pixels show the video's sky"
+    );
+}

@@ -25,6 +25,10 @@ pub struct ViewArgs {
     /// With --exit-after-frames: save a screenshot of the window here before closing.
     #[arg(long)]
     pub screenshot: Option<PathBuf>,
+    /// Start looking through the video camera over the bundle's video frames (key V toggles;
+    /// needs the bundle's "video" key).
+    #[arg(long)]
+    pub video: bool,
 }
 
 /// Runs the command.
@@ -38,6 +42,7 @@ pub fn run_view(args: ViewArgs) -> Result<u8> {
             screenshot: args.screenshot,
             play: args.play,
             size: (w as f32, h as f32),
+            video_view: args.video,
         },
     )?;
     Ok(crate::exit::OK)

@@ -4,7 +4,7 @@
 
 use crate::error::BundleError;
 use crate::manifest::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The most frames a bundle may declare (about 55 minutes at 30 fps): per-frame data is
 /// allocated from `frame_count` before the arrays that hold the frames are read.
@@ -52,6 +52,35 @@ pub fn check_frame_template(template: &str) -> Result<(), String> {
             "template {template:?} has no {{frame}}; every frame would read the same file"
         ))
     }
+}
+
+/// The file of frame `frame` for a path template: `{frame}` becomes the number, `{frame:0N}` (or
+/// `{frame:0Nd}`) the number zero-padded to N digits (docs/bundle.md §1). Templates are checked
+/// when the manifest is read ([`check_frame_template`]); a padding wider than
+/// that check allows is kept as text.
+pub fn frame_path(dir: &Path, template: &str, frame: usize) -> PathBuf {
+    let mut out = String::with_capacity(template.len() + 4);
+    let mut rest = template;
+    while let Some(i) = rest.find("{frame") {
+        out.push_str(&rest[..i]);
+        let tail = &rest[i + 6..];
+        if let Some(after) = tail.strip_prefix('}') {
+            out.push_str(&frame.to_string());
+            rest = after;
+        } else if let Some(spec) = tail.strip_prefix(":0")
+            && let Some(end) = spec.find('}')
+            && let Ok(width) = spec[..end].trim_end_matches('d').parse::<usize>()
+            && width <= MAX_FRAME_DIGITS
+        {
+            out.push_str(&format!("{frame:0width$}"));
+            rest = &spec[end + 1..];
+        } else {
+            out.push_str("{frame");
+            rest = tail;
+        }
+    }
+    out.push_str(rest);
+    dir.join(out)
 }
 
 /// The checks of this module that need nothing but the manifest: version, sizes, templates

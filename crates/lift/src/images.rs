@@ -5,36 +5,9 @@ use crate::LiftError;
 use bundle::npy::read_npy;
 use geom::PinholeCamera;
 use glam::DVec3;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// The file of frame `frame` for a path template: `{frame}` becomes the number, `{frame:0N}` (or
-/// `{frame:0Nd}`) the number zero-padded to N digits (docs/bundle.md §1). Templates are checked
-/// when the manifest is read ([`bundle::check::check_frame_template`]); a padding wider than
-/// that check allows is kept as text.
-pub fn frame_path(dir: &Path, template: &str, frame: usize) -> PathBuf {
-    let mut out = String::with_capacity(template.len() + 4);
-    let mut rest = template;
-    while let Some(i) = rest.find("{frame") {
-        out.push_str(&rest[..i]);
-        let tail = &rest[i + 6..];
-        if let Some(after) = tail.strip_prefix('}') {
-            out.push_str(&frame.to_string());
-            rest = after;
-        } else if let Some(spec) = tail.strip_prefix(":0")
-            && let Some(end) = spec.find('}')
-            && let Ok(width) = spec[..end].trim_end_matches('d').parse::<usize>()
-            && width <= bundle::check::MAX_FRAME_DIGITS
-        {
-            out.push_str(&format!("{frame:0width$}"));
-            rest = &spec[end + 1..];
-        } else {
-            out.push_str("{frame");
-            rest = tail;
-        }
-    }
-    out.push_str(rest);
-    dir.join(out)
-}
+pub use bundle::check::frame_path;
 
 /// Decodes an image file (a regular file only; the decoder's memory limits apply).
 fn open_image(path: &Path, frame: usize) -> Result<image::DynamicImage, LiftError> {

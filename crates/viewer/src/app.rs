@@ -21,10 +21,12 @@ pub struct WindowOptions {
     pub play: bool,
     /// Window size.
     pub size: (f32, f32),
+    /// Start looking through the video camera, over the bundle's video frames.
+    pub video_view: bool,
 }
 
 /// Keyboard shortcuts, shown in the help.
-pub const SHORTCUTS: [(&str, &str); 11] = [
+pub const SHORTCUTS: [(&str, &str); 12] = [
     ("Space", "play / pause"),
     ("← / →", "previous / next frame"),
     ("Home / End", "first / last frame"),
@@ -36,6 +38,7 @@ pub const SHORTCUTS: [(&str, &str); 11] = [
     ("E", "contact edges"),
     ("Tab", "next result"),
     ("R", "reset the camera"),
+    ("V", "through the video camera, over the video"),
 ];
 
 /// The viewer application.
@@ -49,6 +52,11 @@ pub struct ViewerApp {
     texture: Option<(egui::TextureId, (u32, u32))>,
     window: WindowOptions,
     frames_drawn: u64,
+    /// Looking through the video camera over the video frames.
+    video_view: bool,
+    /// The last video frame read (frame index, image), and the composite's texture.
+    video_frame: Option<(usize, image::RgbImage)>,
+    video_texture: Option<egui::TextureHandle>,
     last: Instant,
     fps: f64,
     screenshot_state: Arc<Mutex<Option<bool>>>,
@@ -75,6 +83,7 @@ impl ViewerApp {
         let mut playback = Playback::new(scene.frame_count(), scene.fps());
         playback.playing = window.play;
         let camera = OrbitCamera::framing(scene.bounds.0, scene.bounds.1);
+        let video_view = window.video_view && scene.bundle.manifest.video.is_some();
         ViewerApp {
             scene,
             playback,
@@ -85,6 +94,9 @@ impl ViewerApp {
             texture: None,
             window,
             frames_drawn: 0,
+            video_view,
+            video_frame: None,
+            video_texture: None,
             last: Instant::now(),
             fps: 0.0,
             screenshot_state: Arc::new(Mutex::new(None)),
@@ -136,6 +148,9 @@ impl ViewerApp {
             if i.key_pressed(Key::R) {
                 self.camera = OrbitCamera::framing(self.scene.bounds.0, self.scene.bounds.1);
             }
+            if i.key_pressed(Key::V) && self.scene.bundle.manifest.video.is_some() {
+                self.video_view = !self.video_view;
+            }
         });
     }
 
@@ -162,6 +177,11 @@ impl ViewerApp {
             );
             ui.checkbox(&mut self.options.contacts, "contact edges (E)");
             ui.checkbox(&mut self.options.grid, "ground grid");
+            ui.add_enabled(
+                self.scene.bundle.manifest.video.is_some(),
+                egui::Checkbox::new(&mut self.video_view, "through the video camera (V)"),
+            )
+            .on_disabled_hover_text("the bundle names no video frames (its \"video\" key)");
             ui.separator();
             ui.heading("Contacts (this frame)");
             for r in readings {
@@ -309,6 +329,61 @@ impl eframe::App for ViewerApp {
                     self.camera.zoom((-scroll * 0.002).exp());
                 }
             }
+            if self.video_view
+                && let Some(r) = &mut self.renderer
+            {
+                match video_composite(
+                    &self.scene,
+                    r,
+                    (self.sequence, t),
+                    self.options.part_colours,
+                    &mut self.video_frame,
+                ) {
+                    Ok(img) => {
+                        let size = [img.width() as usize, img.height() as usize];
+                        let colour = egui::ColorImage::from_rgb(size, img.as_raw());
+                        let tex = match &mut self.video_texture {
+                            Some(tex) => {
+                                tex.set(colour, egui::TextureOptions::LINEAR);
+                                tex.clone()
+                            }
+                            None => {
+                                let tex = ui.ctx().load_texture(
+                                    "video",
+                                    colour,
+                                    egui::TextureOptions::LINEAR,
+                                );
+                                self.video_texture = Some(tex.clone());
+                                tex
+                            }
+                        };
+                        // Letterboxed at the video's aspect.
+                        let aspect = size[0] as f32 / size[1] as f32;
+                        let (w, h) = if rect.width() / rect.height().max(1.0) > aspect {
+                            (rect.height() * aspect, rect.height())
+                        } else {
+                            (rect.width(), rect.width() / aspect)
+                        };
+                        let shown = egui::Rect::from_center_size(rect.center(), egui::vec2(w, h));
+                        ui.painter().image(
+                            tex.id(),
+                            shown,
+                            egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                            egui::Color32::WHITE,
+                        );
+                    }
+                    Err(e) => {
+                        ui.painter().text(
+                            rect.center(),
+                            egui::Align2::CENTER_CENTER,
+                            e,
+                            egui::FontId::proportional(14.0),
+                            egui::Color32::WHITE,
+                        );
+                    }
+                }
+                return;
+            }
             match (&mut self.renderer, frame.wgpu_render_state()) {
                 (Some(r), Some(rs)) => {
                     let vp = self.camera.view_proj(size.0 as f32 / size.1 as f32);
@@ -392,6 +467,52 @@ impl eframe::App for ViewerApp {
             }
         }
     }
+}
+
+/// Frame `t` of the fit drawn through the video camera over the video frame (read once per
+/// frame change), as `hoipage render --overlay` draws it; a message when it cannot be shown.
+fn video_composite(
+    scene: &ViewScene,
+    r: &mut Renderer,
+    (sequence, t): (usize, usize),
+    part_colours: bool,
+    cached: &mut Option<(usize, image::RgbImage)>,
+) -> Result<image::RgbImage, String> {
+    let video = scene
+        .bundle
+        .manifest
+        .video
+        .as_ref()
+        .ok_or("the bundle names no video frames")?;
+    if cached.as_ref().is_none_or(|(f, _)| *f != t) {
+        let path = bundle::check::frame_path(&scene.bundle.dir, &video.frames, t);
+        let img = image::open(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))?
+            .to_rgb8();
+        *cached = Some((t, img));
+    }
+    let (_, frame) = cached.as_ref().expect("just read");
+    let [w, h] = scene.bundle.manifest.image_size;
+    if frame.dimensions() != (w, h) {
+        return Err(format!(
+            "the video frame is {}×{}; the bundle's image_size is {w}×{h}",
+            frame.width(),
+            frame.height()
+        ));
+    }
+    let k = scene
+        .bundle
+        .cameras
+        .get(t)
+        .or(scene.bundle.cameras.first())
+        .ok_or("the bundle has no camera")?;
+    let (g, _) = scene.geometry(sequence, t, &ViewOptions::overlay(part_colours));
+    let background = r.background;
+    r.background = crate::headless::OVERLAY_KEY.map(|c| c as f64 / 255.0);
+    r.draw(&g, crate::headless::video_camera_view_proj(k, w, h), (w, h));
+    r.background = background;
+    let drawn = r.read_image().map_err(|e| e.to_string())?;
+    Ok(crate::headless::composite_over(frame, &drawn, 0.6))
 }
 
 /// Opens the window and runs until it is closed.

@@ -19,18 +19,59 @@ pub struct OrbitCamera {
 }
 
 impl OrbitCamera {
-    /// A camera that frames the box `lo..hi` from the direction of the video camera.
+    /// A camera that frames the box `lo..hi` from the direction of the video camera, as close
+    /// as a 4:3 picture allows ([`OrbitCamera::fit_distance`]).
     pub fn framing(lo: Vec3, hi: Vec3) -> OrbitCamera {
-        let target = (lo + hi) * 0.5;
-        let radius = ((hi - lo).length() * 0.5).max(0.3);
-        let fov_y = 45f32.to_radians();
-        OrbitCamera {
-            target,
-            distance: radius / (fov_y * 0.5).tan() * 1.15,
+        let mut c = OrbitCamera {
+            target: (lo + hi) * 0.5,
+            distance: 1.0,
             yaw: 0.0,
             pitch: 12f32.to_radians(),
-            fov_y,
+            fov_y: 45f32.to_radians(),
+        };
+        c.fit_distance(lo, hi, 4.0 / 3.0);
+        c
+    }
+
+    /// Moves along the view direction to the nearest distance at which every corner of the box
+    /// `lo..hi` is in front and inside the middle 90 % of a picture of `aspect` (width / height):
+    /// the box fills the picture in its tighter direction instead of a sphere around it.
+    pub fn fit_distance(&mut self, lo: Vec3, hi: Vec3, aspect: f32) {
+        let corners: Vec<Vec3> = (0..8)
+            .map(|i| {
+                Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let fits = |d: f32| {
+            let c = OrbitCamera {
+                distance: d,
+                ..*self
+            };
+            let vp = c.view_proj(aspect);
+            let forward = (c.target - c.eye()).normalize();
+            corners.iter().all(|&p| {
+                let q = vp.project_point3(p);
+                (p - c.eye()).dot(forward) > 0.1 && q.x.abs() <= 0.9 && q.y.abs() <= 0.9
+            })
+        };
+        let (mut near, mut far) = (0.3f32, 0.6f32);
+        while !fits(far) && far < 500.0 {
+            far *= 2.0;
         }
+        // The smallest distance that fits, to a centimetre.
+        while far - near > 0.01 {
+            let mid = 0.5 * (near + far);
+            if fits(mid) {
+                far = mid;
+            } else {
+                near = mid;
+            }
+        }
+        self.distance = far.min(500.0);
     }
 
     /// The eye position.
@@ -79,6 +120,40 @@ impl OrbitCamera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn framing_fits_the_box_tightly() {
+        // A walk 4 m deep, 0.6 m wide and 1.7 m tall, and a wide flat box.
+        for (lo, hi, aspect) in [
+            (
+                Vec3::new(-0.3, -0.9, -6.0),
+                Vec3::new(0.3, 0.8, -2.0),
+                4.0 / 3.0,
+            ),
+            (
+                Vec3::new(-3.0, -1.0, -5.0),
+                Vec3::new(3.0, -0.8, -4.0),
+                16.0 / 9.0,
+            ),
+        ] {
+            let mut c = OrbitCamera::framing(lo, hi);
+            c.fit_distance(lo, hi, aspect);
+            let vp = c.view_proj(aspect);
+            let mut extent = Vec3::ZERO;
+            for i in 0..8 {
+                let p = Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                );
+                let q = vp.project_point3(p);
+                assert!(q.x.abs() <= 0.9 + 1e-4 && q.y.abs() <= 0.9 + 1e-4, "{q}");
+                extent = extent.max(q.abs());
+            }
+            // Tight: some corner reaches the margin (within the centimetre search step).
+            assert!(extent.x.max(extent.y) > 0.85, "{extent}");
+        }
+    }
 
     #[test]
     fn the_target_projects_to_the_image_centre_and_orbiting_keeps_the_distance() {

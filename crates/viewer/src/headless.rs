@@ -46,8 +46,10 @@ pub fn render_to_dir(
     let base = framing_camera(scene);
     let mut written = Vec::new();
     for v in 0..s.views.max(1) {
-        let cam = OrbitCamera::fixed_view(&base, v, s.views.max(1));
-        let vp = cam.view_proj(s.size.0 as f32 / s.size.1 as f32);
+        let aspect = s.size.0 as f32 / s.size.1 as f32;
+        let mut cam = OrbitCamera::fixed_view(&base, v, s.views.max(1));
+        cam.fit_distance(scene.bounds.0, scene.bounds.1, aspect);
+        let vp = cam.view_proj(aspect);
         let vdir = dir.join(format!("view_{v}"));
         std::fs::create_dir_all(&vdir).map_err(|e| failed(&vdir, &e))?;
         let mut gif_frames = Vec::new();
@@ -99,7 +101,29 @@ pub fn video_camera_view_proj(k: &geom::PinholeCamera, w: u32, h: u32) -> glam::
 }
 
 /// The key colour overlays clear to: what the renderer never shades.
-const OVERLAY_KEY: [u8; 3] = [255, 0, 255];
+pub const OVERLAY_KEY: [u8; 3] = [255, 0, 255];
+
+/// `drawn` (rendered on [`OVERLAY_KEY`]) over `video` at `opacity`: the video where nothing
+/// was drawn. Both images have the same size.
+pub fn composite_over(
+    video: &image::RgbImage,
+    drawn: &image::RgbaImage,
+    opacity: f32,
+) -> image::RgbImage {
+    let mut out = image::RgbImage::new(video.width(), video.height());
+    for (x, y, p) in out.enumerate_pixels_mut() {
+        let v = video.get_pixel(x, y).0;
+        let d = drawn.get_pixel(x, y).0;
+        *p = if [d[0], d[1], d[2]] == OVERLAY_KEY {
+            image::Rgb(v)
+        } else {
+            image::Rgb(std::array::from_fn(|c| {
+                (v[c] as f32 * (1.0 - opacity) + d[c] as f32 * opacity).round() as u8
+            }))
+        };
+    }
+    out
+}
 
 /// Draws sequence `sequence` of `scene` through the video camera over each video frame
 /// (`frames`: frame index and image file), objects and people at `opacity`, into
@@ -121,14 +145,7 @@ pub fn render_overlays(
     let [w, h] = scene.bundle.manifest.image_size;
     let odir = dir.join("overlay");
     std::fs::create_dir_all(&odir).map_err(|e| failed(&odir, &e))?;
-    let options = ViewOptions {
-        part_colours,
-        observed: false,
-        frustum: false,
-        penetration: false,
-        contacts: false,
-        grid: false,
-    };
+    let options = ViewOptions::overlay(part_colours);
     let background = renderer.background;
     renderer.background = OVERLAY_KEY.map(|c| c as f64 / 255.0);
     let mut written = Vec::new();
@@ -156,18 +173,7 @@ pub fn render_overlays(
             let (g, _) = scene.geometry(sequence, *t, &options);
             renderer.draw(&g, video_camera_view_proj(k, w, h), (w, h));
             let drawn = renderer.read_image()?;
-            let mut out = image::RgbImage::new(w, h);
-            for (x, y, p) in out.enumerate_pixels_mut() {
-                let v = video.get_pixel(x, y).0;
-                let d = drawn.get_pixel(x, y).0;
-                *p = if [d[0], d[1], d[2]] == OVERLAY_KEY {
-                    image::Rgb(v)
-                } else {
-                    image::Rgb(std::array::from_fn(|c| {
-                        (v[c] as f32 * (1.0 - opacity) + d[c] as f32 * opacity).round() as u8
-                    }))
-                };
-            }
+            let out = composite_over(&video, &drawn, opacity);
             let file = odir.join(format!("frame_{t:05}.png"));
             out.save(&file).map_err(|e| failed(&file, &e))?;
             written.push(file);

@@ -53,6 +53,21 @@ impl Default for ViewOptions {
     }
 }
 
+impl ViewOptions {
+    /// What an overlay on the video draws: the objects and people only (no grid, frustum,
+    /// contact lines, penetration marks or observed points).
+    pub fn overlay(part_colours: bool) -> ViewOptions {
+        ViewOptions {
+            part_colours,
+            observed: false,
+            frustum: false,
+            penetration: false,
+            contacts: false,
+            grid: false,
+        }
+    }
+}
+
 /// One frame's geometry.
 #[derive(Debug, Clone, Default)]
 pub struct FrameGeometry {
@@ -237,11 +252,24 @@ impl ViewScene {
                 hi = hi.max(d);
             }
         }
-        for o in 0..bundle.objects.len() {
+        for (o, object) in bundle.objects.iter().enumerate() {
+            // The mesh's box corners in every frame's pose: big objects frame whole.
+            let (mlo, mhi) = object.mesh.bounds();
+            let corners: Vec<DVec3> = (0..8)
+                .map(|i| {
+                    DVec3::new(
+                        if i & 1 == 0 { mlo.x } else { mhi.x } as f64,
+                        if i & 2 == 0 { mlo.y } else { mhi.y } as f64,
+                        if i & 4 == 0 { mlo.z } else { mhi.z } as f64,
+                    )
+                })
+                .collect();
             for p in &sequences[0].poses[o] {
-                let d = to_display(p.translation);
-                lo = lo.min(d);
-                hi = hi.max(d);
+                for &c in &corners {
+                    let d = to_display(p.apply(c));
+                    lo = lo.min(d);
+                    hi = hi.max(d);
+                }
             }
         }
         if !lo.is_finite() {
@@ -511,6 +539,8 @@ impl ViewScene {
         if opts.frustum
             && let Some(k) = self.bundle.cameras.get(t).or(self.bundle.cameras.first())
         {
+            let centre = (self.bounds.0 + self.bounds.1) * 0.5;
+            let frustum_depth = (0.15 * centre.length() as f64).clamp(0.3, 3.0);
             let [w, h] = self.bundle.manifest.image_size;
             let corners = [
                 (0.0, 0.0),
@@ -518,7 +548,9 @@ impl ViewScene {
                 (w as f64, h as f64),
                 (0.0, h as f64),
             ]
-            .map(|(u, v)| to_display(k.back_project(u, v, 0.6)));
+            // Deep enough to see next to a scene metres away, never longer than the scene is
+            // far.
+            .map(|(u, v)| to_display(k.back_project(u, v, frustum_depth)));
             let colour = [0.9, 0.9, 0.95];
             for i in 0..4 {
                 for (a, b) in [(Vec3::ZERO, corners[i]), (corners[i], corners[(i + 1) % 4])] {

@@ -58,32 +58,11 @@ fn the_window_starts_under_xvfb_draws_and_closes_by_itself() {
     let tmp = tempfile::tempdir().unwrap();
     let s = scene(tmp.path());
     let shot = tmp.path().join("shot.png");
-    let runtime = std::env::temp_dir().join("hoipage-xdg");
-    let _ = std::fs::create_dir_all(&runtime);
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x800x24"])
-        .arg(env!("CARGO_BIN_EXE_hoipage"))
-        .args([
-            "view",
-            s.to_str().unwrap(),
-            "--play",
-            "--size",
-            "960x540",
-            "--exit-after-frames",
-            "30",
-            "--screenshot",
-            shot.to_str().unwrap(),
-        ])
-        .env("XDG_RUNTIME_DIR", &runtime)
-        .output()
-        .expect("xvfb-run is installed (apt-get install xvfb)");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+    let (err, img) = window(&[s.to_str().unwrap(), "--play"], 30, &shot);
     assert!(
         err.contains("frames drawn, closing") && err.contains("rendering on"),
         "{err}"
     );
-    let img = image::open(&shot).expect("a screenshot").to_rgba8();
     assert!(
         img.width() >= 900 && img.height() >= 500,
         "{}x{}",
@@ -114,28 +93,7 @@ fn the_window_shows_the_fit_over_the_video_through_the_video_camera() {
     ]);
     assert_eq!(code, 0, "{err}");
     let shot = tmp.path().join("shot.png");
-    let runtime = std::env::temp_dir().join("hoipage-xdg");
-    let _ = std::fs::create_dir_all(&runtime);
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x800x24"])
-        .arg(env!("CARGO_BIN_EXE_hoipage"))
-        .args([
-            "view",
-            b.to_str().unwrap(),
-            "--video",
-            "--size",
-            "960x540",
-            "--exit-after-frames",
-            "10",
-            "--screenshot",
-            shot.to_str().unwrap(),
-        ])
-        .env("XDG_RUNTIME_DIR", &runtime)
-        .output()
-        .expect("xvfb-run is installed (apt-get install xvfb)");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
-    let img = image::open(&shot).expect("a screenshot").to_rgba8();
+    let (_, img) = window(&[b.to_str().unwrap(), "--video"], 10, &shot);
     // The video's sky (158, 189, 219) is in the top of the picture, its checkerboard floor in
     // the bottom; the viewer's own background is neither.
     let video = image::open(b.join("video/frame_00000.png"))
@@ -149,4 +107,31 @@ fn the_window_shows_the_fit_over_the_video_through_the_video_camera() {
         skyish * 8 > total,
         "only {skyish} of {total} pixels show the video's sky"
     );
+}
+
+/// Runs `hoipage view ARGS --size 960x540 --exit-after-frames N --screenshot SHOT` under Xvfb;
+/// returns its stderr and the screenshot.
+fn window(args: &[&str], frames: u32, shot: &Path) -> (String, image::RgbaImage) {
+    let runtime = std::env::temp_dir().join("hoipage-xdg");
+    let _ = std::fs::create_dir_all(&runtime);
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24"])
+        .arg(env!("CARGO_BIN_EXE_hoipage"))
+        .arg("view")
+        .args(args)
+        .args([
+            "--size",
+            "960x540",
+            "--exit-after-frames",
+            &frames.to_string(),
+        ])
+        .arg("--screenshot")
+        .arg(shot)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .output()
+        .expect("xvfb-run is installed (apt-get install xvfb)");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{err}");
+    let img = image::open(shot).expect("a screenshot").to_rgba8();
+    (err, img)
 }

@@ -3,6 +3,17 @@
 
 use glam::{Mat4, Vec3};
 
+/// The eight corners of the box `lo..hi`.
+pub fn box_corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
+    std::array::from_fn(|i| {
+        Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
+}
+
 /// Orbit, pan and zoom around a target point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OrbitCamera {
@@ -37,15 +48,7 @@ impl OrbitCamera {
     /// `lo..hi` is in front and inside the middle 90 % of a picture of `aspect` (width / height):
     /// the box fills the picture in its tighter direction instead of a sphere around it.
     pub fn fit_distance(&mut self, lo: Vec3, hi: Vec3, aspect: f32) {
-        let corners: Vec<Vec3> = (0..8)
-            .map(|i| {
-                Vec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                )
-            })
-            .collect();
+        let corners = box_corners(lo, hi);
         let fits = |d: f32| {
             let c = OrbitCamera {
                 distance: d,
@@ -140,12 +143,7 @@ mod tests {
             c.fit_distance(lo, hi, aspect);
             let vp = c.view_proj(aspect);
             let mut extent = Vec3::ZERO;
-            for i in 0..8 {
-                let p = Vec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                );
+            for p in box_corners(lo, hi) {
                 let q = vp.project_point3(p);
                 assert!(q.x.abs() <= 0.9 + 1e-4 && q.y.abs() <= 0.9 + 1e-4, "{q}");
                 extent = extent.max(q.abs());

@@ -255,18 +255,10 @@ impl ViewScene {
         for (o, object) in bundle.objects.iter().enumerate() {
             // The mesh's box corners in every frame's pose: big objects frame whole.
             let (mlo, mhi) = object.mesh.bounds();
-            let corners: Vec<DVec3> = (0..8)
-                .map(|i| {
-                    DVec3::new(
-                        if i & 1 == 0 { mlo.x } else { mhi.x } as f64,
-                        if i & 2 == 0 { mlo.y } else { mhi.y } as f64,
-                        if i & 4 == 0 { mlo.z } else { mhi.z } as f64,
-                    )
-                })
-                .collect();
+            let corners = crate::camera::box_corners(mlo, mhi);
             for p in &sequences[0].poses[o] {
-                for &c in &corners {
-                    let d = to_display(p.apply(c));
+                for c in corners {
+                    let d = to_display(p.apply(c.as_dvec3()));
                     lo = lo.min(d);
                     hi = hi.max(d);
                 }

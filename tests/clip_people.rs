@@ -140,6 +140,24 @@ fn a_turning_clip_faces_along_its_curve() {
 }
 
 #[test]
+fn a_one_frame_bundle_gets_one_frame_of_its_clip() {
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = SceneOptions {
+        frames: 1,
+        ..SceneOptions::default()
+    };
+    let dir = write_scene(&tmp.path().join("one"), &opts);
+    with_person(
+        &dir,
+        None,
+        serde_json::json!({"clip": "sit", "start": [0, 1, 4]}),
+    );
+    let b = load(&dir).unwrap();
+    assert_eq!(b.humans[0].vertices.len(), b.humans[0].vertex_count);
+    assert_eq!(b.humans[0].motion.as_ref().unwrap().frame_count(), 1);
+}
+
+#[test]
 fn a_bad_clip_is_refused_by_key() {
     let tmp = tempfile::tempdir().unwrap();
     for (name, motion, says) in [

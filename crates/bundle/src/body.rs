@@ -53,11 +53,12 @@ pub fn clip_motion(
             "the bundle's fps is {fps}; a clip needs a positive rate"
         ));
     }
-    let played = body::clips::grounded(
-        &body.model,
-        body.skeleton,
-        &clip.motion_at(frames, fps, spec.start_s),
-    );
+    // A clip has at least two frames; a one-frame bundle keeps the first.
+    let mut m = clip.motion_at(frames, fps, spec.start_s);
+    m.global_orient.truncate(frames);
+    m.body_pose.truncate(frames);
+    m.transl.truncate(frames);
+    let played = body::clips::grounded(&body.model, body.skeleton, &m);
     let root_rest = body.model.shape(&[]).joints[body.skeleton.smplx_root()];
     let played = played.turned_about_start(spec.turn_deg, root_rest);
     // Clip frame (y up, facing +z) → internal OpenCV world (up −y, facing the camera at −z),

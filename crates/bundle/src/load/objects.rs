@@ -268,8 +268,8 @@ pub(crate) fn load_object(
     })
 }
 
-/// Given `points` and `sdf` must fit the mesh after `scale`: the points near its surface (they
-/// are mesh positions, in the file's units, scaled with it), the grid's box around it (its
+/// Given `points` and `sdf` must fit the mesh after `scale`: the points' box about the mesh's
+/// (they are mesh positions, in the file's units, scaled with it), the grid's box around it (its
 /// `min`/`max` are metres, like its values). A mismatch is nearly always a unit slip (points
 /// already in metres, a box in file units), which would silently wreck every term.
 fn check_units(
@@ -306,25 +306,26 @@ fn check_units(
             ));
         }
     }
-    if spec.points.is_some() {
-        let bvh = geom::MeshBvh::new(mesh);
-        let step = points.len().div_ceil(256).max(1);
-        let mut d: Vec<f64> = points
-            .iter()
-            .step_by(step)
-            .map(|&p| bvh.distance_exact(p))
-            .collect();
-        let k = d.len() / 2;
-        let median = *d.select_nth_unstable_by(k, f64::total_cmp).1;
-        let limit = (0.02 * diagonal).max(0.005);
-        if median > limit {
+    if spec.points.is_some() && !points.is_empty() {
+        // Points are mesh positions: their box must be about the mesh's. A unit slip moves the
+        // ratio of the two boxes by 10× or more; samples of the surface or the volume, or a
+        // coarser mesh's, stay near 1.
+        let (plo, phi) = points.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(l, h), &p| (l.min(p), h.max(p)),
+        );
+        let ratio = (phi - plo).length() / diagonal;
+        let offset = ((plo + phi) - (lo + hi)).length() * 0.5;
+        if !(1.0 / 3.0..=3.0).contains(&ratio) || offset > diagonal {
             return Err(BundleError::new(
                 mp,
                 key("points"),
                 format!(
-                    "the points lie a median {median:.3} m from the mesh surface after scale {} \
-                     (at most {limit:.3} m expected); positions are in the mesh file's coordinates, \
-                     before scale",
+                    "the points span {:.3} m around {}, the mesh {diagonal:.3} m around {} after scale {}; \
+                     positions are in the mesh file's coordinates, before scale",
+                    (phi - plo).length(),
+                    fmt((plo + phi) * 0.5),
+                    fmt((lo + hi) * 0.5),
                     spec.scale
                 ),
             ));

@@ -506,13 +506,8 @@ fn video_composite(
         .get(t)
         .or(scene.bundle.cameras.first())
         .ok_or("the bundle has no camera")?;
-    let (g, _) = scene.geometry(sequence, t, &ViewOptions::overlay(part_colours));
-    let background = r.background;
-    r.background = crate::headless::OVERLAY_KEY.map(|c| c as f64 / 255.0);
-    r.draw(&g, crate::headless::video_camera_view_proj(k, w, h), (w, h));
-    r.background = background;
-    let drawn = r.read_image().map_err(|e| e.to_string())?;
-    Ok(crate::headless::composite_over(frame, &drawn, 0.6))
+    crate::headless::draw_over_video(scene, r, (sequence, t), k, frame, part_colours, 0.6)
+        .map_err(|e| e.to_string())
 }
 
 /// Opens the window and runs until it is closed.

@@ -125,6 +125,26 @@ pub fn composite_over(
     out
 }
 
+/// Frame `t` of sequence `sequence` drawn through camera `k` over `video` at `opacity`: the one
+/// overlay step of `render --overlay` and the viewer's video view.
+pub fn draw_over_video(
+    scene: &ViewScene,
+    renderer: &mut Renderer,
+    (sequence, t): (usize, usize),
+    k: &geom::PinholeCamera,
+    video: &image::RgbImage,
+    part_colours: bool,
+    opacity: f32,
+) -> Result<image::RgbImage, RenderError> {
+    let (w, h) = video.dimensions();
+    let (g, _) = scene.geometry(sequence, t, &ViewOptions::overlay(part_colours));
+    let background = renderer.background;
+    renderer.background = OVERLAY_KEY.map(|c| c as f64 / 255.0);
+    renderer.draw(&g, video_camera_view_proj(k, w, h), (w, h));
+    renderer.background = background;
+    Ok(composite_over(video, &renderer.read_image()?, opacity))
+}
+
 /// Draws sequence `sequence` of `scene` through the video camera over each video frame
 /// (`frames`: frame index and image file), objects and people at `opacity`, into
 /// `dir/overlay/frame_TTTTT.png`; returns the files. A frame of another size than the bundle's
@@ -145,43 +165,41 @@ pub fn render_overlays(
     let [w, h] = scene.bundle.manifest.image_size;
     let odir = dir.join("overlay");
     std::fs::create_dir_all(&odir).map_err(|e| failed(&odir, &e))?;
-    let options = ViewOptions::overlay(part_colours);
-    let background = renderer.background;
-    renderer.background = OVERLAY_KEY.map(|c| c as f64 / 255.0);
     let mut written = Vec::new();
-    let result = (|| {
-        for (t, path) in frames {
-            let video = image::open(path)
-                .map_err(|e| failed(path, &format!("cannot read the video frame: {e}")))?
-                .to_rgb8();
-            if video.dimensions() != (w, h) {
-                return Err(failed(
-                    path,
-                    &format!(
-                        "is {}×{}; the bundle's image_size is {w}×{h}",
-                        video.width(),
-                        video.height()
-                    ),
-                ));
-            }
-            let k = scene
-                .bundle
-                .cameras
-                .get(*t)
-                .or(scene.bundle.cameras.first())
-                .ok_or(RenderError::NothingDrawn)?;
-            let (g, _) = scene.geometry(sequence, *t, &options);
-            renderer.draw(&g, video_camera_view_proj(k, w, h), (w, h));
-            let drawn = renderer.read_image()?;
-            let out = composite_over(&video, &drawn, opacity);
-            let file = odir.join(format!("frame_{t:05}.png"));
-            out.save(&file).map_err(|e| failed(&file, &e))?;
-            written.push(file);
+    for (t, path) in frames {
+        let video = image::open(path)
+            .map_err(|e| failed(path, &format!("cannot read the video frame: {e}")))?
+            .to_rgb8();
+        if video.dimensions() != (w, h) {
+            return Err(failed(
+                path,
+                &format!(
+                    "is {}×{}; the bundle's image_size is {w}×{h}",
+                    video.width(),
+                    video.height()
+                ),
+            ));
         }
-        Ok(())
-    })();
-    renderer.background = background;
-    result.map(|()| written)
+        let k = scene
+            .bundle
+            .cameras
+            .get(*t)
+            .or(scene.bundle.cameras.first())
+            .ok_or(RenderError::NothingDrawn)?;
+        let out = draw_over_video(
+            scene,
+            renderer,
+            (sequence, *t),
+            k,
+            &video,
+            part_colours,
+            opacity,
+        )?;
+        let file = odir.join(format!("frame_{t:05}.png"));
+        out.save(&file).map_err(|e| failed(&file, &e))?;
+        written.push(file);
+    }
+    Ok(written)
 }
 
 #[cfg(test)]

@@ -62,11 +62,16 @@ pub struct OptimizeArgs {
     #[arg(long, value_enum)]
     pub contact_side: Option<ContactSideArg>,
     /// Every hand and foot contact uses the mean distance of this fraction of the part's
-    /// vertices closest to the object part (1: all, the reference). Without it the fraction is
-    /// chosen per edge from the part's shape: 1 for parts a hand closes around, 0.2 for surfaces
-    /// (docs/objective.md).
+    /// vertices closest to the object part (1: all, the reference). Without it the reduction is
+    /// chosen per edge from the part's shape: the centroid for parts a hand closes around, the
+    /// closest 2 % for surfaces (docs/objective.md).
     #[arg(long)]
     pub contact_fraction: Option<f64>,
+    /// Surface and closest-vertex body contacts closer than this many metres cost nothing
+    /// (default 0.015; 0, the reference, pulls every contact to zero distance): tracked people
+    /// and planned contacts are only this accurate (docs/objective.md).
+    #[arg(long, value_name = "METRES")]
+    pub contact_tolerance: Option<f64>,
     /// What a held object's translation smoothness is measured against: the world (default,
     /// the reference), or the hands that hold it, so that a carried object may swing with them
     /// (docs/objective.md).
@@ -172,6 +177,7 @@ impl OptimizeArgs {
                 ContactSideArg::Closer => ContactSide::Closer,
             }),
             contact_fraction: self.contact_fraction,
+            contact_tolerance: self.contact_tolerance,
             smooth_frame: self.smooth_frame.map(|f| match f {
                 SmoothFrameArg::World => SmoothFrame::World,
                 SmoothFrameArg::Holder => SmoothFrame::Holder,

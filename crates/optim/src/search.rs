@@ -23,7 +23,7 @@ use crate::problem::{ContactOther, Problem};
 use crate::settings::{ContactSide, ObjectiveSettings};
 use crate::so3::{Pose, angle_between, exp};
 use crate::state::Poses;
-use crate::terms::{BodyReduction, body_reduction, squared_distance};
+use crate::terms::{BodyReduction, body_reduction, contact_tolerance, squared_distance, tolerated};
 use glam::{DMat3, DQuat, DVec3};
 use pag::{BodyPart, Side};
 use rayon::prelude::*;
@@ -371,6 +371,10 @@ impl<'a> Scorer<'a> {
             }
         }
         if let Some((value, step, weight)) = best {
+            let tolerance =
+                contact_tolerance(self.settings, c.reduction == BodyReduction::Centroid);
+            let (value, factor) = tolerated(value, tolerance);
+            let step = step * factor;
             acc.value += w * value;
             acc.weight += w * weight;
             acc.step += step * w;

@@ -131,6 +131,12 @@ pub struct ObjectiveSettings {
     /// every vertex counts, whatever `contact_fraction` says (0: `contact_fraction` for every
     /// edge). See `docs/objective.md`.
     pub grip_ratio: f64,
+    /// Surface, closest-vertex and object–object contacts closer than this (metres) cost
+    /// nothing: tracked people and planned contacts are only this accurate, a rigid object cannot
+    /// touch every vertex a tracked hand puts near it, and a part's sampled points and distance
+    /// grid have a floor of about a centimetre (0: the reference).
+    #[serde(default)]
+    pub contact_tolerance: f64,
     /// Which edges `is_rel_static` holds still.
     pub static_contact: StaticContact,
     /// What translation smoothness is measured against.
@@ -150,8 +156,9 @@ impl Default for ObjectiveSettings {
             sdf_outside: Outside::Extend,
             ignore_motion_flags: false,
             max_2d_pixels: 500,
-            contact_fraction: 0.2,
+            contact_fraction: 0.02,
             grip_ratio: 0.6,
+            contact_tolerance: 0.015,
             static_contact: StaticContact::ContinuousEdges,
             smooth_frame: SmoothFrame::World,
         }
@@ -201,6 +208,14 @@ impl ObjectiveSettings {
         )?;
         let g = self.grip_ratio;
         check(g.is_finite() && g >= 0.0, "grip_ratio", g, "a number ≥ 0")?;
+        let c = self.contact_tolerance;
+        check(
+            c.is_finite() && (0.0..=0.5).contains(&c),
+            "contact_tolerance",
+            c,
+            "a length in [0, 0.5] m",
+        )?;
+
         let r = self.robust_rho;
         check(
             r.is_finite() && r > 0.0,
@@ -234,6 +249,7 @@ impl ObjectiveSettings {
             max_2d_pixels: 0,
             contact_fraction: 1.0,
             grip_ratio: 0.0,
+            contact_tolerance: 0.0,
             static_contact: StaticContact::AsFlagged,
             smooth_frame: SmoothFrame::World,
         }

@@ -64,6 +64,8 @@ pub struct OptimizeOptions {
     /// Every hand and foot contact uses the mean of this fraction of the part's closest
     /// vertices [default: chosen per edge from the part's shape].
     pub contact_fraction: Option<f64>,
+    /// Body contacts within this distance (metres) cost nothing [default: the objective's].
+    pub contact_tolerance: Option<f64>,
     /// What translation smoothness is measured against [default: the objective's, the world].
     pub smooth_frame: Option<SmoothFrame>,
     /// One of the paper's ablations.
@@ -93,6 +95,7 @@ impl Default for OptimizeOptions {
             exact: false,
             contact_side: None,
             contact_fraction: None,
+            contact_tolerance: None,
             smooth_frame: None,
             ablation: None,
             without: Vec::new(),
@@ -197,6 +200,9 @@ impl OptimizeOptions {
         if let Some(f) = self.contact_fraction {
             settings.contact_fraction = f;
             settings.grip_ratio = 0.0;
+        }
+        if let Some(c) = self.contact_tolerance {
+            settings.contact_tolerance = c;
         }
         settings
             .validate()

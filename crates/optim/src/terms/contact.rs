@@ -224,7 +224,49 @@ pub(crate) fn body_reduction(
     }
 }
 
+/// A squared contact distance `v` with `tolerance` (metres) taken off the distance: the value
+/// `(√v − τ)²` (0 within τ) and its derivative with respect to `v`.
+pub(crate) fn tolerated(v: f64, tolerance: f64) -> (f64, f64) {
+    if tolerance <= 0.0 {
+        return (v, 1.0);
+    }
+    let d = v.max(0.0).sqrt();
+    if d <= tolerance {
+        (0.0, 0.0)
+    } else {
+        ((d - tolerance).powi(2), 1.0 - tolerance / d)
+    }
+}
+
+/// The distance (metres) within which an edge costs nothing: none for a grip (its hand
+/// centroid is on the handle's axis, and a loose grip lets a handle turn in the hand), else the
+/// contact tolerance.
+pub(crate) fn contact_tolerance(settings: &ObjectiveSettings, grip: bool) -> f64 {
+    if grip {
+        0.0
+    } else {
+        settings.contact_tolerance
+    }
+}
+
+/// The frame's distance of an edge, less its tolerance ([`contact_tolerance`]).
 fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) -> FrameDistance {
+    let mut out = raw_frame_distance(ctx, g, t, want_grad);
+    let grip = matches!(&g.query, ContactQuery::Body { reduction, .. } if *reduction == BodyReduction::Centroid);
+    let tolerance = contact_tolerance(ctx.settings, grip);
+    let (value, factor) = tolerated(out.value, tolerance);
+    out.value = value;
+    if let Some((_, sum_g, sum_gq)) = out.canonical.as_mut() {
+        *sum_g *= factor;
+        *sum_gq *= factor;
+    }
+    if let Some((_, _, g)) = out.world.as_mut() {
+        *g *= factor;
+    }
+    out
+}
+
+fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) -> FrameDistance {
     let problem = ctx.problem;
     let mut out = FrameDistance {
         value: 0.0,
@@ -595,6 +637,19 @@ mod tests {
             reduction(2),
             BodyReduction::ClosestMean(settings.contact_fraction)
         );
+    }
+
+    #[test]
+    fn a_tolerance_takes_its_length_off_the_distance_and_nothing_within_it() {
+        assert_eq!(tolerated(0.04 * 0.04, 0.0), (0.04 * 0.04, 1.0));
+        assert_eq!(tolerated(0.01 * 0.01, 0.015), (0.0, 0.0));
+        let (v, dv) = tolerated(0.04 * 0.04, 0.015);
+        assert!((v - 0.025 * 0.025).abs() < 1e-15, "{v}");
+        // d/dv (√v − τ)² = 1 − τ/√v, by central differences.
+        let h = 1e-9;
+        let fd = (tolerated(0.0016 + h, 0.015).0 - tolerated(0.0016 - h, 0.015).0) / (2.0 * h);
+        assert!((fd - dv).abs() < 1e-6, "{fd} vs {dv}");
+        assert!((dv - (1.0 - 0.015 / 0.04)).abs() < 1e-12);
     }
 
     #[test]

@@ -8,10 +8,10 @@ mod fit3d;
 mod penetration;
 mod smooth;
 
-pub(crate) use contact::body_reduction;
 pub use contact::{
     BodyReduction, ContactDrift, ContactGroup, ContactQuery, NoContact, contact_groups,
 };
+pub(crate) use contact::{body_reduction, contact_tolerance, tolerated};
 pub use fit2d::Fit2d;
 pub use fit3d::Fit3d;
 pub use penetration::Penetration;
@@ -139,6 +139,19 @@ mod tests {
         check(
             ObjectiveSettings {
                 contact_fraction: 0.25,
+                distance: crate::settings::DistanceBackend::Exact,
+                ..ObjectiveSettings::default()
+            },
+            IndexSettings::exact(),
+        );
+    }
+
+    #[test]
+    fn every_term_matches_finite_differences_with_a_wide_contact_tolerance() {
+        // 5 cm: some frames' contacts inside the tolerance, others beyond it.
+        check(
+            ObjectiveSettings {
+                contact_tolerance: 0.05,
                 distance: crate::settings::DistanceBackend::Exact,
                 ..ObjectiveSettings::default()
             },

@@ -7,6 +7,7 @@
 //! chunk's centre proves the whole chunk outside when it exceeds the chunk radius times the
 //! grid's Lipschitz bound.
 
+use super::contact::{BodyReduction, ContactQuery, contact_groups};
 use super::{Context, Term};
 use crate::state::PoseGradient;
 use glam::DVec3;
@@ -27,6 +28,43 @@ struct PenetratingPair {
     hits: Vec<(usize, DVec3, DVec3)>,
 }
 
+/// Per (person, object): the person's vertices that grip one of the object's parts on a
+/// continuous edge. A tracked hand is open (GVHMR and most captures do not close the fingers),
+/// so where the PAG says a hand holds a handle it passes through it in the truth itself; pushing
+/// the handle out of the palm would move the object off the hand it is in. These vertices add no
+/// depth and no push but stay in the pair's count, so the rest of the body (a leg swinging
+/// through a carried suitcase) pushes as hard as it did.
+fn gripping_vertices(ctx: &Context) -> Vec<(usize, usize, Vec<bool>)> {
+    let mut out: Vec<(usize, usize, Vec<bool>)> = Vec::new();
+    for g in contact_groups(ctx) {
+        let ContactQuery::Body {
+            human,
+            vertices,
+            reduction: BodyReduction::Centroid,
+        } = &g.query
+        else {
+            continue;
+        };
+        if !g.is_continuous {
+            continue;
+        }
+        let n = ctx.problem.humans[*human].vertex_count;
+        let i = match out.iter().position(|e| e.0 == *human && e.1 == g.object) {
+            Some(i) => i,
+            None => {
+                out.push((*human, g.object, vec![false; n]));
+                out.len() - 1
+            }
+        };
+        for &v in vertices {
+            if let Some(m) = out[i].2.get_mut(v as usize) {
+                *m = true;
+            }
+        }
+    }
+    out
+}
+
 impl Term for Penetration {
     fn name(&self) -> &'static str {
         "intersect"
@@ -35,9 +73,14 @@ impl Term for Penetration {
     fn evaluate(&self, ctx: &Context, scale: f64, grad: &mut PoseGradient) -> f64 {
         let problem = ctx.problem;
         let mode = ctx.settings.sdf_outside;
+        let gripping = gripping_vertices(ctx);
         let mut pairs: Vec<PenetratingPair> = Vec::new();
-        for h in &problem.humans {
+        for (hi, h) in problem.humans.iter().enumerate() {
             for (o, obj) in problem.objects.iter().enumerate() {
+                let skip = gripping
+                    .iter()
+                    .find(|g| g.0 == hi && g.1 == o)
+                    .map(|g| &g.2);
                 let mut pair = PenetratingPair {
                     object: o,
                     depth: 0.0,
@@ -63,12 +106,19 @@ impl Term for Penetration {
                             continue;
                         }
                         for &v in chunk {
+                            let gripped = skip.is_some_and(|s| s[v as usize]);
                             let y = verts[v as usize];
                             let (s, g) =
                                 obj.sdf.sample_with_gradient_in(pose.apply_inverse(y), mode);
                             if s < 0.0 {
-                                pair.depth -= s;
-                                pair.hits.push((t, y, g));
+                                if gripped {
+                                    // Counted, as the reference counts it, but no depth and
+                                    // no push.
+                                    pair.hits.push((t, y, DVec3::ZERO));
+                                } else {
+                                    pair.depth -= s;
+                                    pair.hits.push((t, y, g));
+                                }
                             }
                         }
                     }
@@ -90,5 +140,75 @@ impl Term for Penetration {
             }
         }
         total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::IndexSettings;
+    use crate::settings::ObjectiveSettings;
+    use crate::terms::testing::{random_problem, term_value};
+    use pag::BodyPart;
+
+    /// The term by brute force: every vertex of every frame; `skip`'s vertices count inside
+    /// object 0 but add no depth.
+    fn brute(problem: &crate::problem::Problem, poses: &crate::state::Poses, skip: &[u32]) -> f64 {
+        let mode = ObjectiveSettings::default().sdf_outside;
+        let mut pairs = Vec::new();
+        for (o, obj) in problem.objects.iter().enumerate() {
+            let (mut depth, mut count) = (0.0, 0usize);
+            for (t, pose) in poses[o].iter().enumerate() {
+                for (v, y) in problem.humans[0].frame(t).iter().enumerate() {
+                    let skipped = o == 0 && skip.contains(&(v as u32));
+                    let s = obj
+                        .sdf
+                        .sample_with_gradient_in(pose.apply_inverse(*y), mode)
+                        .0;
+                    if s < 0.0 {
+                        if !skipped {
+                            depth -= s;
+                        }
+                        count += 1;
+                    }
+                }
+            }
+            if count > 0 {
+                pairs.push(depth / count as f64);
+            }
+        }
+        pairs.iter().sum::<f64>() / pairs.len().max(1) as f64
+    }
+
+    #[test]
+    fn a_hand_gripping_a_part_on_a_continuous_edge_adds_no_depth_to_its_penetration() {
+        let (problem, mut poses) = random_problem(3, 1, 4, IndexSettings::exact());
+        // Object 0 sits on the right hand (edge 0: its part 1, continuous), so that hand's
+        // vertices are inside it; the left hand (edge 1, not continuous) is partly inside too.
+        let right = problem.humans[0].part_vertices(BodyPart::RightHand);
+        for (t, pose) in poses[0].iter_mut().enumerate() {
+            let f = problem.humans[0].frame(t);
+            let c = right.iter().map(|&v| f[v as usize]).sum::<DVec3>() / right.len() as f64;
+            pose.translation = c - DVec3::new(0.1, 0.0, 0.0);
+        }
+        let gripping = ObjectiveSettings {
+            grip_ratio: 100.0,
+            ..ObjectiveSettings::default()
+        };
+        let surfaces = ObjectiveSettings {
+            grip_ratio: 0.0,
+            ..ObjectiveSettings::default()
+        };
+        let all = brute(&problem, &poses, &[]);
+        let without_right = brute(&problem, &poses, &right);
+        assert!(
+            all > 0.0 && (all - without_right).abs() > 1e-6,
+            "{all} {without_right}"
+        );
+        let p = Penetration;
+        let a = term_value(&p, &problem, &poses, &gripping);
+        assert!((a - without_right).abs() < 1e-12, "{a} vs {without_right}");
+        let b = term_value(&p, &problem, &poses, &surfaces);
+        assert!((b - all).abs() < 1e-12, "{b} vs {all}");
     }
 }

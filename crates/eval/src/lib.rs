@@ -158,10 +158,7 @@ pub(crate) fn max(v: &[f64]) -> f64 {
 
 /// The 8 corners of the bounding box of `points`.
 fn box_corners(points: &[DVec3]) -> [DVec3; 8] {
-    let (lo, hi) = points.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
+    let (lo, hi) = geom::mesh::point_bounds(points);
     std::array::from_fn(|i| {
         DVec3::new(
             if i & 1 == 0 { lo.x } else { hi.x },

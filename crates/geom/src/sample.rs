@@ -135,10 +135,7 @@ pub fn even_point_subset(points: &[DVec3], budget: usize) -> Vec<DVec3> {
     if budget == 0 || points.len() <= budget {
         return points.to_vec();
     }
-    let (lo, hi) = points.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
+    let (lo, hi) = crate::mesh::point_bounds(points);
     let extent = (hi - lo).max(DVec3::splat(1e-9));
     // Surface points cover roughly the box's surface area: start from that cell size.
     let mut cell = ((extent.x * extent.y + extent.y * extent.z + extent.z * extent.x) * 2.0

@@ -215,10 +215,7 @@ pub(crate) fn load_object(
         }
         None => {
             let sdf = MeshSdf::new(&mesh);
-            let (lo, hi) = points.iter().fold(
-                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-                |(lo, hi), &p| (lo.min(p), hi.max(p)),
-            );
+            let (lo, hi) = geom::mesh::point_bounds(&points);
             let (lo, hi) = (
                 lo - DVec3::splat(options.sdf_margin),
                 hi + DVec3::splat(options.sdf_margin),
@@ -310,10 +307,7 @@ fn check_units(
         // Points are mesh positions: their box must be about the mesh's. A unit slip moves the
         // ratio of the two boxes by 10× or more; samples of the surface or the volume, or a
         // coarser mesh's, stay near 1.
-        let (plo, phi) = points.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(l, h), &p| (l.min(p), h.max(p)),
-        );
+        let (plo, phi) = geom::mesh::point_bounds(points);
         let ratio = (phi - plo).length() / diagonal;
         let offset = ((plo + phi) - (lo + hi)).length() * 0.5;
         if !(1.0 / 3.0..=3.0).contains(&ratio) || offset > diagonal {

@@ -6,7 +6,7 @@ mod ply;
 pub mod topology;
 pub mod vertex_labels;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
 
 pub use ply::{PlyData, read_ply};
@@ -260,6 +260,14 @@ pub struct PointCloud {
 pub fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
     points.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
+}
+
+/// Axis-aligned bounds of a point set in double precision; `(+inf, −inf)` when empty.
+pub fn point_bounds(points: &[DVec3]) -> (DVec3, DVec3) {
+    points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), &p| (lo.min(p), hi.max(p)),
     )
 }

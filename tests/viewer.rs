@@ -3,15 +3,14 @@
 
 mod common;
 
-use common::hoipage;
+use common::{arg, hoipage, run};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// A small fixed scene: the stool scene's ground truth, clean observations.
 fn scene(dir: &Path) -> PathBuf {
     let d = dir.join("stool");
-    let (_, err, code) = hoipage(&["synth", "stool-sit", "-o", d.to_str().unwrap(), "--clean"]);
-    assert_eq!(code, 0, "{err}");
+    run(&["synth", "stool-sit", "-o", arg(&d), "--clean"]);
     d
 }
 
@@ -83,15 +82,14 @@ fn the_window_starts_under_xvfb_draws_and_closes_by_itself() {
 fn the_window_shows_the_fit_over_the_video_through_the_video_camera() {
     let tmp = tempfile::tempdir().unwrap();
     let b = tmp.path().join("b");
-    let (_, err, code) = hoipage(&[
+    run(&[
         "synth",
         "suitcase-carry",
         "-o",
-        b.to_str().unwrap(),
+        arg(&b),
         "--video",
         "--clean",
     ]);
-    assert_eq!(code, 0, "{err}");
     let shot = tmp.path().join("shot.png");
     let (_, img) = window(&[b.to_str().unwrap(), "--video"], 10, &shot);
     // The video's sky (158, 189, 219) is in the top of the picture, its checkerboard floor in

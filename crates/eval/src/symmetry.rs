@@ -35,6 +35,27 @@ pub const REVOLUTION_STEP_DEG: f64 = 360.0 / REVOLUTION_STEPS as f64;
 /// At most this many group elements are formed (revolution × a flip: 360).
 const MAX_ELEMENTS: usize = 1440;
 
+/// The group the rotations `gens` generate (products until no new element, at most
+/// MAX_ELEMENTS), identity first.
+fn closure(gens: &[DMat3]) -> Vec<DMat3> {
+    let mut elements = vec![DMat3::IDENTITY];
+    let close = |a: &DMat3, b: &DMat3| (*a - *b).abs_diff_eq(DMat3::ZERO, 1e-6);
+    let mut i = 0;
+    while i < elements.len() && elements.len() < MAX_ELEMENTS {
+        for g in gens {
+            let e = *g * elements[i];
+            if !elements.iter().any(|x| close(x, &e)) {
+                elements.push(e);
+                if elements.len() >= MAX_ELEMENTS {
+                    break;
+                }
+            }
+        }
+        i += 1;
+    }
+    elements
+}
+
 /// The finite set of rotations `S` with `X·S = X` for an object's canonical points (continuous
 /// symmetries sampled every 2°), identity first.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,20 +97,20 @@ impl SymmetryGroup {
             let a = axis.normalize();
             gens.push(DMat3::from_axis_angle(a, std::f64::consts::TAU / n as f64));
         }
+        // A generator the group already holds, to within half a revolution step, adds nothing
+        // but rounding: a body of revolution detected with its own flips about several axes
+        // across it (each one a revolution step off the group's) would otherwise multiply into
+        // near-copies until MAX_ELEMENTS, before the revolution itself is complete.
         let mut elements = vec![DMat3::IDENTITY];
-        let close = |a: &DMat3, b: &DMat3| (*a - *b).abs_diff_eq(DMat3::ZERO, 1e-6);
-        let mut i = 0;
-        while i < elements.len() && elements.len() < MAX_ELEMENTS {
-            for g in &gens {
-                let e = *g * elements[i];
-                if !elements.iter().any(|x| close(x, &e)) {
-                    elements.push(e);
-                    if elements.len() >= MAX_ELEMENTS {
-                        break;
-                    }
-                }
+        let mut used: Vec<DMat3> = Vec::new();
+        for g in gens {
+            let held = elements
+                .iter()
+                .any(|x| crate::rotation_angle_deg(*x, g) <= 0.5 * REVOLUTION_STEP_DEG);
+            if !held {
+                used.push(g);
+                elements = closure(&used);
             }
-            i += 1;
         }
         Ok(SymmetryGroup {
             elements,
@@ -383,6 +404,64 @@ mod tests {
             "{:?}",
             g.elements
         );
+    }
+
+    #[test]
+    fn a_body_of_revolution_with_redundant_flips_forgives_every_turn_about_its_axis() {
+        // What `detect` reported for the synthetic dumbbell: its revolution about the bar and
+        // half turns about four axes across it, two of them a little off the frame's.
+        let g = SymmetryGroup::from_generators(&[
+            SymmetryGenerator::Revolution {
+                revolution: [1.0, 0.0, 0.0],
+            },
+            SymmetryGenerator::Discrete {
+                axis: [0.0, 1.0, 0.0],
+                fold: 2,
+            },
+            SymmetryGenerator::Discrete {
+                axis: [0.0, 0.0, 1.0],
+                fold: 2,
+            },
+            SymmetryGenerator::Discrete {
+                axis: [
+                    -0.0002989844705328354,
+                    -0.6417153698672752,
+                    0.7669428236083787,
+                ],
+                fold: 2,
+            },
+            SymmetryGenerator::Discrete {
+                axis: [
+                    -0.00033662710704907554,
+                    0.7669428790196692,
+                    0.6417152850004526,
+                ],
+                fold: 2,
+            },
+        ])
+        .expect("valid");
+        // the revolution and the flips across it: 2 × 180 rotations
+        assert_eq!(
+            g.elements.len(),
+            2 * REVOLUTION_STEPS,
+            "{}",
+            g.elements.len()
+        );
+        let truth = DMat3::from_rotation_y(0.7) * DMat3::from_rotation_z(0.2);
+        for deg in [1.0f64, 21.6, 45.9, 90.0, 133.0, 179.0] {
+            let about_bar = truth * DMat3::from_rotation_x(deg.to_radians());
+            let e = g.rotation_error_deg(truth, about_bar);
+            assert!(
+                e <= 0.5 * REVOLUTION_STEP_DEG + 1e-9,
+                "{deg}° about the bar: {e}°"
+            );
+            // the bar flipped end for end as well
+            let flipped = about_bar * DMat3::from_rotation_z(std::f64::consts::PI);
+            assert!(g.rotation_error_deg(truth, flipped) <= 0.5 * REVOLUTION_STEP_DEG + 1e-9);
+        }
+        // a tilt of the bar itself is not forgiven
+        let tilted = truth * DMat3::from_rotation_y(10f64.to_radians());
+        assert!((g.rotation_error_deg(truth, tilted) - 10.0).abs() < 1e-6);
     }
 
     #[test]

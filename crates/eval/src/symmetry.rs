@@ -102,12 +102,15 @@ impl SymmetryGroup {
         // across it (each one a revolution step off the group's) would otherwise multiply into
         // near-copies until MAX_ELEMENTS, before the revolution itself is complete.
         let mut elements = vec![DMat3::IDENTITY];
+        // (A turn as fine as that tolerance, a declared 360-fold, is always kept.)
+        let tolerance = 0.5 * REVOLUTION_STEP_DEG + 1e-9;
         let mut used: Vec<DMat3> = Vec::new();
         for g in gens {
+            let fine = crate::rotation_angle_deg(DMat3::IDENTITY, g) <= tolerance;
             let held = elements
                 .iter()
-                .any(|x| crate::rotation_angle_deg(*x, g) <= 0.5 * REVOLUTION_STEP_DEG);
-            if !held {
+                .any(|x| crate::rotation_angle_deg(*x, g) <= tolerance);
+            if fine || !held {
                 used.push(g);
                 elements = closure(&used);
             }
@@ -462,6 +465,13 @@ mod tests {
         // a tilt of the bar itself is not forgiven
         let tilted = truth * DMat3::from_rotation_y(10f64.to_radians());
         assert!((g.rotation_error_deg(truth, tilted) - 10.0).abs() < 1e-6);
+        // a declared turn finer than the revolution's step is still a generator
+        let fine = SymmetryGroup::from_generators(&[SymmetryGenerator::Discrete {
+            axis: [0.0, 1.0, 0.0],
+            fold: 360,
+        }])
+        .expect("valid");
+        assert_eq!(fine.elements.len(), 360);
     }
 
     #[test]

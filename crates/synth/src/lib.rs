@@ -6,6 +6,7 @@
 //! (camera, simulated observations, a complete bundle with ground truth).
 
 pub mod bundle;
+pub mod grip;
 pub mod objects;
 pub mod raster;
 pub mod scenes;

@@ -29,6 +29,9 @@ pub enum ObjectKind {
     },
 }
 
+/// How far a box's side handles stand off its sides (axis to side), metres: room for a fist.
+pub const BOX_HANDLE_OFFSET: f64 = 0.06;
+
 impl ObjectKind {
     /// The default name of the object in the PAG.
     pub fn name(&self) -> &'static str {
@@ -49,12 +52,49 @@ impl ObjectKind {
     /// bounding-box centre, which is in the air).
     pub fn grip_point(&self) -> DVec3 {
         match self {
-            ObjectKind::Umbrella => DVec3::new(0.0, -0.06, 0.0),
+            ObjectKind::Umbrella => DVec3::new(0.0, -0.03, 0.0),
+            // the +x side handle's centre
+            ObjectKind::Box { half } => DVec3::new(
+                half[0] as f64 + BOX_HANDLE_OFFSET,
+                1.5 * half[1] as f64,
+                0.0,
+            ),
             _ => {
                 let (lo, hi) = crate::scenes::kind_part_bounds(*self, "handle");
                 ((lo + hi) / 2.0).as_dvec3()
             }
         }
+    }
+
+    /// The direction (in the object's frame) of the handle a closed hand holds: the suitcase's
+    /// and the dumbbell's bars, the umbrella's straight grip, the iron's handle and a box's side
+    /// handles. `None`: nothing of it is gripped.
+    pub fn grip_axis(&self) -> Option<DVec3> {
+        match self {
+            ObjectKind::Suitcase | ObjectKind::Dumbbell => Some(DVec3::X),
+            ObjectKind::Umbrella => Some(DVec3::Y),
+            ObjectKind::Iron | ObjectKind::Box { .. } => Some(DVec3::Z),
+            _ => None,
+        }
+    }
+
+    /// How far the gripped handle reaches from its axis ([`Self::grip_axis`] through
+    /// [`Self::grip_point`]) within 3 cm of the grip point, metres: the radius a closed hand's
+    /// hole must clear. `None` where nothing is gripped.
+    pub fn grip_radius(&self) -> Option<f64> {
+        let axis = self.grip_axis()?;
+        let centre = self.grip_point();
+        let mesh = self.mesh();
+        let part = self.parts().iter().position(|p| p.starts_with("handle"))? as u32;
+        geom::sample::sample_surface(&mesh, 20_000, 0)
+            .iter()
+            .filter(|s| mesh.face_groups[s.triangle as usize] == part)
+            .map(|s| s.position.as_dvec3())
+            .map(|v| v - centre)
+            .filter(|d| d.dot(axis).abs() < 0.03)
+            .map(|d| (d - axis * d.dot(axis)).length())
+            .filter(|r| *r < 0.05)
+            .reduce(f64::max)
     }
 
     /// Part names in label order.
@@ -82,7 +122,7 @@ impl ObjectKind {
                 ),
                 (
                     "handle",
-                    box_mesh(v(0.0, 0.66, 0.0), v(0.07, 0.011, 0.011), 2),
+                    box_mesh(v(0.0, 0.7, 0.0), v(0.07, 0.011, 0.011), 2),
                 ),
                 (
                     "wheels",
@@ -213,19 +253,20 @@ impl ObjectKind {
             }
             ObjectKind::Box { half } => {
                 let h = Vec3::from(half);
+                let off = BOX_HANDLE_OFFSET as f32;
                 merge(&[
                     ("body", box_mesh(v(0.0, h.y, 0.0), h, 3)),
                     (
                         "handles",
                         merge(&[
-                            // bars 3 cm off the sides, where a hand fits between
+                            // bars off the sides, where a closed hand fits between
                             (
                                 "h",
-                                box_mesh(v(h.x + 0.03, 1.5 * h.y, 0.0), v(0.008, 0.008, 0.06), 1),
+                                box_mesh(v(h.x + off, 1.5 * h.y, 0.0), v(0.008, 0.008, 0.06), 1),
                             ),
                             (
                                 "h",
-                                box_mesh(v(-h.x - 0.03, 1.5 * h.y, 0.0), v(0.008, 0.008, 0.06), 1),
+                                box_mesh(v(-h.x - off, 1.5 * h.y, 0.0), v(0.008, 0.008, 0.06), 1),
                             ),
                         ]),
                     ),
@@ -275,6 +316,14 @@ mod tests {
             assert_eq!(names, kind.parts(), "{}", kind.name());
             for g in 0..names.len() {
                 assert!(m.face_groups.contains(&(g as u32)));
+            }
+            if let Some(r) = kind.grip_radius() {
+                // every handle is a bar 1.5–4.5 cm across
+                assert!(
+                    (0.008..0.023).contains(&r),
+                    "{}: grip radius {r}",
+                    kind.name()
+                );
             }
             let (lo, hi) = m.bounds();
             assert!(lo.y >= -0.15 && hi.y < 1.3, "{}: {lo} {hi}", kind.name());

@@ -4,6 +4,7 @@
 //! Everything here is in the scene's **y-up world** (metres, ground at y = 0); `crate::bundle`
 //! turns it into the camera's OpenCV frame that bundles use.
 
+use crate::grip::{self, FistHole, Side, fist_pose};
 use crate::objects::ObjectKind;
 use body::clips::{CLIP_FRAMES, Clip, grounded};
 use body::parts::code;
@@ -154,6 +155,9 @@ pub struct ScenePerson {
     pub motion: SmplxMotion,
     /// Vertices per frame.
     pub vertices: Vec<Vec<Vec3>>,
+    /// Left and right hands' fist holes per frame where the hand is closed around a handle
+    /// (empty for an open hand).
+    pub fist_holes: [Vec<Option<FistHole>>; 2],
 }
 
 /// An object with its mesh and world poses per frame.
@@ -449,7 +453,7 @@ fn base_scene(name: &str) -> Option<SceneSpec> {
             description: "One person walks carrying a suitcase in the right hand while another, a few metres away, holds a dumbbell with both hands.",
             people: vec![
                 person(p1, Clip::Walk, -0.8, 0.0, 90.0),
-                person("person 2", Clip::StandHold, 1.2, 0.6, -30.0),
+                person("person 2", Clip::StandHold, 1.2, 0.9, -30.0),
             ],
             objects: vec![
                 ObjectSpec {
@@ -494,7 +498,7 @@ fn base_scene(name: &str) -> Option<SceneSpec> {
 
 /// Plays the people's clips and places the objects.
 pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedScene {
-    let people: Vec<ScenePerson> = spec
+    let mut people: Vec<ScenePerson> = spec
         .people
         .iter()
         .map(|p| {
@@ -513,10 +517,20 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
                 name: p.name.clone(),
                 motion,
                 vertices,
+                fist_holes: [Vec::new(), Vec::new()],
             }
         })
         .collect();
     let frames = people.first().map_or(0, |p| p.vertices.len());
+    // A suitcase hangs beside the leg, not through it.
+    for o in &spec.objects {
+        if let Placement::BelowHand { person, hand, .. } = o.placement {
+            let p = &mut people[person];
+            grip::abduct_shoulder(&mut p.motion, grip_side(hand), CARRY_ABDUCTION_DEG);
+            p.vertices = body::pose_motion(body, Skeleton::HoipageBody, &p.motion);
+        }
+    }
+    close_gripping_hands(spec, body, labels, &mut people, frames);
     let ctx = Ctx {
         spec,
         people: &people,
@@ -536,6 +550,286 @@ pub fn pose_scene(spec: &SceneSpec, body: &BodyModel, labels: &[u8]) -> PosedSce
         people,
         objects,
     }
+}
+
+/// A hand holding a handle.
+struct Grip {
+    person: usize,
+    /// Hand part code.
+    hand: u8,
+    /// The handle's direction in the world per frame.
+    axes: Vec<DVec3>,
+    /// How far the handle reaches from its axis ([`ObjectKind::grip_radius`]).
+    radius: f64,
+    /// Per frame, the side of the handle the hand stays on (away from the object's body; empty:
+    /// either side).
+    outward: Vec<DVec3>,
+    /// A bar held in both hands (its direction follows the hands).
+    bar: bool,
+    /// The object's rotation per frame, when it does not follow the hands (not a bar): the
+    /// fist keeps one orientation in the object's frame, as a hand that holds it rigidly does.
+    rotations: Vec<DMat3>,
+}
+
+/// The hands that hold a handle (`ObjectKind::grip_axis`), with the handle's direction in the
+/// world in every frame: fixed by the placement's heading, or (a bar in both hands) running from
+/// the right hand to the left.
+fn grips(spec: &SceneSpec, people: &[ScenePerson], labels: &[u8]) -> Vec<Grip> {
+    let ctx = Ctx {
+        spec,
+        people,
+        labels,
+    };
+    let frames = people.first().map_or(0, |p| p.vertices.len());
+    let mut out = Vec::new();
+    for o in &spec.objects {
+        let (Some(axis), Some(radius)) = (o.kind.grip_axis(), o.kind.grip_radius()) else {
+            continue;
+        };
+        // `rigid`: the hand holds the object in every frame, so the fist keeps its orientation.
+        let mut push =
+            |person: usize, hand: u8, rotations: Vec<DMat3>, outward: Vec<DVec3>, rigid: bool| {
+                out.push(Grip {
+                    person,
+                    hand,
+                    axes: rotations.iter().map(|r| *r * axis).collect(),
+                    radius,
+                    outward,
+                    bar: false,
+                    rotations: if rigid { rotations } else { Vec::new() },
+                })
+            };
+        let up = vec![DVec3::Y; frames];
+        let along = |person: usize, turn: Option<f64>| -> Vec<DMat3> {
+            (0..frames)
+                .map(|t| match turn {
+                    Some(y) => ctx.heading_at(person, t) * yaw(y),
+                    None => ctx.heading(person),
+                })
+                .collect()
+        };
+        match o.placement {
+            Placement::BelowHand {
+                person,
+                hand,
+                yaw_deg,
+            } => push(person, hand, along(person, Some(yaw_deg)), up.clone(), true),
+            Placement::BesideHand { person, hand } => {
+                push(person, hand, along(person, None), Vec::new(), true)
+            }
+            Placement::OnTopFollowingRightHand { person, .. } => push(
+                person,
+                code::RIGHT_HAND,
+                along(person, None),
+                up.clone(),
+                true,
+            ),
+            Placement::BetweenHands {
+                people: [Some(person), None],
+                ..
+            } => {
+                // each hand outside its side of the box
+                for hand in [code::LEFT_HAND, code::RIGHT_HAND] {
+                    let outward = (0..frames)
+                        .map(|t| {
+                            let mid = (ctx.centroid(person, t, code::LEFT_HAND)
+                                + ctx.centroid(person, t, code::RIGHT_HAND))
+                                / 2.0;
+                            ctx.centroid(person, t, hand) - mid
+                        })
+                        .collect();
+                    // Its hands take hold only at the grab: their wrists just turn.
+                    push(person, hand, along(person, None), outward, false);
+                }
+            }
+            Placement::UnderBothHands { person } => {
+                let bar: Vec<DVec3> = (0..frames)
+                    .map(|t| {
+                        (ctx.centroid(person, t, code::LEFT_HAND)
+                            - ctx.centroid(person, t, code::RIGHT_HAND))
+                        .normalize_or(ctx.heading_at(person, t) * DVec3::X)
+                    })
+                    .collect();
+                for hand in [code::LEFT_HAND, code::RIGHT_HAND] {
+                    out.push(Grip {
+                        person,
+                        hand,
+                        axes: bar.clone(),
+                        radius,
+                        outward: Vec::new(),
+                        bar: true,
+                        rotations: Vec::new(),
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Closes every gripping hand into a fist ([`crate::grip`]) that clears its handle by
+/// `GRIP_GAP`, turns its wrist in every frame so that the fist's hole runs along the handle,
+/// poses the people again and records where the handles sit.
+fn close_gripping_hands(
+    spec: &SceneSpec,
+    body: &BodyModel,
+    labels: &[u8],
+    people: &mut [ScenePerson],
+    frames: usize,
+) {
+    let mut bars = Vec::new();
+    for g in grips(spec, people, labels) {
+        let side = grip_side(g.hand);
+        let p = &mut people[g.person];
+        let mut hands = p
+            .motion
+            .hand_pose
+            .first()
+            .copied()
+            .unwrap_or([DVec3::ZERO; 30]);
+        let range = match side {
+            Side::Left => 0..15,
+            Side::Right => 15..30,
+        };
+        // The closure whose hole is nearest the handle (bisection on the first frame: more
+        // closure, a smaller hole), within a natural power grip's range.
+        let clear = g.radius + GRIP_GAP;
+        let (mut open, mut shut) = (FIST_CLOSURE.0, FIST_CLOSURE.1);
+        for _ in 0..10 {
+            let mid = (open + shut) / 2.0;
+            hands[range.clone()].copy_from_slice(&fist_pose(side, mid));
+            let first = SmplxMotion {
+                hand_pose: vec![hands],
+                ..p.motion.clone()
+            };
+            let hole = fist_hole_at(body, labels, &first, g.hand, clear);
+            if hole.is_some_and(|h| h.radius > clear) {
+                open = mid;
+            } else {
+                shut = mid;
+            }
+        }
+        hands[range].copy_from_slice(&fist_pose(side, open));
+        p.motion.hand_pose = vec![hands; frames];
+        // Where the hole points with the wrist as the clip has it, then the turn to the handle.
+        let holes = fist_holes(body, labels, &p.motion, g.hand, clear);
+        // One choice of turn for the whole clip: the larger where most frames need it.
+        let wrong = holes
+            .iter()
+            .zip(&g.axes)
+            .zip(&g.outward)
+            .filter(|((h, axis), out)| {
+                h.is_some_and(|h| grip::needs_larger_turn(&h, **axis, **out))
+            })
+            .count();
+        let larger = 2 * wrong > frames;
+        // A rigid hold: the fist's orientation in the object's frame is the one the turn gives
+        // it in the clip's middle frame (a bar's follows the hands, so its wrists only turn).
+        let middle = frames / 2;
+        let held = match (g.rotations.get(middle), holes.get(middle)) {
+            (Some(r), Some(Some(h))) => {
+                Some(r.transpose() * grip::wrist_turn(h, g.axes[middle], larger) * h.frame())
+            }
+            _ => None,
+        };
+        for (t, (hole, axis)) in holes.iter().zip(&g.axes).enumerate() {
+            if let Some(h) = hole {
+                match held {
+                    Some(in_object) => {
+                        grip::orient_wrist(&mut p.motion, t, side, h, g.rotations[t] * in_object)
+                    }
+                    None => grip::turn_wrist(&mut p.motion, t, side, h, *axis, larger),
+                }
+            }
+        }
+        p.vertices = body::pose_motion(body, Skeleton::HoipageBody, &p.motion);
+        p.fist_holes[usize::from(side == Side::Right)] =
+            fist_holes(body, labels, &p.motion, g.hand, clear);
+        if g.bar {
+            bars.push((g.person, clear));
+        }
+    }
+    // A bar in both hands runs from one fist's hole to the other's, which the turns above moved:
+    // turn both wrists onto the new line, twice.
+    bars.dedup_by_key(|b| b.0);
+    for (person, clear) in bars {
+        for _ in 0..2 {
+            let p = &mut people[person];
+            let [l, r] = p.fist_holes.clone();
+            for (side, holes) in [(Side::Left, &l), (Side::Right, &r)] {
+                for t in 0..frames {
+                    if let (Some(Some(a)), Some(Some(b)), Some(Some(h))) =
+                        (l.get(t), r.get(t), holes.get(t))
+                    {
+                        let axis = (a.centre - b.centre).normalize_or(h.axis);
+                        grip::turn_wrist(&mut p.motion, t, side, h, axis, false);
+                    }
+                }
+            }
+            p.vertices = body::pose_motion(body, Skeleton::HoipageBody, &p.motion);
+            p.fist_holes = [
+                fist_holes(body, labels, &p.motion, code::LEFT_HAND, clear),
+                fist_holes(body, labels, &p.motion, code::RIGHT_HAND, clear),
+            ];
+        }
+    }
+}
+
+/// How far a person carrying something hanging from one hand raises that arm sideways,
+/// degrees.
+const CARRY_ABDUCTION_DEG: f64 = 16.0;
+
+/// The range of [`fist_pose`]'s closure a synthetic grip takes.
+const FIST_CLOSURE: (f64, f64) = (0.8, 1.3);
+
+fn grip_side(hand: u8) -> Side {
+    if hand == code::LEFT_HAND {
+        Side::Left
+    } else {
+        Side::Right
+    }
+}
+
+/// The fist's hole in the first frame of `motion`.
+fn fist_hole_at(
+    body: &BodyModel,
+    labels: &[u8],
+    motion: &SmplxMotion,
+    hand: u8,
+    clear: f64,
+) -> Option<FistHole> {
+    let one = SmplxMotion {
+        global_orient: motion.global_orient[..1].to_vec(),
+        body_pose: motion.body_pose[..1].to_vec(),
+        betas: motion.betas.iter().take(1).cloned().collect(),
+        transl: motion.transl[..1].to_vec(),
+        hand_pose: motion.hand_pose.iter().take(1).copied().collect(),
+    };
+    fist_holes(body, labels, &one, hand, clear).pop().flatten()
+}
+
+/// The fist's hole in every frame of `motion` for a handle `clear` from the hand.
+fn fist_holes(
+    body: &BodyModel,
+    labels: &[u8],
+    motion: &SmplxMotion,
+    hand: u8,
+    clear: f64,
+) -> Vec<Option<FistHole>> {
+    let vertices = body::pose_motion(body, Skeleton::HoipageBody, motion);
+    (0..motion.frame_count())
+        .map(|t| {
+            let joints = body::motion::posed_joints(body, Skeleton::HoipageBody, motion, t);
+            let pts: Vec<DVec3> = vertices[t]
+                .iter()
+                .zip(labels)
+                .filter(|(_, l)| **l == hand)
+                .map(|(v, _)| v.as_dvec3())
+                .collect();
+            grip::fist_hole(&joints, &pts, grip_side(hand), clear)
+        })
+        .collect()
 }
 
 /// Bounds of part `name` of a kind's mesh (its first part when it has no such part).
@@ -574,6 +868,16 @@ impl Ctx<'_> {
         s / n
     }
 
+    /// Where a hand holds: the centre of its fist's hole when it is closed around a handle,
+    /// else its vertices' centroid.
+    fn grip_centre(&self, person: usize, t: usize, hand: u8) -> DVec3 {
+        let side = usize::from(hand != code::LEFT_HAND);
+        match self.people[person].fist_holes[side].get(t) {
+            Some(Some(h)) => h.centre,
+            _ => self.centroid(person, t, hand),
+        }
+    }
+
     fn heading(&self, person: usize) -> DMat3 {
         yaw(self.spec.people[person].heading_deg)
     }
@@ -607,17 +911,16 @@ impl Ctx<'_> {
                 let poses = (0..frames)
                     .map(|t| {
                         let r = self.heading_at(person, t) * yaw(yaw_deg);
-                        (r, self.centroid(person, t, hand) - r * grip)
+                        (r, self.grip_centre(person, t, hand) - r * grip)
                     })
                     .collect();
                 (o.kind, poses)
             }
             Placement::BesideHand { person, hand } => {
-                let _ = hand;
                 let r = self.heading(person);
                 let grip = o.kind.grip_point();
                 let poses = (0..frames)
-                    .map(|t| (r, self.centroid(person, t, hand) - r * grip))
+                    .map(|t| (r, self.grip_centre(person, t, hand) - r * grip))
                     .collect();
                 (o.kind, poses)
             }
@@ -654,8 +957,8 @@ impl Ctx<'_> {
                 // left), so the truth keeps both grips even when the hands are not level.
                 let poses = (0..frames)
                     .map(|t| {
-                        let l = self.centroid(person, t, code::LEFT_HAND);
-                        let rr = self.centroid(person, t, code::RIGHT_HAND);
+                        let l = self.grip_centre(person, t, code::LEFT_HAND);
+                        let rr = self.grip_centre(person, t, code::RIGHT_HAND);
                         let heading = self.heading_at(person, t);
                         let across = (l - rr).normalize_or(heading * DVec3::X);
                         let r = DMat3::from_quat(glam::DQuat::from_rotation_arc(
@@ -679,7 +982,7 @@ impl Ctx<'_> {
                     let mut n = 0.0;
                     for &p in &who {
                         for h in [code::LEFT_HAND, code::RIGHT_HAND] {
-                            s += self.centroid(p, t, h);
+                            s += self.grip_centre(p, t, h);
                             n += 1.0;
                         }
                     }
@@ -696,7 +999,7 @@ impl Ctx<'_> {
                     for &p in &who {
                         for h in [code::LEFT_HAND, code::RIGHT_HAND] {
                             handle_reach = handle_reach
-                                .min((self.centroid(p, t, h) - c).dot(right_axis).abs());
+                                .min((self.grip_centre(p, t, h) - c).dot(right_axis).abs());
                             nearest = self
                                 .part(p, t, h)
                                 .map(|v| (v - c).dot(right_axis).abs())
@@ -714,7 +1017,7 @@ impl Ctx<'_> {
                 half[0] = if two {
                     inner as f32
                 } else {
-                    (handle_reach - 0.03) as f32
+                    (handle_reach - crate::objects::BOX_HANDLE_OFFSET) as f32
                 }
                 .max(0.05);
                 if two {
@@ -810,7 +1113,7 @@ impl Ctx<'_> {
             }
             Placement::UnderRightHand { person } => {
                 let r = self.heading(person);
-                let c = self.centroid(person, 0, code::RIGHT_HAND);
+                let c = self.grip_centre(person, 0, code::RIGHT_HAND);
                 // Board top where an iron standing on it has its handle's centre at the hand's
                 // centre (a closed grip, the hoipage contact for a handle), at frame 0.
                 let top = c.y - Self::iron_grip().y;
@@ -832,11 +1135,126 @@ impl Ctx<'_> {
                 let grip = r * Self::iron_grip();
                 let poses = (0..frames)
                     .map(|t| {
-                        let c = self.centroid(person, t, code::RIGHT_HAND);
+                        let c = self.grip_centre(person, t, code::RIGHT_HAND);
                         (r, DVec3::new(c.x - grip.x, top, c.z - grip.z))
                     })
                     .collect();
                 (o.kind, poses)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use body::Body;
+    use geom::query::sdf::MeshSdf;
+
+    /// Every suite scene's truth keeps the people out of the objects: a closed hand around its
+    /// handle and every other part outside, in every frame. The one exception: the Lift clip's
+    /// knees pass through the back of box-lift's box for a few frames as it rises.
+    #[test]
+    fn the_truth_keeps_closed_hands_around_handles_and_people_outside_objects() {
+        let body = Body::shipped();
+        for name in SUITE {
+            if name == "suitcase-turn-long" {
+                continue; // the same as suitcase-turn, sampled finer
+            }
+            let spec = scene(name).unwrap();
+            let posed = pose_scene(&spec, &body.model, &body.part_labels);
+            for o in &posed.objects {
+                let sdf = MeshSdf::new(&o.kind.mesh());
+                let mut legs_frames = 0;
+                for (t, &(r, x)) in o.poses.iter().enumerate() {
+                    let mut legs_inside = false;
+                    for p in &posed.people {
+                        for (v, &l) in p.vertices[t].iter().zip(&body.part_labels) {
+                            let d = sdf.signed_distance_exact(r.transpose() * (v.as_dvec3() - x));
+                            if l == code::LEFT_HAND || l == code::RIGHT_HAND {
+                                // a rigid handle swaying against a fist, or box-lift's
+                                // handles as the fists come down on them, press the skin
+                                assert!(d > -0.008, "{name} {}: frame {t} hand {d}", o.name);
+                            } else if name == "box-lift"
+                                && (l == code::LEFT_LEG || l == code::RIGHT_LEG)
+                            {
+                                assert!(d > -0.05, "{name}: frame {t} knee {d}");
+                                legs_inside |= d < 0.0;
+                            } else {
+                                // (a foot on the floor beside a box on the floor touches it)
+                                assert!(d > -0.002, "{name} {}: frame {t} part {l} {d}", o.name);
+                            }
+                        }
+                    }
+                    legs_frames += usize::from(legs_inside);
+                }
+                assert!(
+                    legs_frames <= 4,
+                    "{name}: knees inside in {legs_frames} frames"
+                );
+            }
+        }
+    }
+
+    /// A hand holding a handle is a fist around it, within 1 cm of it in every frame; every
+    /// other hand stays open.
+    #[test]
+    fn gripping_hands_are_closed_and_touch_their_handles() {
+        let body = Body::shipped();
+        let hand_vertices = |p: &ScenePerson, t: usize, l: u8| -> Vec<DVec3> {
+            p.vertices[t]
+                .iter()
+                .zip(&body.part_labels)
+                .filter(|(_, c)| **c == l)
+                .map(|(v, _)| v.as_dvec3())
+                .collect()
+        };
+        for (name, fists) in [
+            ("suitcase-carry", vec![(0, code::RIGHT_HAND, 0)]),
+            (
+                "suitcase-umbrella",
+                vec![(0, code::RIGHT_HAND, 0), (0, code::LEFT_HAND, 1)],
+            ),
+            (
+                "dumbbell-hold",
+                vec![(0, code::LEFT_HAND, 0), (0, code::RIGHT_HAND, 0)],
+            ),
+            ("ironing", vec![(0, code::RIGHT_HAND, 1)]),
+            ("box-carry-two", vec![]),
+            ("tray-carry", vec![]),
+        ] {
+            let spec = scene(name).unwrap();
+            let posed = pose_scene(&spec, &body.model, &body.part_labels);
+            for (pi, p) in posed.people.iter().enumerate() {
+                for (side, hand) in [code::LEFT_HAND, code::RIGHT_HAND].into_iter().enumerate() {
+                    let grip = fists.iter().find(|f| f.0 == pi && f.1 == hand);
+                    assert_eq!(
+                        p.fist_holes[side].is_empty(),
+                        grip.is_none(),
+                        "{name}: person {pi} hand {hand}"
+                    );
+                    let Some(&(_, _, object)) = grip else {
+                        continue;
+                    };
+                    let o = &posed.objects[object];
+                    let sdf = MeshSdf::new(&o.kind.mesh());
+                    for t in 0..o.poses.len() {
+                        let (r, x) = o.poses[t];
+                        let gap = hand_vertices(p, t, hand)
+                            .iter()
+                            .map(|v| sdf.signed_distance_exact(r.transpose() * (*v - x)))
+                            .fold(f64::INFINITY, f64::min);
+                        assert!(
+                            (-0.005..0.015).contains(&gap),
+                            "{name} frame {t}: gap {gap}"
+                        );
+                        let hole = p.fist_holes[side][t].expect("a hole in every frame");
+                        // the handle's axis runs through the fist's hole
+                        let axis = r * o.kind.grip_axis().unwrap();
+                        let off = hole.axis.cross(axis).length().asin().to_degrees();
+                        assert!(off < 1.0, "{name} frame {t}: {off}°");
+                    }
+                }
             }
         }
     }

@@ -115,10 +115,9 @@ fn every_scene_s_ground_truth_holds_its_contacts_without_passing_through_people(
         let m = eval_json(&dir);
         let nc = m["non_collision"].as_f64().unwrap();
         let acc3 = m["part_contact_accuracy"][1].as_f64().unwrap();
-        // Held handles are centred in the hand (where a closed grip has them); the synthetic
-        // hands are open, so a handle passes through the palm's vertices: up to 3.5 % of the
-        // body's vertices (suitcase-umbrella, two handles) are inside an object.
-        assert!(nc >= 0.96, "{s}: ground truth non-collision {nc}");
+        // Hands close around the handles they hold, so no body passes through an object, but
+        // for box-lift's knees for a few frames (0.9996).
+        assert!(nc >= 0.998, "{s}: ground truth non-collision {nc}");
         assert!(acc3 >= 0.99, "{s}: ground truth part contact @3 cm {acc3}");
         let manifest: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("scene.json")).unwrap())
@@ -234,14 +233,16 @@ fn without_part_contact_the_contacts_are_lost_where_observations_are_poor() {
     };
     let full = run("full", &[]);
     let no_pc = run("no_pc", &["--ablation", "pc"]);
-    let acc = |m: &serde_json::Value| m["part_contact_accuracy"][0].as_f64().unwrap();
+    // @3 cm, the pose-search issue's threshold: the truth's closed hand holds the handle 3–8 mm
+    // from its nearest finger, and the full fit lets the handle move within its radius.
+    let acc = |m: &serde_json::Value| m["part_contact_accuracy"][1].as_f64().unwrap();
     let dist = |m: &serde_json::Value| m["part_contact_distance"].as_f64().unwrap();
     assert!(acc(&full) >= 0.95, "full: {}", acc(&full));
-    // The global pose search starts the observed frames right, so the ablation loses fewer
-    // contacts than with the reference's yaw starts (0.69 against ≤ 0.6); it still loses a third.
+    // Without any part-contact knowledge (neither term, nor the search's contact scores) the
+    // suitcase leaves the hand wherever it is not observed: a third of the frames on 2026-12-17
+    // (0.67 @3 cm; 0.49 against the full fit's 0.88 @1 cm).
     assert!(acc(&no_pc) <= 0.8, "w/o PC: {}", acc(&no_pc));
-    // The mean part distance grows several-fold (3.7× on 2026-12-17: 2.0 cm against 0.53 cm,
-    // since the gripping hand no longer pushes the handle out of its palm, docs/objective.md).
+    // The mean part distance grows several-fold (7× on 2026-12-17: 2.7 cm against 0.36 cm).
     assert!(
         dist(&no_pc) > 3.0 * dist(&full),
         "{} vs {}",

@@ -40,7 +40,9 @@ pub struct Evaluation {
 pub enum Ablation {
     /// "w/o PF": no part-level fitting (`object_part_cd3d`, `object_part_cd2d`).
     NoPartFitting,
-    /// "w/o PC": no part-level contact continuity (`nocontact`).
+    /// "w/o PC": no part-level contact, neither its continuity (`nocontact`) nor its dynamics
+    /// (`contact_drift`), HOI-PAGE §3.4 "Part-Level Contact" (the pipeline also leaves the
+    /// contacts out of the pose search's scores).
     NoPartContact,
     /// "w/o OMS": motion flags ignored by the smoothness terms.
     NoMotionStates,
@@ -80,7 +82,9 @@ impl Objective {
             Ablation::NoPartFitting => self
                 .terms
                 .retain(|(t, _)| !matches!(t.name(), "object_part_cd3d" | "object_part_cd2d")),
-            Ablation::NoPartContact => self.terms.retain(|(t, _)| t.name() != "nocontact"),
+            Ablation::NoPartContact => self
+                .terms
+                .retain(|(t, _)| !matches!(t.name(), "nocontact" | "contact_drift")),
             Ablation::NoMotionStates => self.settings.ignore_motion_flags = true,
         }
         self

@@ -53,6 +53,9 @@ pub(crate) struct ObjectIndex {
     /// diameter; a tray's or a board's hand-sized width, not its thickness, since a hand cannot
     /// close around a slab. Metres.
     pub(crate) part_girth: Vec<f64>,
+    /// The axis of each part as if it were a bar ([`BarAxis::of`]): what a closed hand's centre
+    /// is measured to when it grips the part.
+    pub(crate) part_axis: Vec<BarAxis>,
     /// Bounding-box centre of all canonical points (the reference's S).
     pub(crate) centre: DVec3,
     /// Evenly spread subsets of the points (and of each part's) projected by the 2D terms when
@@ -227,17 +230,29 @@ pub const GIRTH_RADIUS: f64 = 0.07;
 /// straight or bent, is as wide as its diameter everywhere; a slab (a tray, a board, a box side)
 /// as wide as the neighbourhood. A part too sparse to measure counts as its whole middle extent.
 pub fn local_girth(points: &[DVec3]) -> f64 {
-    let middle = |pts: &[DVec3]| {
+    local_extents(points).0
+}
+
+/// How thick a part is where a hand would hold it: as [`local_girth`], with the least principal
+/// extent. A bar, straight or bent (a J-shaped umbrella grip), is as thick as its diameter where
+/// the girth of a bend counts both its arms.
+pub fn local_thickness(points: &[DVec3]) -> f64 {
+    local_extents(points).1
+}
+
+/// The medians of [`local_girth`] and [`local_thickness`].
+fn local_extents(points: &[DVec3]) -> (f64, f64) {
+    let sorted = |pts: &[DVec3]| {
         geom::principal::PrincipalAxes::of(pts).map(|a| {
             let mut e = a.extents;
             e.sort_by(f64::total_cmp);
-            e[1]
+            e
         })
     };
     let n = points.len();
     let step = n.div_ceil(256).max(1);
     let r2 = GIRTH_RADIUS * GIRTH_RADIUS;
-    let mut girths: Vec<f64> = (0..n)
+    let (mut middle, mut least): (Vec<f64>, Vec<f64>) = (0..n)
         .step_by(step)
         .filter_map(|i| {
             let c = points[i];
@@ -246,14 +261,90 @@ pub fn local_girth(points: &[DVec3]) -> f64 {
                 .filter(|p| (**p - c).length_squared() <= r2)
                 .copied()
                 .collect();
-            (near.len() >= 8).then(|| middle(&near)).flatten()
+            (near.len() >= 8).then(|| sorted(&near)).flatten()
         })
-        .collect();
-    if girths.is_empty() {
-        return middle(points).unwrap_or(0.0);
+        .map(|e| (e[1], e[0]))
+        .unzip();
+    if middle.is_empty() {
+        return sorted(points).map_or((0.0, 0.0), |e| (e[1], e[0]));
     }
-    let k = girths.len() / 2;
-    *girths.select_nth_unstable_by(k, f64::total_cmp).1
+    let median = |v: &mut Vec<f64>| {
+        let k = v.len() / 2;
+        *v.select_nth_unstable_by(k, f64::total_cmp).1
+    };
+    (median(&mut middle), median(&mut least))
+}
+
+/// A part's axis, as if it were a bar: where the centre of a hand closed around it is. A grip is
+/// kept while the hand's centre is within [`BarAxis::radius`] of the axis, inside the bar.
+#[derive(Debug, Clone)]
+pub(crate) struct BarAxis {
+    /// Points on the axis, one across from each of up to 256 of the part's points.
+    pub(crate) tree: KdTree<3>,
+    /// The same points, kept for the tests.
+    #[cfg(test)]
+    pub(crate) points: Vec<DVec3>,
+    /// The median distance from those part points to their axis points: the bar's radius, or
+    /// between its half-thickness and its half-diagonal for a flat or square section. Metres.
+    pub(crate) radius: f64,
+}
+
+impl BarAxis {
+    /// The axis of a part `thickness` thick ([`local_thickness`]). Around each of up to 256 of
+    /// its points, the points within 1.5 × `thickness` (a short stretch of bar, longer than it
+    /// is thick) give a line, their centroid along their principal axis, and the point is
+    /// projected onto it; twice more, the stretch within `thickness` of that projection, now
+    /// centred on the bar, gives the line and the point. A bend counts as straight over the
+    /// stretch, so the axis runs a little inside a tight bend (0.2 of the radius on the
+    /// median, 0.35 at most, for a J bent round 3.5 radii). A part too sparse for this is its
+    /// own axis, radius 0: a grip of it is measured to its points.
+    pub(crate) fn of(points: &[DVec3], thickness: f64) -> BarAxis {
+        let thickness = thickness.max(0.005);
+        let line_at = |c: DVec3, reach: f64| -> Option<DVec3> {
+            let r2 = reach * reach;
+            let near: Vec<DVec3> = points
+                .iter()
+                .filter(|p| (**p - c).length_squared() <= r2)
+                .copied()
+                .collect();
+            if near.len() < 6 {
+                return None;
+            }
+            let axes = geom::principal::PrincipalAxes::of(&near)?;
+            let along = axes.axes[2];
+            Some(axes.centre + along * (c - axes.centre).dot(along))
+        };
+        let mut axis = Vec::new();
+        let mut radii = Vec::new();
+        for p in geom::sample::even_point_subset(points, 256) {
+            if let Some(c) = line_at(p, 1.5 * thickness)
+                .and_then(|c| line_at(c, thickness))
+                .and_then(|c| line_at(c, thickness))
+            {
+                axis.push(c);
+                radii.push((p - c).length());
+            }
+        }
+        let radius = if axis.is_empty() {
+            axis = points.to_vec();
+            0.0
+        } else {
+            let k = radii.len() / 2;
+            *radii.select_nth_unstable_by(k, f64::total_cmp).1
+        };
+        BarAxis {
+            tree: KdTree::new(&axis.iter().map(|p| p.to_array()).collect::<Vec<_>>()),
+            #[cfg(test)]
+            points: axis,
+            radius,
+        }
+    }
+
+    /// The squared distance of `q` (canonical coordinates) to the axis, and its gradient.
+    pub(crate) fn squared_distance(&self, q: DVec3) -> Option<(f64, DVec3)> {
+        let hit = self.tree.closest(q)?;
+        Some((hit.distance_squared, (q - hit.position()) * 2.0))
+    }
 }
 
 impl ObjectModel {
@@ -381,7 +472,13 @@ impl ObjectIndex {
                 }
             })
             .collect();
-        let part_girth = part_points.iter().map(|pp| local_girth(pp)).collect();
+        let (part_girth, part_thickness): (Vec<f64>, Vec<f64>) =
+            part_points.iter().map(|pp| local_extents(pp)).unzip();
+        let part_axis = part_points
+            .iter()
+            .zip(&part_thickness)
+            .map(|(pp, &t)| BarAxis::of(pp, t))
+            .collect();
         let (lo, hi) = bounds(points);
         let grid_of = |pp: &[DVec3]| -> Option<DistanceGrid> {
             if settings.distance_grid_nodes < 2 || pp.is_empty() {
@@ -415,6 +512,7 @@ impl ObjectIndex {
             part_trees,
             part_diagonal,
             part_girth,
+            part_axis,
             centre: (lo + hi) * 0.5,
         }
     }
@@ -671,5 +769,98 @@ mod tests {
             g > 1.5 * GIRTH_RADIUS && g <= 2.0 * GIRTH_RADIUS + 1e-9,
             "the tray's girth is {g}"
         );
+        // Thickness: the tray's 2 cm; the L's 2 cm square bars measure up to their diagonal
+        // where a neighbourhood's axes run across the section's corners.
+        let t = local_thickness(&tray);
+        assert!((t - 0.02).abs() < 1e-3, "the tray's thickness is {t}");
+        let t = local_thickness(&l);
+        assert!(
+            (0.02..0.02 * 2f64.sqrt()).contains(&t),
+            "the L's thickness is {t}"
+        );
+    }
+
+    #[test]
+    fn a_j_grip_is_as_thick_as_its_bar_though_its_bend_is_wider() {
+        // A 12 cm straight grip with a 9 cm hook at its foot, 2.4 cm square bars.
+        let mut j = Vec::new();
+        let h = 0.012;
+        for i in 0..=48 {
+            let s = i as f64 * 0.0025;
+            for (a, b) in [(-h, -h), (-h, h), (h, -h), (h, h)] {
+                j.push(DVec3::new(a, -s, b)); // the grip, down from 0
+                if s <= 0.09 {
+                    j.push(DVec3::new(s, -0.12 + a, b)); // the hook's foot
+                }
+            }
+        }
+        let (g, t) = (local_girth(&j), local_thickness(&j));
+        assert!((0.024..0.024 * 2f64.sqrt()).contains(&t), "thickness {t}");
+        assert!(t <= g + 1e-12, "thickness {t} above girth {g}");
+    }
+
+    /// Points on a tube of radius `r` around `centre(s)` (s in [0, 1]) with unit tangent.
+    fn tube(r: f64, steps: usize, centre: impl Fn(f64) -> (DVec3, DVec3)) -> Vec<DVec3> {
+        let mut out = Vec::new();
+        for i in 0..=steps {
+            let (c, t) = centre(i as f64 / steps as f64);
+            let u = t.any_orthonormal_vector();
+            let v = t.cross(u);
+            for k in 0..24 {
+                let a = k as f64 / 24.0 * std::f64::consts::TAU;
+                out.push(c + (u * a.cos() + v * a.sin()) * r);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_bars_axis_runs_down_its_middle_and_its_radius_is_the_bars() {
+        // A 12 cm straight handle, 2.6 cm thick, along a tilted direction.
+        let dir = DVec3::new(1.0, 2.0, -0.5).normalize();
+        let origin = DVec3::new(0.3, -0.1, 0.2);
+        let bar = tube(0.013, 96, |s| (origin + dir * (0.12 * s), dir));
+        let axis = BarAxis::of(&bar, local_thickness(&bar));
+        assert!(
+            (axis.radius - 0.013).abs() < 0.0005,
+            "radius {}",
+            axis.radius
+        );
+        // Every axis point is on the line, away from it by under a millimetre.
+        for p in &axis.points {
+            let d = *p - origin;
+            let off = (d - dir * d.dot(dir)).length();
+            assert!(off < 0.001, "axis point {off} m off the line");
+        }
+        // A hand centre on the axis is inside (free); one 2 cm beside the surface pays 2 cm.
+        let mid = origin + dir * 0.06;
+        let (d, _) = axis.squared_distance(mid).unwrap();
+        assert!(d.sqrt() < 0.001);
+        let side = dir.any_orthonormal_vector();
+        let (d, _) = axis.squared_distance(mid + side * 0.033).unwrap();
+        assert!(
+            (d.sqrt() - axis.radius - 0.02).abs() < 0.001,
+            "{}",
+            d.sqrt()
+        );
+    }
+
+    #[test]
+    fn a_bent_bars_axis_stays_inside_the_bend() {
+        // The J of an umbrella: a 2.6 cm bar bent round a 4.5 cm radius through 180°.
+        let (rc, r) = (0.045, 0.013);
+        let bend = tube(r, 120, |s| {
+            let a = s * std::f64::consts::PI;
+            (
+                DVec3::new(rc * a.cos(), rc * a.sin(), 0.0),
+                DVec3::new(-a.sin(), a.cos(), 0.0),
+            )
+        });
+        let axis = BarAxis::of(&bend, local_thickness(&bend));
+        assert!((axis.radius - r).abs() < 0.2 * r, "radius {}", axis.radius);
+        for &p in &axis.points {
+            let off = ((p.x * p.x + p.y * p.y).sqrt() - rc).hypot(p.z);
+            assert!(off < 0.35 * r, "axis point {off} m off the bend's axis");
+        }
     }
 }

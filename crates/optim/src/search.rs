@@ -57,6 +57,9 @@ pub struct SearchSettings {
     pub translation_change_weight: f64,
     /// Paths returned per object.
     pub paths: usize,
+    /// Whether the PAG's contacts score hypotheses (false under the paper's "w/o PC" ablation,
+    /// which leaves the fit with no part-contact knowledge at all).
+    pub contacts: bool,
 }
 
 impl Default for SearchSettings {
@@ -72,6 +75,7 @@ impl Default for SearchSettings {
             rotation_change_weight: 0.001,
             translation_change_weight: 0.01,
             paths: 2,
+            contacts: true,
         }
     }
 }
@@ -328,13 +332,8 @@ impl<'a> Scorer<'a> {
             }
             let (value, step) = if c.reduction == BodyReduction::Centroid {
                 let centre = side.iter().copied().sum::<DVec3>() / side.len() as f64;
-                match squared_distance(
-                    self.problem,
-                    self.settings,
-                    self.object,
-                    Some(c.part),
-                    rt * (centre - t),
-                ) {
+                let axis = &self.problem.objects[self.object].index.part_axis[c.part];
+                match axis.squared_distance(rt * (centre - t)) {
                     Some((d, g)) => (d, g * 0.5),
                     None => continue,
                 }
@@ -371,8 +370,9 @@ impl<'a> Scorer<'a> {
             }
         }
         if let Some((value, step, weight)) = best {
-            let tolerance =
-                contact_tolerance(self.settings, c.reduction == BodyReduction::Centroid);
+            let radius = (c.reduction == BodyReduction::Centroid)
+                .then(|| self.problem.objects[self.object].index.part_axis[c.part].radius);
+            let tolerance = contact_tolerance(self.settings, radius);
             let (value, factor) = tolerated(value, tolerance);
             let step = step * factor;
             acc.value += w * value;
@@ -449,7 +449,7 @@ fn frame_data(
     for e in problem
         .edges
         .iter()
-        .filter(|e| e.object == o && e.is_continuous)
+        .filter(|e| search.contacts && e.object == o && e.is_continuous)
     {
         let ContactOther::Body { human, part } = e.other else {
             continue;

@@ -274,6 +274,7 @@ impl OptimizeOptions {
         optim::SearchSettings {
             rotations: self.search_rotations,
             paths: self.paths,
+            contacts: self.ablation != Some(Ablation::NoPartContact),
             ..Default::default()
         }
     }

@@ -3,8 +3,9 @@
 //!
 //! Each edge becomes a [`ContactGroup`]: an object part and either a set of body vertices or
 //! another object's part. Per frame, d_t = reduction over the query points of NN² to the object
-//! part (mean for hands and feet, which wrap around what they hold; min — the paper's MD — for
-//! other body parts and for object–object contact). `nocontact` is the mean over frames of d_t
+//! part (the reference's mean for hands and feet, which wrap around what they hold; by default
+//! the closest few for a palm on a surface and the centroid to the part's axis for a hand closed
+//! around a handle; min — the paper's MD — for other body parts and for object–object contact). `nocontact` is the mean over frames of d_t
 //! for continuous edges and the minimum over frames otherwise, averaged over edges.
 //! `contact_drift` moves the query points into the object's canonical frame and penalises their
 //! velocity (relatively static edges) or acceleration (the others), averaged over edges.
@@ -47,8 +48,8 @@ pub enum BodyReduction {
     /// The mean over this fraction of the vertices closest to the part (1: all of them, the
     /// reference's reduction for hands and feet): a palm or sole on a surface.
     ClosestMean(f64),
-    /// The squared distance of the vertices' centroid: a hand closed around a handle, whose
-    /// centre is where the handle passes.
+    /// The vertices' centroid to the part's axis, as if the part were a bar, free within the
+    /// bar's radius: a hand closed around a handle has the handle through its centre.
     Centroid,
 }
 
@@ -238,14 +239,14 @@ pub(crate) fn tolerated(v: f64, tolerance: f64) -> (f64, f64) {
     }
 }
 
-/// The distance (metres) within which an edge costs nothing: none for a grip (its hand
-/// centroid is on the handle's axis, and a loose grip lets a handle turn in the hand), else the
-/// contact tolerance.
-pub(crate) fn contact_tolerance(settings: &ObjectiveSettings, grip: bool) -> f64 {
-    if grip {
-        0.0
-    } else {
-        settings.contact_tolerance
+/// The distance (metres) within which an edge costs nothing: for a grip (`grip_radius`: the
+/// radius of the gripped part's [`BarAxis`](crate::problem::BarAxis)) that radius, so that a hand
+/// centre anywhere inside the handle, where a closed hand has it, is a kept grip and one outside
+/// pays its distance to the handle's surface; else the contact tolerance.
+pub(crate) fn contact_tolerance(settings: &ObjectiveSettings, grip_radius: Option<f64>) -> f64 {
+    match grip_radius {
+        Some(radius) => radius,
+        None => settings.contact_tolerance,
     }
 }
 
@@ -253,7 +254,8 @@ pub(crate) fn contact_tolerance(settings: &ObjectiveSettings, grip: bool) -> f64
 fn frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool) -> FrameDistance {
     let mut out = raw_frame_distance(ctx, g, t, want_grad);
     let grip = matches!(&g.query, ContactQuery::Body { reduction, .. } if *reduction == BodyReduction::Centroid);
-    let tolerance = contact_tolerance(ctx.settings, grip);
+    let radius = grip.then(|| ctx.problem.objects[g.object].index.part_axis[g.part].radius);
+    let tolerance = contact_tolerance(ctx.settings, radius);
     let (value, factor) = tolerated(out.value, tolerance);
     out.value = value;
     if let Some((_, sum_g, sum_gq)) = out.canonical.as_mut() {
@@ -288,7 +290,8 @@ fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool
                 let c = vertices.iter().map(|&v| verts[v as usize]).sum::<DVec3>()
                     / vertices.len() as f64;
                 let q = pose.apply_inverse(c);
-                let (d, grad) = squared_distance(problem, ctx.settings, g.object, Some(g.part), q)
+                let (d, grad) = problem.objects[g.object].index.part_axis[g.part]
+                    .squared_distance(q)
                     .expect("edge parts have points");
                 out.value = d;
                 if want_grad {

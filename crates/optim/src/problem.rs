@@ -240,6 +240,16 @@ pub fn local_thickness(points: &[DVec3]) -> f64 {
     local_extents(points).1
 }
 
+/// The points within `radius` of `c` (a brute-force scan: parts are measured once, at load).
+fn points_within(points: &[DVec3], c: DVec3, radius: f64) -> Vec<DVec3> {
+    let r2 = radius * radius;
+    points
+        .iter()
+        .filter(|p| (**p - c).length_squared() <= r2)
+        .copied()
+        .collect()
+}
+
 /// The medians of [`local_girth`] and [`local_thickness`].
 fn local_extents(points: &[DVec3]) -> (f64, f64) {
     let sorted = |pts: &[DVec3]| {
@@ -251,16 +261,10 @@ fn local_extents(points: &[DVec3]) -> (f64, f64) {
     };
     let n = points.len();
     let step = n.div_ceil(256).max(1);
-    let r2 = GIRTH_RADIUS * GIRTH_RADIUS;
     let (mut middle, mut least): (Vec<f64>, Vec<f64>) = (0..n)
         .step_by(step)
         .filter_map(|i| {
-            let c = points[i];
-            let near: Vec<DVec3> = points
-                .iter()
-                .filter(|p| (**p - c).length_squared() <= r2)
-                .copied()
-                .collect();
+            let near = points_within(points, points[i], GIRTH_RADIUS);
             (near.len() >= 8).then(|| sorted(&near)).flatten()
         })
         .map(|e| (e[1], e[0]))
@@ -295,18 +299,13 @@ impl BarAxis {
     /// is thick) give a line, their centroid along their principal axis, and the point is
     /// projected onto it; twice more, the stretch within `thickness` of that projection, now
     /// centred on the bar, gives the line and the point. A bend counts as straight over the
-    /// stretch, so the axis runs a little inside a tight bend (0.2 of the radius on the
-    /// median, 0.35 at most, for a J bent round 3.5 radii). A part too sparse for this is its
+    /// stretch, so the axis runs a little inside a tight bend (0.30 of the radius on the
+    /// median, 0.32 at most, for a J bent round 3.5 radii). A part too sparse for this is its
     /// own axis, radius 0: a grip of it is measured to its points.
     pub(crate) fn of(points: &[DVec3], thickness: f64) -> BarAxis {
         let thickness = thickness.max(0.005);
         let line_at = |c: DVec3, reach: f64| -> Option<DVec3> {
-            let r2 = reach * reach;
-            let near: Vec<DVec3> = points
-                .iter()
-                .filter(|p| (**p - c).length_squared() <= r2)
-                .copied()
-                .collect();
+            let near = points_within(points, c, reach);
             if near.len() < 6 {
                 return None;
             }

@@ -271,7 +271,9 @@ fn an_object_turning_a_corner_is_right_on_every_frame() {
     let worst = searched["rotation_sym_max_deg"].as_f64().unwrap();
     let median = searched["rotation_sym_median_deg"].as_f64().unwrap();
     let worst_t = searched["translation_max_cm"].as_f64().unwrap();
-    assert!(median <= 4.0 && worst <= 8.0, "{median}° / {worst}°");
+    // Measured 0.9° / 6.6°, 1.4 / 6.1 cm (2026-12-17); with world-frame smoothing the median
+    // was 2.4°, as the gait's swing was smoothed away (docs/objective.md).
+    assert!(median <= 2.0 && worst <= 8.0, "{median}° / {worst}°");
     assert!(worst_t <= 8.0, "{worst_t} cm");
     let yaws = run("yaws", &["--init", "yaws"]);
     assert!(
@@ -359,7 +361,7 @@ fn a_300_frame_clip_is_right_on_every_frame() {
     let median = e["rotation_sym_median_deg"].as_f64().unwrap();
     let worst = e["rotation_sym_max_deg"].as_f64().unwrap();
     let worst_t = e["translation_max_cm"].as_f64().unwrap();
-    // Measured 2.0° / 9.0°, 6.9 cm worst (the 49-frame clip: 2.3° / 5.2°, 5.3 cm).
+    // Measured 1.1° / 8.6°, 7.7 cm worst (2026-12-17; the 49-frame clip: 0.9° / 6.6°, 6.1 cm).
     assert!(median <= 4.0 && worst <= 12.0, "{median}° / {worst}°");
     assert!(worst_t <= 10.0, "{worst_t} cm");
 }

@@ -72,8 +72,8 @@ pub struct OptimizeArgs {
     /// and planned contacts are only this accurate (docs/objective.md).
     #[arg(long, value_name = "METRES")]
     pub contact_tolerance: Option<f64>,
-    /// What a held object's translation smoothness is measured against: the world (default,
-    /// the reference), or the hands that hold it, so that a carried object may swing with them
+    /// What a held object's translation smoothness is measured against: the hands that hold it
+    /// (default), so that a carried object may swing with them, or the world (the reference)
     /// (docs/objective.md).
     #[arg(long, value_enum)]
     pub smooth_frame: Option<SmoothFrameArg>,

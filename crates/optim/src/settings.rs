@@ -43,12 +43,12 @@ pub enum StaticContact {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SmoothFrame {
-    /// The object's holder where it has one: a translating object with continuous, relatively
-    /// static body contacts pays the acceleration of its position relative to the mean centre of
-    /// those body parts. A carried suitcase swings with the hand; smoothing it in the world
-    /// pulls it off the hand at every step (`--smooth-frame holder`, docs/objective.md).
+    /// The object's holder where it has one (the default): a translating object with
+    /// continuous, relatively static body contacts pays the acceleration of its position
+    /// relative to the mean centre of those body parts. A carried suitcase swings with the hand;
+    /// smoothing it in the world pulls it off the hand at every step (docs/objective.md).
     Holder,
-    /// The acceleration in the world (the reference, and the default).
+    /// The acceleration in the world (the reference; `--smooth-frame world`).
     World,
 }
 
@@ -160,7 +160,7 @@ impl Default for ObjectiveSettings {
             grip_ratio: 0.6,
             contact_tolerance: 0.015,
             static_contact: StaticContact::ContinuousEdges,
-            smooth_frame: SmoothFrame::World,
+            smooth_frame: SmoothFrame::Holder,
         }
     }
 }

@@ -9,6 +9,7 @@ use clap::Args;
 use optim::{
     IndexSettings, Objective, ObjectiveSettings, PoseGradient, SolverSettings, optimize_restarts,
 };
+use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -35,17 +36,130 @@ pub struct BenchArgs {
     /// instead of hoipage's defaults.
     #[arg(long)]
     pub reference: bool,
+    /// Print one JSON document (machine, per-term times, ratios against the exact baseline)
+    /// instead of text, so that a regression shows as a ratio between two runs.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What `hoipage bench --json` prints.
+#[derive(Serialize)]
+struct BenchReport {
+    /// Format version.
+    hoipage_bench: u32,
+    /// hoipage's version.
+    version: &'static str,
+    /// Seconds since 1970 (UTC) when the run started.
+    unix_time: u64,
+    /// Where it ran.
+    machine: Machine,
+    /// The scene folder.
+    scene: String,
+    /// Evaluations timed per configuration and term.
+    evaluations: usize,
+    /// The exact reference-compatible objective (the baseline), then hoipage's default.
+    configurations: Vec<ConfigurationTiming>,
+    /// Baseline time over default time, for a whole evaluation.
+    default_speedup: f64,
+    /// The full optimisation, unless `--no-full`.
+    full: Option<FullTiming>,
+}
+
+/// The machine of a run.
+#[derive(Serialize)]
+struct Machine {
+    /// Rayon's threads (the full optimisation's parallelism).
+    threads: usize,
+    /// The CPU's model name, where the system says it.
+    cpu: Option<String>,
+    /// Operating system and architecture.
+    os: String,
+}
+
+/// One configuration's times, one thread, at the scene's initial poses.
+#[derive(Serialize)]
+struct ConfigurationTiming {
+    /// Its name.
+    name: &'static str,
+    /// Loading and index building, seconds.
+    setup_s: f64,
+    /// A whole evaluation (every term with its gradient), milliseconds.
+    ms_per_evaluation: f64,
+    /// Each term with its gradient, milliseconds; with the baseline's time over this one.
+    terms: Vec<TermTiming>,
+}
+
+/// One term's time.
+#[derive(Serialize)]
+struct TermTiming {
+    /// The term's name (the reference's).
+    term: &'static str,
+    /// Milliseconds per evaluation with gradient.
+    ms: f64,
+    /// The baseline's time for this term over this one (1 for the baseline itself).
+    speedup: f64,
+}
+
+/// The full optimisation's wall time.
+#[derive(Serialize)]
+struct FullTiming {
+    /// The settings: "default" or "reference".
+    settings: &'static str,
+    /// Restarts.
+    restarts: usize,
+    /// Steps per restart.
+    steps: usize,
+    /// Wall seconds.
+    seconds: f64,
+    /// The best restart's final loss.
+    best_loss: f64,
+}
+
+/// The CPU's model name from `/proc/cpuinfo`, where there is one.
+fn cpu_name() -> Option<String> {
+    let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    info.lines()
+        .find_map(|l| l.strip_prefix("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, name)| name.trim().to_string())
+}
+
+/// Milliseconds per call of `f`, over `n` calls after one warm-up call.
+fn time_ms(n: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let t = Instant::now();
+    for _ in 0..n.max(1) {
+        f();
+    }
+    t.elapsed().as_secs_f64() * 1000.0 / n.max(1) as f64
 }
 
 /// Runs the command.
 pub fn run(args: BenchArgs) -> Result<u8> {
     let threads = rayon::current_num_threads();
-    println!("scene {}; {} threads", args.scene.display(), threads);
-    let mut per_eval = Vec::new();
+    let say = |line: String| {
+        if !args.json {
+            println!("{line}");
+        }
+    };
+    say(format!(
+        "scene {}; {} threads",
+        args.scene.display(),
+        threads
+    ));
+    let unix_time = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    // The per-evaluation figures are single-threaded, whatever the machine has.
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .context("starting a one-thread pool")?;
     let closer = ObjectiveSettings {
         contact_side: optim::settings::ContactSide::Closer,
         ..Default::default()
     };
+    let mut configurations: Vec<ConfigurationTiming> = Vec::new();
     for (name, index, settings) in [
         (
             "exact (reference settings)",
@@ -57,25 +171,60 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         let t0 = Instant::now();
         let (problem, poses) = optim::refscene::load(&args.scene, index)
             .with_context(|| format!("loading {}", args.scene.display()))?;
-        let build = t0.elapsed().as_secs_f64();
+        let setup_s = t0.elapsed().as_secs_f64();
         let objective = Objective::standard(settings);
         let mut grad = PoseGradient::zeros_like(&poses);
-        objective.evaluate(&problem, &poses, 0, 600, &mut grad);
-        let t1 = Instant::now();
-        for i in 0..args.evaluations {
-            objective.evaluate(&problem, &poses, i, 600, &mut grad);
+        let mut i = 0;
+        let ms = one_thread.install(|| {
+            time_ms(args.evaluations, || {
+                objective.evaluate(&problem, &poses, i, 600, &mut grad);
+                i += 1;
+            })
+        });
+        let baseline = configurations.first();
+        let terms: Vec<TermTiming> = objective
+            .terms
+            .iter()
+            .map(|(term, _)| {
+                let term = term.name();
+                let ms = one_thread.install(|| {
+                    time_ms(args.evaluations, || {
+                        let _ = objective.evaluate_term(term, &problem, &poses);
+                    })
+                });
+                let base = baseline
+                    .and_then(|b| b.terms.iter().find(|t| t.term == term))
+                    .map_or(ms, |t| t.ms);
+                TermTiming {
+                    term,
+                    ms,
+                    speedup: base / ms.max(1e-9),
+                }
+            })
+            .collect();
+        say(format!(
+            "{name:28} {ms:9.2} ms per evaluation with gradient (one thread), setup {setup_s:.2} s"
+        ));
+        for t in &terms {
+            say(format!(
+                "  {:22} {:9.3} ms  {:7.1}× the exact term",
+                t.term, t.ms, t.speedup
+            ));
         }
-        let ms = t1.elapsed().as_secs_f64() * 1000.0 / args.evaluations.max(1) as f64;
-        println!(
-            "{name:28} {ms:9.2} ms per evaluation with gradient (one thread), setup {build:.2} s"
-        );
-        per_eval.push(ms);
+        configurations.push(ConfigurationTiming {
+            name,
+            setup_s,
+            ms_per_evaluation: ms,
+            terms,
+        });
     }
-    println!(
+    let default_speedup =
+        configurations[0].ms_per_evaluation / configurations[1].ms_per_evaluation.max(1e-9);
+    say(format!(
         "{:28} {:9.1}× faster than exact",
-        "default vs exact",
-        per_eval[0] / per_eval[1]
-    );
+        "default vs exact", default_speedup
+    ));
+    let mut full = None;
     if !args.no_full {
         let index = if args.reference {
             IndexSettings::exact()
@@ -126,14 +275,25 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         );
         let secs = t.elapsed().as_secs_f64();
         let best = optim::best_restart(&results).unwrap_or(0);
-        println!(
+        full = Some(FullTiming {
+            settings: if args.reference {
+                "reference"
+            } else {
+                "default"
+            },
+            restarts: args.restarts,
+            steps: args.steps,
+            seconds: secs,
+            best_loss: results[best].final_evaluation.total,
+        });
+        say(format!(
             "full optimisation: {} restarts × {} steps in {secs:.1} s ({:.1} ms per step per restart, wall); best final loss {:.6}",
             args.restarts,
             args.steps,
             secs * 1000.0 / args.steps as f64 / args.restarts as f64
                 * threads.min(args.restarts) as f64,
             results[best].final_evaluation.total
-        );
+        ));
         // Where the time goes at the poses the restarts reached.
         for r in &results {
             let mut line = format!(
@@ -149,15 +309,33 @@ pub fn run(args: BenchArgs) -> Result<u8> {
                     t.elapsed().as_secs_f64() * 1000.0
                 );
             }
-            println!("{line}");
+            say(line);
             let terms: Vec<String> = r
                 .final_evaluation
                 .terms
                 .iter()
                 .map(|(n, v, w)| format!("{n}={:.3e}", v * w))
                 .collect();
-            println!("    weighted: {}", terms.join(" "));
+            say(format!("    weighted: {}", terms.join(" ")));
         }
+    }
+    if args.json {
+        let report = BenchReport {
+            hoipage_bench: 1,
+            version: env!("CARGO_PKG_VERSION"),
+            unix_time,
+            machine: Machine {
+                threads,
+                cpu: cpu_name(),
+                os: format!("{} {}", std::env::consts::OS, std::env::consts::ARCH),
+            },
+            scene: args.scene.display().to_string(),
+            evaluations: args.evaluations,
+            configurations,
+            default_speedup,
+            full,
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
     }
     Ok(exit::OK)
 }

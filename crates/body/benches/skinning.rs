@@ -79,7 +79,7 @@ fn skinning(c: &mut Criterion) {
         let shaped = m.shape(&[0.5; 10]);
         g.bench_function(name, |b| b.iter(|| m.pose(&shaped, &pose, DVec3::ZERO)));
     }
-    // Batched: 48 frames through pose_frames, which reads each corrective once per 8 frames.
+    // Batched: 48 frames through pose_frames, which reads each corrective once for all of them.
     let m = smplx_sized(true);
     let poses: Vec<Vec<DVec3>> = (0..48).map(|_| pose.clone()).collect();
     g.throughput(Throughput::Elements(48));

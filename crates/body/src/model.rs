@@ -34,8 +34,9 @@ pub struct BodyModel {
     pub faces: Vec<[u32; 3]>,
     /// Shape blend shapes, `[k][3V]` (k-major so a shape is one contiguous vector).
     shape_dirs: Vec<Vec<f32>>,
-    /// Pose correctives, `[3V][9(J−1)]` row-major (as in the file): one row per vertex
-    /// coordinate, so a frame's correctives are 3V dot products with its 9(J−1) features.
+    /// Pose correctives, `[3V][9(J−1)]` row-major as in the file, each row padded with zeros to
+    /// [`corrective::stride`] (a multiple of 8 lanes): one row per vertex coordinate, so a
+    /// frame's correctives are 3V dot products with its 9(J−1) features.
     pose_dirs: Vec<f32>,
     /// Where the rest joints come from.
     joints: JointSource,
@@ -195,7 +196,7 @@ impl BodyModel {
                         format!("has {} values, expected ({v}, 3, {n})", p.len()),
                     ));
                 }
-                p.to_vec()
+                corrective::pad_rows(p, n)
             }
         };
         let weights: Vec<Vec<(u16, f32)>> = (0..v)
@@ -283,8 +284,7 @@ impl BodyModel {
 
     /// Shaped vertices plus pose correctives from (R_j − I), j ≥ 1, row-major, for a batch of
     /// frames at once: the correctives (486 × 3V floats, far more than a cache holds) are read
-    /// once per batch of up to 8 frames rather than once per frame, which is what bounds the
-    /// speed.
+    /// from memory once per batch rather than once per frame, which is what bounds the speed.
     fn corrected(&self, shaped: &[&ShapedBody], rots: &[Vec<DMat3>]) -> Vec<Vec<f32>> {
         let mut posed: Vec<Vec<f32>> = shaped
             .iter()
@@ -293,21 +293,24 @@ impl BodyModel {
         if self.pose_dirs.is_empty() {
             return posed;
         }
+        let n = 9 * (self.joint_count() - 1);
         let features: Vec<Vec<f32>> = rots
             .iter()
             .map(|rot| {
-                rot[1..]
+                let mut f: Vec<f32> = rot[1..]
                     .iter()
                     .flat_map(|r| {
                         let m = *r - DMat3::IDENTITY;
                         (0..3).flat_map(move |row| (0..3).map(move |col| m.col(col)[row] as f32))
                     })
-                    .collect()
+                    .collect();
+                f.resize(corrective::stride(n), 0.0);
+                f
             })
             .collect();
         corrective::add(
             &self.pose_dirs,
-            9 * (self.joint_count() - 1),
+            corrective::stride(n),
             &features,
             &mut posed,
         );
@@ -402,128 +405,280 @@ impl BodyModel {
             .collect()
     }
 
-    /// Posed vertices for every frame, in parallel batches of frames: per-frame shape
-    /// coefficients (or one set for all), per-frame joint rotations and translations.
+    /// Posed vertices for every frame: per-frame shape coefficients (or one set for all),
+    /// per-frame joint rotations and translations. Frames go in batches of [`POSE_BATCH`], each
+    /// sharing one pass over the correctives (split across threads by vertex), then skinned in
+    /// parallel.
     pub fn pose_frames(
         &self,
         betas: &[Vec<f64>],
         poses: &[Vec<DVec3>],
         translations: &[DVec3],
     ) -> Vec<Vec<Vec3>> {
-        const BATCH: usize = 8;
         let shared =
             (betas.len() <= 1).then(|| self.shape(betas.first().map_or(&[][..], |b| b.as_slice())));
         let frames: Vec<usize> = (0..poses.len()).collect();
-        frames
-            .par_chunks(BATCH)
-            .flat_map_iter(|chunk| {
-                let own: Vec<ShapedBody> = match &shared {
-                    Some(_) => Vec::new(),
-                    None => chunk
-                        .iter()
-                        .map(|&t| self.shape(&betas[t.min(betas.len() - 1)]))
-                        .collect(),
-                };
-                let shaped: Vec<&ShapedBody> = match &shared {
-                    Some(s) => vec![s; chunk.len()],
-                    None => own.iter().collect(),
-                };
-                let rots: Vec<Vec<DMat3>> =
-                    chunk.iter().map(|&t| self.rotations(&poses[t])).collect();
-                let posed = self.corrected(&shaped, &rots);
-                chunk
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &t)| {
-                        self.skin(
-                            shaped[i],
-                            &rots[i],
-                            &posed[i],
-                            translations.get(t).copied().unwrap_or(DVec3::ZERO),
-                        )
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect()
+        let mut out = Vec::with_capacity(frames.len());
+        for chunk in frames.chunks(POSE_BATCH) {
+            let own: Vec<ShapedBody> = match &shared {
+                Some(_) => Vec::new(),
+                None => chunk
+                    .par_iter()
+                    .map(|&t| self.shape(&betas[t.min(betas.len() - 1)]))
+                    .collect(),
+            };
+            let shaped: Vec<&ShapedBody> = match &shared {
+                Some(s) => vec![s; chunk.len()],
+                None => own.iter().collect(),
+            };
+            let rots: Vec<Vec<DMat3>> = chunk.iter().map(|&t| self.rotations(&poses[t])).collect();
+            let posed = self.corrected(&shaped, &rots);
+            out.par_extend(chunk.par_iter().enumerate().map(|(i, &t)| {
+                self.skin(
+                    shaped[i],
+                    &rots[i],
+                    &posed[i],
+                    translations.get(t).copied().unwrap_or(DVec3::ZERO),
+                )
+            }));
+        }
+        out
     }
 }
 
-/// The pose-corrective product `posed[b][i] += Σ_k dirs[i][k] · features[b][k]`, in batches of
-/// 8 frames that share each row of `dirs`; with AVX2 and FMA when the CPU has them (checked at
-/// run time, so the binary stays portable). The one place in the library crates that needs
-/// `unsafe`: calling a function compiled for CPU features detected at run time.
+/// Frames that share one pass over the pose correctives in [`BodyModel::pose_frames`]: their
+/// features (64 × 486 floats, 124 kB) stay in the L2 cache while each vertex's corrective rows
+/// are read once for all of them. Measured on one thread (2026-12-17, Zen 3): 8 frames per
+/// pass 530 frames/s, 16 740, 48 940: the pass is bounded by memory bandwidth, not arithmetic.
+pub const POSE_BATCH: usize = 64;
+
+/// The pose-corrective product `posed[b][i] += Σ_k dirs[i][k] · features[b][k]` for a batch of
+/// frames that share each row of `dirs`; with AVX2 and FMA when the CPU has them (checked at run
+/// time, so the binary stays portable). Rows and features are padded with zeros to a multiple of
+/// 8 lanes, so no dot product has a scalar tail. The one place in the library crates that needs
+/// `unsafe`: calling a function compiled for CPU features detected at run time, and its
+/// intrinsics.
 #[allow(unsafe_code)]
 mod corrective {
-    /// Adds the correctives of every frame in `features` to the matching `posed` vector.
-    pub fn add(dirs: &[f32], n: usize, features: &[Vec<f32>], posed: &mut [Vec<f32>]) {
+    use rayon::prelude::*;
+
+    /// Lanes per vector.
+    const LANES: usize = 8;
+
+    /// A row's length once padded: `n` rounded up to whole vectors.
+    pub fn stride(n: usize) -> usize {
+        n.div_ceil(LANES) * LANES
+    }
+
+    /// `rows` of `n` values each (row-major), each padded with zeros to [`stride`]`(n)`.
+    pub fn pad_rows(rows: &[f32], n: usize) -> Vec<f32> {
+        let s = stride(n);
+        let mut out = vec![0.0f32; rows.len() / n.max(1) * s];
+        for (dst, src) in out.chunks_exact_mut(s).zip(rows.chunks_exact(n.max(1))) {
+            dst[..n].copy_from_slice(src);
+        }
+        out
+    }
+
+    /// Rows per parallel task: 256 vertices' coordinates.
+    const TASK_ROWS: usize = 3 * 256;
+
+    /// Adds the correctives of every frame in `features` (each `stride` long) to the matching
+    /// `posed` vector. Threads split the rows, so each row is read once for all frames however
+    /// many threads there are.
+    pub fn add(dirs: &[f32], stride: usize, features: &[Vec<f32>], posed: &mut [Vec<f32>]) {
+        debug_assert!(stride.is_multiple_of(LANES));
+        debug_assert!(features.iter().all(|f| f.len() == stride));
+        let rows = dirs.len() / stride;
+        let frames = features.len();
+        let sums: Vec<(usize, Vec<Vec<f32>>)> = (0..rows.div_ceil(TASK_ROWS))
+            .into_par_iter()
+            .map(|task| {
+                let (r0, r1) = (task * TASK_ROWS, ((task + 1) * TASK_ROWS).min(rows));
+                let mut part = vec![vec![0.0f32; r1 - r0]; frames];
+                add_dispatched(&dirs[r0 * stride..r1 * stride], stride, features, &mut part);
+                (r0, part)
+            })
+            .collect();
+        for (r0, part) in sums {
+            for (pb, sb) in posed.iter_mut().zip(part) {
+                for (p, s) in pb[r0..r0 + sb.len()].iter_mut().zip(sb) {
+                    *p += s;
+                }
+            }
+        }
+    }
+
+    /// The product on one thread, with the fastest kernel the CPU runs.
+    fn add_dispatched(dirs: &[f32], stride: usize, features: &[Vec<f32>], posed: &mut [Vec<f32>]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
             // SAFETY: the CPU has the features the function is compiled for (checked above).
-            unsafe { add_fma(dirs, n, features, posed) };
+            unsafe { avx2::add(dirs, stride, features, posed) };
             return;
         }
-        add_rows::<false>(dirs, n, features, posed);
+        add_portable(dirs, stride, features, posed);
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn add_fma(dirs: &[f32], n: usize, f: &[Vec<f32>], p: &mut [Vec<f32>]) {
-        add_rows::<true>(dirs, n, f, p);
-    }
-
-    /// Each row of `dirs` is streamed from memory once for all frames (it stays in L1 while
-    /// groups of 8 frames use it). Batches larger than 8 frames were slower here: their
-    /// features no longer fit in L1.
-    #[inline(always)]
-    fn add_rows<const FMA: bool>(dirs: &[f32], n: usize, f: &[Vec<f32>], p: &mut [Vec<f32>]) {
-        for (i, row) in dirs.chunks_exact(n).enumerate() {
-            let mut start = 0;
-            while start < f.len() {
-                if f.len() - start >= 8 {
-                    let sums = dots::<8, FMA>(row, &f[start..start + 8]);
-                    for (b, s) in sums.iter().enumerate() {
-                        p[start + b][i] += s;
+    /// The same product in plain Rust, one row at a time: 8 independent lanes per frame.
+    fn add_portable(dirs: &[f32], stride: usize, f: &[Vec<f32>], p: &mut [Vec<f32>]) {
+        for (i, row) in dirs.chunks_exact(stride).enumerate() {
+            for (fb, pb) in f.iter().zip(p.iter_mut()) {
+                let mut acc = [0.0f32; LANES];
+                for (x, y) in row.chunks_exact(LANES).zip(fb.chunks_exact(LANES)) {
+                    for l in 0..LANES {
+                        acc[l] += x[l] * y[l];
                     }
-                    start += 8;
-                } else {
-                    let [s] = dots::<1, FMA>(row, &f[start..start + 1]);
-                    p[start][i] += s;
-                    start += 1;
+                }
+                pb[i] += ((acc[0] + acc[4]) + (acc[1] + acc[5]))
+                    + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+            }
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        #[test]
+        fn both_kernels_match_plain_dot_products_for_any_row_and_frame_count() {
+            let mut r = geom::Rng::new(4);
+            for (rows, n, frames) in [(1, 3, 1), (7, 54, 5), (8, 486, 9), (31, 17, 4), (2, 8, 12)] {
+                let raw: Vec<f32> = (0..rows * n).map(|_| r.uniform(-1.0, 1.0) as f32).collect();
+                let dirs = pad_rows(&raw, n);
+                let features: Vec<Vec<f32>> = (0..frames)
+                    .map(|_| {
+                        let mut f: Vec<f32> = (0..n).map(|_| r.uniform(-1.0, 1.0) as f32).collect();
+                        f.resize(stride(n), 0.0);
+                        f
+                    })
+                    .collect();
+                let start: Vec<Vec<f32>> = (0..frames)
+                    .map(|_| (0..rows).map(|_| r.uniform(-1.0, 1.0) as f32).collect())
+                    .collect();
+                let want: Vec<Vec<f64>> = (0..frames)
+                    .map(|b| {
+                        (0..rows)
+                            .map(|i| {
+                                start[b][i] as f64
+                                    + (0..n)
+                                        .map(|k| raw[i * n + k] as f64 * features[b][k] as f64)
+                                        .sum::<f64>()
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let mut fast = start.clone();
+                add(&dirs, stride(n), &features, &mut fast);
+                let mut plain = start.clone();
+                add_portable(&dirs, stride(n), &features, &mut plain);
+                for (got, what) in [(&fast, "dispatched"), (&plain, "portable")] {
+                    for (g, w) in got.iter().flatten().zip(want.iter().flatten()) {
+                        assert!(
+                            (*g as f64 - w).abs() < 1e-4 * (1.0 + w.abs()),
+                            "{what}: {g} vs {w}"
+                        );
+                    }
                 }
             }
         }
     }
 
-    /// `row · f[b]` for `B` frames, with `B` independent 8-lane accumulators so the
-    /// multiply-add units stay busy.
-    #[inline(always)]
-    fn dots<const B: usize, const FMA: bool>(row: &[f32], f: &[Vec<f32>]) -> [f32; B] {
-        let n = row.len();
-        let lanes = n / 8 * 8;
-        let mut acc = [[0.0f32; 8]; B];
-        for k in (0..lanes).step_by(8) {
-            let x: &[f32; 8] = row[k..k + 8].try_into().expect("8 lanes");
-            for (a, fb) in acc.iter_mut().zip(f) {
-                let y: &[f32; 8] = fb[k..k + 8].try_into().expect("8 lanes");
-                for l in 0..8 {
-                    a[l] = if FMA {
-                        x[l].mul_add(y[l], a[l])
-                    } else {
-                        x[l] * y[l] + a[l]
-                    };
+    /// The AVX2 kernel: tiles of 3 rows (one vertex) × 4 frames, 12 accumulators held in
+    /// registers, so each step loads 7 vectors for 12 multiply-adds and enough of them are
+    /// independent to hide the multiply-add latency. Each vertex's rows are read from memory
+    /// once for every frame of the batch.
+    #[cfg(target_arch = "x86_64")]
+    mod avx2 {
+        use std::arch::x86_64::*;
+
+        /// Adds every frame's correctives; see [`super::add`].
+        #[target_feature(enable = "avx2,fma")]
+        pub unsafe fn add(dirs: &[f32], stride: usize, f: &[Vec<f32>], p: &mut [Vec<f32>]) {
+            let rows = dirs.len() / stride;
+            let mut i = 0;
+            while i + 3 <= rows {
+                let r = &dirs[i * stride..(i + 3) * stride];
+                let mut b = 0;
+                while b + 4 <= f.len() {
+                    // SAFETY: AVX2 and FMA are enabled for this function.
+                    let s = unsafe { tile::<3, 4>(r, stride, &f[b..b + 4]) };
+                    for (k, pb) in p[b..b + 4].iter_mut().enumerate() {
+                        for (j, sj) in s.iter().enumerate() {
+                            pb[i + j] += sj[k];
+                        }
+                    }
+                    b += 4;
+                }
+                while b < f.len() {
+                    // SAFETY: as above.
+                    let s = unsafe { tile::<3, 1>(r, stride, &f[b..b + 1]) };
+                    for (j, sj) in s.iter().enumerate() {
+                        p[b][i + j] += sj[0];
+                    }
+                    b += 1;
+                }
+                i += 3;
+            }
+            while i < rows {
+                let r = &dirs[i * stride..(i + 1) * stride];
+                for (fb, pb) in f.iter().zip(p.iter_mut()) {
+                    // SAFETY: as above.
+                    let s = unsafe { tile::<1, 1>(r, stride, std::slice::from_ref(fb)) };
+                    pb[i] += s[0][0];
+                }
+                i += 1;
+            }
+        }
+
+        /// `R` rows (consecutive, `stride` apart in `rows`) dotted with `B` frames' features.
+        #[target_feature(enable = "avx2,fma")]
+        #[inline]
+        unsafe fn tile<const R: usize, const B: usize>(
+            rows: &[f32],
+            stride: usize,
+            f: &[Vec<f32>],
+        ) -> [[f32; B]; R] {
+            assert!(rows.len() >= R * stride && f.len() >= B);
+            for fb in &f[..B] {
+                assert!(fb.len() >= stride);
+            }
+            let mut acc = [[_mm256_setzero_ps(); B]; R];
+            let mut k = 0;
+            while k < stride {
+                // SAFETY: k + 8 ≤ stride ≤ every slice's length past its row start (asserted).
+                unsafe {
+                    let mut x = [_mm256_setzero_ps(); R];
+                    for (r, xr) in x.iter_mut().enumerate() {
+                        *xr = _mm256_loadu_ps(rows.as_ptr().add(r * stride + k));
+                    }
+                    for (b, fb) in f[..B].iter().enumerate() {
+                        let y = _mm256_loadu_ps(fb.as_ptr().add(k));
+                        for r in 0..R {
+                            acc[r][b] = _mm256_fmadd_ps(x[r], y, acc[r][b]);
+                        }
+                    }
+                }
+                k += 8;
+            }
+            let mut out = [[0.0f32; B]; R];
+            for r in 0..R {
+                for b in 0..B {
+                    out[r][b] = sum(acc[r][b]);
                 }
             }
+            out
         }
-        let mut out = [0.0f32; B];
-        for (b, a) in acc.iter().enumerate() {
-            let mut sum = ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]));
-            for k in lanes..n {
-                sum += row[k] * f[b][k];
-            }
-            out[b] = sum;
+
+        /// The sum of a vector's 8 lanes, in the portable kernel's order.
+        #[target_feature(enable = "avx2,fma")]
+        #[inline]
+        fn sum(v: __m256) -> f32 {
+            let half = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+            let pair = _mm_add_ps(half, _mm_movehl_ps(half, half));
+            _mm_cvtss_f32(_mm_add_ss(pair, _mm_shuffle_ps::<1>(pair, pair)))
         }
-        out
     }
 }
 

@@ -79,6 +79,8 @@ fn brute(m: &BodyModel, betas: &[f64], pose: &[DVec3], tr: DVec3) -> Vec<DVec3> 
         .collect();
     let mut posed = shaped.clone();
     if !m.pose_dirs.is_empty() {
+        // The model keeps each row padded to whole vectors (the padding is zeros).
+        let stride = corrective::stride(9 * (j - 1));
         let feature: Vec<f64> = rot[1..]
             .iter()
             .flat_map(|r| {
@@ -91,7 +93,7 @@ fn brute(m: &BodyModel, betas: &[f64], pose: &[DVec3], tr: DVec3) -> Vec<DVec3> 
                 p[c] += feature
                     .iter()
                     .enumerate()
-                    .map(|(k, f)| f * m.pose_dirs[(i * 3 + c) * (9 * (j - 1)) + k] as f64)
+                    .map(|(k, f)| f * m.pose_dirs[(i * 3 + c) * stride + k] as f64)
                     .sum::<f64>();
             }
         }
@@ -178,12 +180,17 @@ fn rotating_a_leaf_moves_only_its_vertices() {
 
 #[test]
 fn batched_frames_equal_single_frames_and_translation_is_added_last() {
-    let m = model(5, 50, 6, 2, true);
-    // 27 frames: three full batches of 8 (one group sharing each corrective row) and 3 more.
-    let poses: Vec<Vec<DVec3>> = (0..27).map(|t| pose_of(t, 6)).collect();
-    let trs: Vec<DVec3> = (0..27).map(|t| DVec3::new(t as f64, 0.0, 0.0)).collect();
+    // 300 vertices: 900 corrective rows, more than one thread's share (768 rows).
+    let m = model(5, 300, 6, 2, true);
+    // One full batch of frames sharing each corrective row, and 6 more (tiles of 4 and of 1).
+    let frames = POSE_BATCH + 6;
+    let poses: Vec<Vec<DVec3>> = (0..frames as u64).map(|t| pose_of(t, 6)).collect();
+    let trs: Vec<DVec3> = (0..frames)
+        .map(|t| DVec3::new(t as f64, 0.0, 0.0))
+        .collect();
     let batched = m.pose_frames(&[vec![0.3, 0.1]], &poses, &trs);
-    for t in 0..27 {
+    assert_eq!(batched.len(), frames);
+    for t in 0..frames {
         let single = m.pose(&m.shape(&[0.3, 0.1]), &poses[t], trs[t]);
         assert_eq!(batched[t], single);
         let at_origin = m.pose(&m.shape(&[0.3, 0.1]), &poses[t], DVec3::ZERO);

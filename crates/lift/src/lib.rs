@@ -261,7 +261,9 @@ pub fn lift(
         }
     };
 
-    let frames: Vec<FrameResult> = (0..t)
+    // Every frame in parallel; the first failing frame's error is the one reported, so the
+    // message does not depend on which thread finished first.
+    let frames: Vec<Result<FrameResult, LiftError>> = (0..t)
         .into_par_iter()
         .map(|f| {
             let geometry = match &geometry_source {
@@ -287,7 +289,8 @@ pub fn lift(
             progress();
             Ok(r)
         })
-        .collect::<Result<_, LiftError>>()?;
+        .collect();
+    let frames: Vec<FrameResult> = frames.into_iter().collect::<Result<_, LiftError>>()?;
 
     // People first: their points set each frame's depth window for the objects.
     let windows: Vec<Option<DepthWindow>> = {

@@ -449,7 +449,7 @@ impl BodyModel {
 /// Frames that share one pass over the pose correctives in [`BodyModel::pose_frames`]: their
 /// features (64 × 486 floats, 124 kB) stay in the L2 cache while each vertex's corrective rows
 /// are read once for all of them. Measured on one thread (2026-12-17, Zen 3): 8 frames per
-/// pass 530 frames/s, 16 740, 48 940: the pass is bounded by memory bandwidth, not arithmetic.
+/// pass 557 frames/s, 16 740, 48 940: the pass is bounded by memory bandwidth, not arithmetic.
 pub const POSE_BATCH: usize = 64;
 
 /// The pose-corrective product `posed[b][i] += Σ_k dirs[i][k] · features[b][k]` for a batch of
@@ -671,7 +671,7 @@ mod corrective {
             out
         }
 
-        /// The sum of a vector's 8 lanes, in the portable kernel's order.
+        /// The sum of a vector's 8 lanes.
         #[target_feature(enable = "avx2,fma")]
         #[inline]
         fn sum(v: __m256) -> f32 {

@@ -6,7 +6,7 @@
 //! Run: `cargo bench -p geom`
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use geom::query::{KdTree, MeshBvh, MeshSdf};
+use geom::query::{KdTree, MeshBvh, MeshSdf, PointBuckets2};
 use geom::shapes::{box_mesh, uv_sphere};
 use geom::{DistanceGrid, Rng, TriMesh};
 use glam::{DVec3, Vec3};
@@ -238,6 +238,34 @@ fn kiddo_nearest_sum<const K: usize>(
         .sum()
 }
 
+/// A surface cloud (the shape of an object's canonical points) with queries 1 cm and 20 cm off
+/// it: the objective's observed points near a good pose, and the same at a poor start, where a
+/// nearest-neighbour ball is wide.
+fn nearest_neighbours_surface(c: &mut Criterion) {
+    let mut r = Rng::new(7);
+    let mut on_sphere = |radius: f64| {
+        let d = DVec3::new(r.normal(), r.normal(), r.normal()).normalize_or(DVec3::X);
+        (d * radius).to_array()
+    };
+    let cloud: Vec<[f64; 3]> = (0..5_000).map(|_| on_sphere(0.3)).collect();
+    let near: Vec<[f64; 3]> = (0..2_000).map(|_| on_sphere(0.31)).collect();
+    let far: Vec<[f64; 3]> = (0..2_000).map(|_| on_sphere(0.5)).collect();
+    let tree = KdTree::new(&cloud);
+    let kiddo_tree: kiddo::ImmutableKdTree<f64, 3> =
+        kiddo::ImmutableKdTree::new_from_slice(&cloud).expect("kiddo builds");
+    let mut g = c.benchmark_group("nearest_3d_surface_5k");
+    g.throughput(Throughput::Elements(near.len() as u64));
+    for (name, qs) in [("1cm", &near), ("20cm", &far)] {
+        g.bench_function(format!("kd_tree_{name}"), |b| {
+            b.iter(|| qs.iter().map(|q| tree.nearest(q).unwrap().1).sum::<f64>())
+        });
+        g.bench_function(format!("kiddo_immutable_{name}"), |b| {
+            b.iter(|| kiddo_nearest_sum(&kiddo_tree, qs))
+        });
+    }
+    g.finish();
+}
+
 fn nearest_neighbours_2d(c: &mut Criterion) {
     // Projected object points against mask pixels: the shape of the 2D fitting terms.
     let flat: Vec<[f64; 2]> = points(5_000, Vec3::splat(0.0), Vec3::new(700.0, 480.0, 0.0), 5)
@@ -253,6 +281,41 @@ fn nearest_neighbours_2d(c: &mut Criterion) {
     g.throughput(Throughput::Elements(pix.len() as u64));
     g.bench_function("kd_tree", |b| {
         b.iter(|| pix.iter().map(|q| tree.nearest(q).unwrap().1).sum::<f64>())
+    });
+    // The 2D terms' own structure: rebuilt per frame, queried by every mask pixel; pixels 0 and
+    // 60 px off the projected cloud (a fit near its answer, and at a poor start).
+    let buckets = PointBuckets2::new(
+        &flat
+            .iter()
+            .map(|p| glam::DVec2::from_array(*p))
+            .collect::<Vec<_>>(),
+        3.0,
+    );
+    let far: Vec<glam::DVec2> = pix
+        .iter()
+        .map(|p| glam::DVec2::new(p[0] * 0.3 + 760.0, p[1]))
+        .collect();
+    g.bench_function("buckets", |b| {
+        b.iter(|| {
+            pix.iter()
+                .map(|q| buckets.nearest(glam::DVec2::from_array(*q)).unwrap().1)
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("buckets_60px_off", |b| {
+        b.iter(|| {
+            far.iter()
+                .map(|&q| buckets.nearest(q).unwrap().1)
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("buckets_rebuild", |b| {
+        let pts: Vec<glam::DVec2> = flat.iter().map(|p| glam::DVec2::from_array(*p)).collect();
+        let mut bk = PointBuckets2::default();
+        b.iter(|| {
+            bk.rebuild(&pts, 3.0);
+            black_box(&bk);
+        })
     });
     let kiddo_tree: kiddo::ImmutableKdTree<f64, 2> =
         kiddo::ImmutableKdTree::new_from_slice(&flat).expect("kiddo builds");
@@ -276,6 +339,6 @@ fn nearest_neighbours_2d(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(10).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = distance_queries, grid_sampling, nearest_neighbours, nearest_neighbours_2d
+    targets = distance_queries, grid_sampling, nearest_neighbours, nearest_neighbours_surface, nearest_neighbours_2d
 }
 criterion_main!(benches);

@@ -1,6 +1,9 @@
 //! Nearest neighbours among 2D points that change every evaluation (an object's projected
-//! points): a uniform bucket grid, rebuilt in linear time, searched ring by ring with an exact
-//! stopping rule. Far cheaper to rebuild than a k-d tree, which is what a per-step 2D term needs.
+//! points): a uniform bucket grid with a pyramid of occupancy counts over it, both rebuilt in
+//! linear time, searched nearest-first down the pyramid with exact pruning by cell boxes. Far
+//! cheaper to rebuild than a k-d tree, which is what a per-step 2D term needs; and a query far
+//! from every point (a mask pixel the model does not cover yet) skips whole empty regions
+//! instead of walking rings of empty cells.
 
 use glam::DVec2;
 
@@ -16,6 +19,17 @@ pub struct PointBuckets2 {
     starts: Vec<u32>,
     /// Point indices and positions, bucket by bucket.
     items: Vec<(u32, DVec2)>,
+    /// Occupancy pyramid: level `l` (from 1) has cells of 2^l × 2^l buckets, each with its
+    /// point count; the last level is one cell.
+    levels: Vec<PyramidLevel>,
+}
+
+/// One level of the occupancy pyramid.
+#[derive(Debug, Clone, Default)]
+struct PyramidLevel {
+    nx: usize,
+    ny: usize,
+    counts: Vec<u32>,
 }
 
 impl PointBuckets2 {
@@ -68,6 +82,73 @@ impl PointBuckets2 {
             self.items[fill[k] as usize] = (i as u32, *p);
             fill[k] += 1;
         }
+        self.build_pyramid();
+    }
+
+    /// Sums each 2 × 2 block of the level below, up to a single cell.
+    fn build_pyramid(&mut self) {
+        let mut used = 0;
+        let (mut nx, mut ny) = (self.nx, self.ny);
+        while nx > 1 || ny > 1 {
+            let (px, py) = (nx.div_ceil(2), ny.div_ceil(2));
+            if self.levels.len() <= used {
+                self.levels.push(PyramidLevel::default());
+            }
+            let (below, rest) = self.levels.split_at_mut(used);
+            let level = &mut rest[0];
+            level.nx = px;
+            level.ny = py;
+            level.counts.clear();
+            level.counts.resize(px * py, 0);
+            for y in 0..ny {
+                for x in 0..nx {
+                    let c = match below.last() {
+                        None => self.starts[y * nx + x + 1] - self.starts[y * nx + x],
+                        Some(b) => b.counts[y * nx + x],
+                    };
+                    level.counts[(y / 2) * px + x / 2] += c;
+                }
+            }
+            used += 1;
+            (nx, ny) = (px, py);
+        }
+        self.levels.truncate(used);
+    }
+
+    /// Squared distance from `q` to the box of cell (x, y) at pyramid level `level` (0: the
+    /// buckets), widened by a hair so that rounding in `cell_of` never makes it exceed the
+    /// distance to a point inside.
+    #[inline]
+    fn cell_distance(&self, level: usize, x: usize, y: usize, q: DVec2) -> f64 {
+        let size = self.cell * (1u64 << level) as f64;
+        let slack = self.cell * 1e-9;
+        let lo = self.origin + DVec2::new(x as f64, y as f64) * size - slack;
+        let hi = lo + size + 2.0 * slack;
+        let d = (lo - q).max(q - hi).max(DVec2::ZERO);
+        d.length_squared()
+    }
+
+    /// Point count of cell (x, y) at `level`.
+    #[inline]
+    fn count(&self, level: usize, x: usize, y: usize) -> u32 {
+        if level == 0 {
+            let k = y * self.nx + x;
+            self.starts[k + 1] - self.starts[k]
+        } else {
+            let l = &self.levels[level - 1];
+            l.counts[y * l.nx + x]
+        }
+    }
+
+    /// Cells per row and column at `level`.
+    #[inline]
+    fn dims(&self, level: usize) -> (usize, usize) {
+        if level == 0 {
+            (self.nx, self.ny)
+        } else {
+            let l = &self.levels[level - 1];
+            (l.nx, l.ny)
+        }
     }
 
     #[inline(always)]
@@ -79,15 +160,13 @@ impl PointBuckets2 {
         )
     }
 
-    /// Index and squared distance of the nearest point to `q`; `None` when there are no points.
-    pub fn nearest(&self, q: DVec2) -> Option<(usize, f64)> {
-        if self.items.is_empty() {
-            return None;
-        }
+    /// The first rings of buckets around `q`'s own: what settles a query near the points (the
+    /// common case, once a fit is near its answer) without the pyramid. True when the rings
+    /// prove `best` the nearest.
+    fn search_rings(&self, q: DVec2, best: &mut (u32, f64)) -> bool {
+        const RINGS: usize = 2;
         let (cx, cy) = self.cell_of(q);
-        let mut best = (u32::MAX, f64::INFINITY);
-        let max_r = self.nx.max(self.ny);
-        for r in 0..=max_r {
+        for r in 0..=RINGS.min(self.nx.max(self.ny)) {
             let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
             let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(self.ny - 1));
             for y in y0..=y1 {
@@ -100,7 +179,7 @@ impl PointBuckets2 {
                     {
                         let d = (p - q).length_squared();
                         if d < best.1 || (d == best.1 && i < best.0) {
-                            best = (i, d);
+                            *best = (i, d);
                         }
                     }
                 };
@@ -110,8 +189,9 @@ impl PointBuckets2 {
                     left.into_iter().chain(right).for_each(&mut visit);
                 }
             }
-            // Every cell not yet searched lies outside the block of rings ≤ r. The nearest such
-            // cell is at least this far from q (a side clipped by the grid has none).
+            // Every bucket not yet searched lies outside the block of rings ≤ r. The nearest
+            // such bucket is at least this far from q (a side clipped by the grid has none);
+            // one exactly as far could hold an equally near point of lower index.
             let lo = self.origin + DVec2::new(x0 as f64, y0 as f64) * self.cell;
             let hi = self.origin + DVec2::new((x1 + 1) as f64, (y1 + 1) as f64) * self.cell;
             let mut gap = f64::INFINITY;
@@ -127,8 +207,60 @@ impl PointBuckets2 {
             if y1 + 1 < self.ny {
                 gap = gap.min(hi.y - q.y);
             }
-            if gap == f64::INFINITY || (gap > 0.0 && gap * gap >= best.1) {
-                break;
+            if best.0 != u32::MAX && (gap == f64::INFINITY || (gap > 0.0 && gap * gap > best.1)) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Index and squared distance of the nearest point to `q` (the lowest index among equally
+    /// near ones); `None` when there are no points.
+    pub fn nearest(&self, q: DVec2) -> Option<(usize, f64)> {
+        if self.items.is_empty() {
+            return None;
+        }
+        let mut best = (u32::MAX, f64::INFINITY);
+        if self.search_rings(q, &mut best) {
+            return Some((best.0 as usize, best.1));
+        }
+        // Depth-first, nearer cells first; a cell is skipped when its box is farther than the
+        // best point so far (not when equally far, so ties resolve to the lowest index).
+        let top = self.levels.len();
+        let mut stack: Vec<(u8, u32, u32, f64)> = Vec::with_capacity(4 * (top + 1));
+        stack.push((top as u8, 0, 0, self.cell_distance(top, 0, 0, q)));
+        while let Some((level, x, y, lower)) = stack.pop() {
+            if lower > best.1 {
+                continue;
+            }
+            let (level, x, y) = (level as usize, x as usize, y as usize);
+            if level == 0 {
+                let k = y * self.nx + x;
+                for &(i, p) in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize] {
+                    let d = (p - q).length_squared();
+                    if d < best.1 || (d == best.1 && i < best.0) {
+                        best = (i, d);
+                    }
+                }
+                continue;
+            }
+            let (cx, cy) = self.dims(level - 1);
+            let mut children: [(u32, u32, f64); 4] = [(0, 0, f64::INFINITY); 4];
+            let mut n = 0;
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let (u, v) = (2 * x + dx, 2 * y + dy);
+                if u < cx && v < cy && self.count(level - 1, u, v) > 0 {
+                    let d = self.cell_distance(level - 1, u, v, q);
+                    if d <= best.1 {
+                        children[n] = (u as u32, v as u32, d);
+                        n += 1;
+                    }
+                }
+            }
+            // Farthest pushed first, so the nearest is searched first.
+            children[..n].sort_unstable_by(|a, b| b.2.total_cmp(&a.2));
+            for &(u, v, d) in &children[..n] {
+                stack.push(((level - 1) as u8, u, v, d));
             }
         }
         (best.0 != u32::MAX).then_some((best.0 as usize, best.1))
@@ -153,6 +285,24 @@ mod tests {
                 let (i, d) = b.nearest(q).unwrap();
                 prop_assert_eq!(d, want);
                 prop_assert_eq!((pts[i] - q).length_squared(), d);
+                // the lowest index among equally near points
+                let first = pts.iter().position(|p| (*p - q).length_squared() == want).unwrap();
+                prop_assert_eq!(i, first);
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn ties_on_pixel_grids_resolve_to_the_lowest_index(pts in prop::collection::vec((0i32..12, 0i32..8), 1..200),
+                                                          qs in prop::collection::vec((-20i32..30, -20i32..30), 1..40)) {
+            let pts: Vec<DVec2> = pts.into_iter().map(|(x, y)| DVec2::new(x as f64, y as f64)).collect();
+            let b = PointBuckets2::new(&pts, 3.0);
+            for (x, y) in qs {
+                let q = DVec2::new(x as f64, y as f64);
+                let want = pts.iter().map(|p| (*p - q).length_squared()).fold(f64::INFINITY, f64::min);
+                let first = pts.iter().position(|p| (*p - q).length_squared() == want).unwrap();
+                prop_assert_eq!(b.nearest(q), Some((first, want)));
             }
         }
     }

@@ -38,8 +38,22 @@ enum Node {
 #[derive(Debug, Clone)]
 pub struct KdTree<const D: usize> {
     nodes: Vec<Node>,
+    /// Tight bounding box of each node's points: a query far from the set skips a subtree by
+    /// its box, which a splitting plane alone cannot prove.
+    bounds: Vec<([f64; D], [f64; D])>,
     points: Vec<[f64; D]>,
     index: Vec<u32>,
+}
+
+/// Squared distance from `q` to the box `b` (0 inside).
+#[inline]
+fn box_distance<const D: usize>(b: &([f64; D], [f64; D]), q: &[f64; D]) -> f64 {
+    let mut d = 0.0;
+    for ((lo, hi), x) in b.0.iter().zip(&b.1).zip(q) {
+        let t = (lo - x).max(x - hi).max(0.0);
+        d += t * t;
+    }
+    d
 }
 
 /// How per-point nearest distances are reduced to one number.
@@ -84,9 +98,14 @@ impl<const D: usize> KdTree<D> {
         if !points.is_empty() {
             build(points, &mut order, 0, &mut nodes);
         }
-        let sorted = order.iter().map(|&i| points[i as usize]).collect();
+        let sorted: Vec<[f64; D]> = order.iter().map(|&i| points[i as usize]).collect();
+        let mut bounds = vec![([f64::INFINITY; D], [f64::NEG_INFINITY; D]); nodes.len()];
+        if !nodes.is_empty() {
+            fill_bounds(&nodes, &sorted, 0, &mut bounds);
+        }
         KdTree {
             nodes,
+            bounds,
             points: sorted,
             index: order,
         }
@@ -127,6 +146,45 @@ impl<const D: usize> KdTree<D> {
         })
     }
 
+    /// The nearest point to `q`, starting from `start` (any point of the set, e.g. the previous
+    /// query's answer): its distance bounds the search from the first node, which makes
+    /// spatially coherent queries cheap. The answer is the nearest all the same; `start` itself
+    /// when no point is strictly nearer.
+    pub fn nearest_point_from(&self, q: &[f64; D], start: &NearestHit<D>) -> NearestHit<D> {
+        let mut best = (u32::MAX, squared(&start.point, q));
+        self.search(0, q, &mut best);
+        if best.0 == u32::MAX {
+            return NearestHit {
+                distance_squared: best.1,
+                ..*start
+            };
+        }
+        NearestHit {
+            point: self.points[best.0 as usize],
+            index: self.index[best.0 as usize] as usize,
+            distance_squared: best.1,
+        }
+    }
+
+    /// The nearest point to `q` if it is strictly nearer than `bound` (a squared distance):
+    /// what a minimum over many queries needs, since every query after the first only has to
+    /// beat the best so far.
+    pub fn nearest_point_below(&self, q: &[f64; D], bound: f64) -> Option<NearestHit<D>> {
+        if self.points.is_empty() {
+            return None;
+        }
+        let mut best = (u32::MAX, bound);
+        self.search(0, q, &mut best);
+        (best.0 != u32::MAX).then(|| NearestHit {
+            point: self.points[best.0 as usize],
+            index: self.index[best.0 as usize] as usize,
+            distance_squared: best.1,
+        })
+    }
+
+    /// Depth-first, nearer side first; the farther side is skipped when its splitting plane
+    /// or its box is no nearer than the best point so far. `best` may start from any point's
+    /// distance (a warm start): the answer is still the nearest.
     fn search(&self, n: usize, q: &[f64; D], best: &mut (u32, f64)) {
         match self.nodes[n] {
             Node::Leaf { start, end } => {
@@ -149,8 +207,10 @@ impl<const D: usize> KdTree<D> {
                 } else {
                     (right, left)
                 };
-                self.search(near as usize, q, best);
-                if diff * diff < best.1 {
+                if box_distance(&self.bounds[near as usize], q) < best.1 {
+                    self.search(near as usize, q, best);
+                }
+                if diff * diff < best.1 && box_distance(&self.bounds[far as usize], q) < best.1 {
                     self.search(far as usize, q, best);
                 }
             }
@@ -216,6 +276,39 @@ impl<const D: usize> KdTree<D> {
     pub fn nearest_many(&self, queries: &[[f64; D]]) -> Vec<Option<(usize, f64)>> {
         queries.par_iter().map(|q| self.nearest(q)).collect()
     }
+}
+
+/// Fills `bounds[n]` (and its subtree's) with the tight box of the node's points.
+fn fill_bounds<const D: usize>(
+    nodes: &[Node],
+    points: &[[f64; D]],
+    n: usize,
+    bounds: &mut [([f64; D], [f64; D])],
+) -> ([f64; D], [f64; D]) {
+    let b = match nodes[n] {
+        Node::Leaf { start, end } => {
+            let mut b = ([f64::INFINITY; D], [f64::NEG_INFINITY; D]);
+            for p in &points[start as usize..end as usize] {
+                for ((lo, hi), x) in b.0.iter_mut().zip(b.1.iter_mut()).zip(p) {
+                    *lo = lo.min(*x);
+                    *hi = hi.max(*x);
+                }
+            }
+            b
+        }
+        Node::Split { left, right, .. } => {
+            let l = fill_bounds(nodes, points, left as usize, bounds);
+            let r = fill_bounds(nodes, points, right as usize, bounds);
+            let mut b = l;
+            for k in 0..D {
+                b.0[k] = b.0[k].min(r.0[k]);
+                b.1[k] = b.1[k].max(r.1[k]);
+            }
+            b
+        }
+    };
+    bounds[n] = b;
+    b
 }
 
 fn build<const D: usize>(
@@ -309,6 +402,33 @@ mod tests {
                 let (i, d) = tree.nearest(q).unwrap();
                 prop_assert_eq!(d, brute(&pts, q));
                 prop_assert_eq!(brute(&pts[i..i + 1], q), d);
+            }
+        }
+
+        #[test]
+        fn warm_started_and_bounded_queries_match_brute_force(pts in prop::collection::vec(prop::array::uniform3(-5.0f64..5.0), 1..300),
+                                                             qs in prop::collection::vec(prop::array::uniform3(-8.0f64..8.0), 1..30),
+                                                             start in 0usize..300, bound in 0.0f64..20.0) {
+            let tree = KdTree::new(&pts);
+            let first = tree.nearest_point(&pts[start % pts.len()]).unwrap();
+            let mut hint = first;
+            for q in &qs {
+                let want = brute(&pts, q);
+                // from the previous answer, and from a fixed, possibly far, point
+                hint = tree.nearest_point_from(q, &hint);
+                prop_assert_eq!(hint.distance_squared, want);
+                prop_assert_eq!(brute(&pts[hint.index..hint.index + 1], q), want);
+                prop_assert_eq!(hint.point, pts[hint.index]);
+                let from_first = tree.nearest_point_from(q, &first);
+                prop_assert_eq!(from_first.distance_squared, want);
+                match tree.nearest_point_below(q, bound) {
+                    Some(hit) => {
+                        prop_assert!(want < bound);
+                        prop_assert_eq!(hit.distance_squared, want);
+                        prop_assert_eq!(hit.point, pts[hit.index]);
+                    }
+                    None => prop_assert!(want >= bound),
+                }
             }
         }
 

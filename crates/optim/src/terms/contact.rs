@@ -10,7 +10,7 @@
 //! `contact_drift` moves the query points into the object's canonical frame and penalises their
 //! velocity (relatively static edges) or acceleration (the others), averaged over edges.
 
-use super::{Context, Term, squared_distance};
+use super::{Context, Term, squared_distance_below, squared_distance_from};
 use crate::problem::{ContactEdge, ContactOther};
 use crate::settings::{ContactSide, ObjectiveSettings, StaticContact};
 use crate::state::PoseGradient;
@@ -305,13 +305,20 @@ fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool
             {
                 // The mean over the closest ⌈f·n⌉ vertices (the selection is piecewise constant,
                 // like the nearest neighbour, so its gradient is the selected ones').
+                let mut hint = None;
                 let mut all: Vec<(f64, DVec3, DVec3)> = vertices
                     .iter()
                     .map(|&v| {
                         let q = pose.apply_inverse(verts[v as usize]);
-                        let (d, grad) =
-                            squared_distance(problem, ctx.settings, g.object, Some(g.part), q)
-                                .expect("edge parts have points");
+                        let (d, grad) = squared_distance_from(
+                            problem,
+                            ctx.settings,
+                            g.object,
+                            Some(g.part),
+                            q,
+                            &mut hint,
+                        )
+                        .expect("edge parts have points");
                         (d, q, grad)
                     })
                     .collect();
@@ -332,15 +339,25 @@ fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool
             let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO);
             let (mut sum_g, mut sum_gq) = (DVec3::ZERO, DVec3::ZERO);
             let n = vertices.len() as f64;
+            let mut hint = None;
             for &v in vertices {
                 let q = pose.apply_inverse(verts[v as usize]);
-                let (d, grad) = squared_distance(problem, ctx.settings, g.object, Some(g.part), q)
-                    .expect("edge parts have points");
                 if mean {
+                    let (d, grad) = squared_distance_from(
+                        problem,
+                        ctx.settings,
+                        g.object,
+                        Some(g.part),
+                        q,
+                        &mut hint,
+                    )
+                    .expect("edge parts have points");
                     out.value += d / n;
                     sum_g += grad / n;
                     sum_gq += grad.cross(q) / n;
-                } else if d < best.0 {
+                } else if let Some((d, grad)) =
+                    squared_distance_below(problem, ctx.settings, g.object, Some(g.part), q, best.0)
+                {
                     best = (d, q, grad);
                 }
             }
@@ -368,9 +385,9 @@ fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool
             let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
             for x in problem.objects[qo].part_points(qp) {
                 let q = tpose.apply_inverse(qpose.apply(*x));
-                let (d, grad) = squared_distance(problem, ctx.settings, to, Some(tp), q)
-                    .expect("edge parts have points");
-                if d < best.0 {
+                if let Some((d, grad)) =
+                    squared_distance_below(problem, ctx.settings, to, Some(tp), q, best.0)
+                {
                     best = (d, *x, q, grad);
                 }
             }

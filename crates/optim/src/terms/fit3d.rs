@@ -6,7 +6,7 @@
 //! points, then over objects. Part level: mean over all (part, frame) pairs that have observed
 //! points and labelled canonical points, then over objects.
 
-use super::{Context, Level, Term, geman_mcclure, squared_distance};
+use super::{Context, Level, Term, geman_mcclure, squared_distance_from};
 use crate::problem::Problem;
 use crate::settings::FitKernel;
 use crate::state::PoseGradient;
@@ -84,10 +84,29 @@ impl Term for Fit3d {
                     FitKernel::PointwiseGemanMcClure { rho } => Some(rho * rho),
                     FitKernel::ReferenceMeanGemanMcClure => None,
                 };
-                for y in observed {
+                // Exact searches go along the frame's space-filling curve, so that each starts
+                // near its answer (in the stored order when the frames were changed after the
+                // build); grid lookups gain nothing from it.
+                let exact = ctx.settings.distance == crate::settings::DistanceBackend::Exact;
+                let order = problem.objects[o]
+                    .index
+                    .observed_order
+                    .get(t)
+                    .and_then(|f| match part {
+                        None => Some(&f.points),
+                        Some(p) => f.part_points.get(p),
+                    })
+                    .filter(|order| exact && order.len() == observed.len());
+                let mut hint = None;
+                let ordered = order.into_iter().flatten().map(|&i| &observed[i as usize]);
+                let natural = observed
+                    .iter()
+                    .take(if order.is_some() { 0 } else { usize::MAX });
+                for y in ordered.chain(natural) {
                     let q = pose.apply_inverse(*y);
-                    let (d, g) = squared_distance(problem, ctx.settings, o, part, q)
-                        .expect("groups have points");
+                    let (d, g) =
+                        squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
+                            .expect("groups have points");
                     match pointwise {
                         // ρ²s/(s + ρ²) per point: quadratic for inliers, bounded for outliers.
                         Some(p2) => {

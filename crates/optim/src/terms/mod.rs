@@ -20,6 +20,7 @@ pub use smooth::{SmoothRotation, SmoothTranslation};
 use crate::problem::Problem;
 use crate::settings::{DistanceBackend, ObjectiveSettings};
 use crate::state::{PoseGradient, Poses};
+use geom::query::NearestHit;
 use glam::DVec3;
 
 /// Whether a fitting term compares whole objects or their parts.
@@ -60,6 +61,20 @@ pub(crate) fn geman_mcclure(r: f64, rho: f64) -> (f64, f64) {
     (p2 * r2 / d, 2.0 * p2 * p2 * r / (d * d))
 }
 
+/// The set a distance query searches: an object's points or a part's, with its grid.
+#[inline]
+fn query_set(
+    problem: &Problem,
+    object: usize,
+    part: Option<usize>,
+) -> (&geom::query::KdTree<3>, Option<&geom::DistanceGrid>) {
+    let o = &problem.objects[object];
+    match part {
+        None => (&o.index.all, o.index.all_grid.as_ref()),
+        Some(p) => (&o.index.part_trees[p], o.index.part_grids[p].as_ref()),
+    }
+}
+
 /// Squared distance from canonical point `q` to an object's points (or a part's), and its
 /// gradient with respect to `q`; `None` when the set is empty.
 #[inline]
@@ -70,15 +85,52 @@ pub(crate) fn squared_distance(
     part: Option<usize>,
     q: DVec3,
 ) -> Option<(f64, DVec3)> {
-    let o = &problem.objects[object];
-    let (tree, grid) = match part {
-        None => (&o.index.all, o.index.all_grid.as_ref()),
-        Some(p) => (&o.index.part_trees[p], o.index.part_grids[p].as_ref()),
-    };
+    squared_distance_from(problem, settings, object, part, q, &mut None)
+}
+
+/// [`squared_distance`] for a run of spatially coherent queries: `hint` carries the previous
+/// query's nearest point, which bounds the next exact search from its first node (the answer is
+/// the same). The grids ignore it.
+#[inline]
+pub(crate) fn squared_distance_from(
+    problem: &Problem,
+    settings: &ObjectiveSettings,
+    object: usize,
+    part: Option<usize>,
+    q: DVec3,
+    hint: &mut Option<NearestHit<3>>,
+) -> Option<(f64, DVec3)> {
+    let (tree, grid) = query_set(problem, object, part);
     match (settings.distance, grid) {
         (DistanceBackend::Grid, Some(g)) => Some(g.sample_with_gradient(q)),
         _ => {
-            let hit = tree.closest(q)?;
+            let hit = match hint {
+                Some(h) => tree.nearest_point_from(&q.to_array(), h),
+                None => tree.closest(q)?,
+            };
+            *hint = Some(hit);
+            Some((hit.distance_squared, (q - hit.position()) * 2.0))
+        }
+    }
+}
+
+/// [`squared_distance`] only when it is strictly below `bound`: a minimum over many queries
+/// asks each one to beat the best so far, which an exact search proves for most of them at its
+/// first node.
+#[inline]
+pub(crate) fn squared_distance_below(
+    problem: &Problem,
+    settings: &ObjectiveSettings,
+    object: usize,
+    part: Option<usize>,
+    q: DVec3,
+    bound: f64,
+) -> Option<(f64, DVec3)> {
+    let (tree, grid) = query_set(problem, object, part);
+    match (settings.distance, grid) {
+        (DistanceBackend::Grid, Some(g)) => Some(g.sample_with_gradient(q)).filter(|x| x.0 < bound),
+        _ => {
+            let hit = tree.nearest_point_below(&q.to_array(), bound)?;
             Some((hit.distance_squared, (q - hit.position()) * 2.0))
         }
     }
@@ -121,6 +173,56 @@ mod tests {
                 "{} was always zero",
                 term.name()
             );
+        }
+    }
+
+    /// The exact terms' warm-started searches along the space-filling order give the value and
+    /// the gradient the stored order gives, up to the order of the sums.
+    #[test]
+    fn exact_terms_do_not_depend_on_the_order_of_the_queries() {
+        let settings = ObjectiveSettings::reference();
+        let objective = Objective::standard(settings);
+        for seed in 0..4 {
+            let (problem, poses) = random_problem(seed, 2, 5, IndexSettings::exact());
+            let mut stored = problem.clone();
+            for o in &mut stored.objects {
+                o.index.observed_order.clear();
+            }
+            for (term, _) in &objective.terms {
+                let (a, ga) = objective
+                    .evaluate_term(term.name(), &problem, &poses)
+                    .expect("a term");
+                let (b, gb) = objective
+                    .evaluate_term(term.name(), &stored, &poses)
+                    .expect("a term");
+                let close =
+                    |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-9);
+                assert!(close(a, b), "{} seed {seed}: {a} vs {b}", term.name());
+                for (x, y) in ga
+                    .rotation
+                    .iter()
+                    .flatten()
+                    .zip(gb.rotation.iter().flatten())
+                {
+                    assert!(
+                        (*x - *y).abs().max_element() <= 1e-10 * (1.0 + x.abs().max_element()),
+                        "{}",
+                        term.name()
+                    );
+                }
+                for (x, y) in ga
+                    .translation
+                    .iter()
+                    .flatten()
+                    .zip(gb.translation.iter().flatten())
+                {
+                    assert!(
+                        (*x - *y).abs().max_element() <= 1e-10 * (1.0 + x.abs().max_element()),
+                        "{}",
+                        term.name()
+                    );
+                }
+            }
         }
     }
 

@@ -69,3 +69,40 @@ fn bench_json_reports_every_term_of_both_configurations_as_a_ratio_to_the_baseli
         / default["ms_per_evaluation"].as_f64().unwrap();
     assert!((report["default_speedup"].as_f64().unwrap() - whole).abs() <= 1e-9 * whole);
 }
+
+/// One case of `hoipage bench --scaling`, as its child process runs it: the resized scene's
+/// time and the process's peak memory, as JSON.
+#[test]
+fn a_scaling_case_reports_its_time_and_peak_memory() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/refscene");
+    let case = r#"{"frames":98,"object_points":5000,"pixels":2000,"people":2,"objects":1}"#;
+    let (stdout, stderr, code) = hoipage(&[
+        "bench",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--evaluations",
+        "1",
+        "--scaling-case",
+        case,
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON line");
+    assert!(report["setup_s"].as_f64().unwrap() > 0.0, "{report}");
+    assert!(
+        report["ms_per_evaluation"].as_f64().unwrap() > 0.0,
+        "{report}"
+    );
+    if cfg!(target_os = "linux") {
+        // The resized scene holds 98 frames of two 10,475-vertex people: 49 MB of vertices.
+        assert!(report["peak_mb"].as_f64().unwrap() > 49.0, "{report}");
+    }
+    let (_, stderr, code) = hoipage(&[
+        "bench",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--scaling-case",
+        r#"{"frames":0}"#,
+    ]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("--scaling-case"), "{stderr}");
+}

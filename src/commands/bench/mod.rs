@@ -3,6 +3,8 @@
 //! 2,000 observed points per frame), with the exact reference-compatible objective as the
 //! baseline measured in the same run.
 
+mod scaling;
+
 use crate::exit;
 use anyhow::{Context, Result};
 use clap::Args;
@@ -20,9 +22,9 @@ pub struct BenchArgs {
     /// The scene folder (scene.npz and pag.json in the reference's conformance layout).
     #[arg(long, default_value = "tests/data/refscene")]
     pub scene: PathBuf,
-    /// Objective evaluations timed per configuration.
-    #[arg(long, default_value_t = 20)]
-    pub evaluations: usize,
+    /// Objective evaluations timed per configuration (20; 5 per case with `--scaling`).
+    #[arg(long)]
+    pub evaluations: Option<usize>,
     /// Restarts of the full optimisation.
     #[arg(long, default_value_t = 4)]
     pub restarts: usize,
@@ -40,6 +42,18 @@ pub struct BenchArgs {
     /// instead of text, so that a regression shows as a ratio between two runs.
     #[arg(long)]
     pub json: bool,
+    /// Instead of the standard bench, the scaling table: one evaluation's time and the peak
+    /// memory as frames, object points, mask pixels, people and objects grow, each case in a
+    /// process of its own, as ratios to the scene itself.
+    #[arg(long)]
+    pub scaling: bool,
+    /// One case of `--scaling` (its sizes as JSON), measured in this process: the parent's
+    /// child.
+    #[arg(long, hide = true)]
+    pub scaling_case: Option<String>,
+    /// With `--scaling-case`: the exact configuration instead of the default.
+    #[arg(long, hide = true)]
+    pub scaling_exact: bool,
 }
 
 /// What `hoipage bench --json` prints.
@@ -115,6 +129,15 @@ struct FullTiming {
     best_loss: f64,
 }
 
+/// This machine.
+fn machine() -> Machine {
+    Machine {
+        threads: rayon::current_num_threads(),
+        cpu: cpu_name(),
+        os: format!("{} {}", std::env::consts::OS, std::env::consts::ARCH),
+    }
+}
+
 /// The CPU's model name from `/proc/cpuinfo`, where there is one.
 fn cpu_name() -> Option<String> {
     let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
@@ -136,6 +159,22 @@ fn time_ms(n: usize, mut f: impl FnMut()) -> f64 {
 
 /// Runs the command.
 pub fn run(args: BenchArgs) -> Result<u8> {
+    if let Some(case) = &args.scaling_case {
+        let size: scaling::SceneSize =
+            serde_json::from_str(case).context("--scaling-case: sizes as JSON")?;
+        let timing = scaling::measure(
+            &args.scene,
+            size,
+            args.scaling_exact,
+            args.evaluations.unwrap_or(5),
+        )?;
+        println!("{}", serde_json::to_string(&timing)?);
+        return Ok(exit::OK);
+    }
+    if args.scaling {
+        return scaling::run(&args);
+    }
+    let evaluations = args.evaluations.unwrap_or(20);
     let threads = rayon::current_num_threads();
     let say = |line: String| {
         if !args.json {
@@ -176,7 +215,7 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         let mut grad = PoseGradient::zeros_like(&poses);
         let mut i = 0;
         let ms = one_thread.install(|| {
-            time_ms(args.evaluations, || {
+            time_ms(evaluations, || {
                 objective.evaluate(&problem, &poses, i, 600, &mut grad);
                 i += 1;
             })
@@ -188,7 +227,7 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             .map(|(term, _)| {
                 let term = term.name();
                 let ms = one_thread.install(|| {
-                    time_ms(args.evaluations, || {
+                    time_ms(evaluations, || {
                         let _ = objective.evaluate_term(term, &problem, &poses);
                     })
                 });
@@ -324,13 +363,9 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             hoipage_bench: 1,
             version: env!("CARGO_PKG_VERSION"),
             unix_time,
-            machine: Machine {
-                threads,
-                cpu: cpu_name(),
-                os: format!("{} {}", std::env::consts::OS, std::env::consts::ARCH),
-            },
+            machine: machine(),
             scene: args.scene.display().to_string(),
-            evaluations: args.evaluations,
+            evaluations,
             configurations,
             default_speedup,
             full,

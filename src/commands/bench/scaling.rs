@@ -44,48 +44,23 @@ pub fn size_of(problem: &Problem) -> SceneSize {
 /// 49…392, 1k/5k/20k object points, 2k/20k pixels, 1/2/4 people, 1/2/4 objects).
 pub fn cases(base: SceneSize) -> Vec<(&'static str, SceneSize)> {
     let mut out = vec![("base", base)];
+    let mut add = |what: &'static str, change: &dyn Fn(&mut SceneSize)| {
+        let mut size = base;
+        change(&mut size);
+        out.push((what, size));
+    };
     for k in [2, 4, 8] {
-        out.push((
-            "frames",
-            SceneSize {
-                frames: base.frames * k,
-                ..base
-            },
-        ));
+        add("frames", &|s| s.frames = base.frames * k);
     }
     for n in [1_000, 20_000] {
-        out.push((
-            "object points",
-            SceneSize {
-                object_points: n,
-                ..base
-            },
-        ));
+        add("object points", &|s| s.object_points = n);
     }
-    out.push((
-        "pixels",
-        SceneSize {
-            pixels: base.pixels * 10,
-            ..base
-        },
-    ));
+    add("pixels", &|s| s.pixels = base.pixels * 10);
     for k in [2, 4] {
-        out.push((
-            "people",
-            SceneSize {
-                people: base.people * k,
-                ..base
-            },
-        ));
+        add("people", &|s| s.people = base.people * k);
     }
     for k in [2, 4] {
-        out.push((
-            "objects",
-            SceneSize {
-                objects: base.objects * k,
-                ..base
-            },
-        ));
+        add("objects", &|s| s.objects = base.objects * k);
     }
     out
 }

@@ -300,6 +300,12 @@ fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool
                 return out;
             }
             let mean = matches!(reduction, BodyReduction::ClosestMean(_));
+            // A hand's vertices in mesh order are neighbours: each search starts from the
+            // previous answer.
+            let nearest = |q: DVec3, hint: &mut Option<_>| {
+                squared_distance_from(problem, ctx.settings, g.object, Some(g.part), q, hint)
+                    .expect("edge parts have points")
+            };
             if let BodyReduction::ClosestMean(fraction) = *reduction
                 && fraction < 1.0
             {
@@ -310,15 +316,7 @@ fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool
                     .iter()
                     .map(|&v| {
                         let q = pose.apply_inverse(verts[v as usize]);
-                        let (d, grad) = squared_distance_from(
-                            problem,
-                            ctx.settings,
-                            g.object,
-                            Some(g.part),
-                            q,
-                            &mut hint,
-                        )
-                        .expect("edge parts have points");
+                        let (d, grad) = nearest(q, &mut hint);
                         (d, q, grad)
                     })
                     .collect();
@@ -343,15 +341,7 @@ fn raw_frame_distance(ctx: &Context, g: &ContactGroup, t: usize, want_grad: bool
             for &v in vertices {
                 let q = pose.apply_inverse(verts[v as usize]);
                 if mean {
-                    let (d, grad) = squared_distance_from(
-                        problem,
-                        ctx.settings,
-                        g.object,
-                        Some(g.part),
-                        q,
-                        &mut hint,
-                    )
-                    .expect("edge parts have points");
+                    let (d, grad) = nearest(q, &mut hint);
                     out.value += d / n;
                     sum_g += grad / n;
                     sum_gq += grad.cross(q) / n;

@@ -198,29 +198,15 @@ mod tests {
                 let close =
                     |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-9);
                 assert!(close(a, b), "{} seed {seed}: {a} vs {b}", term.name());
-                for (x, y) in ga
+                let pairs = ga
                     .rotation
                     .iter()
+                    .chain(&ga.translation)
                     .flatten()
-                    .zip(gb.rotation.iter().flatten())
-                {
-                    assert!(
-                        (*x - *y).abs().max_element() <= 1e-10 * (1.0 + x.abs().max_element()),
-                        "{}",
-                        term.name()
-                    );
-                }
-                for (x, y) in ga
-                    .translation
-                    .iter()
-                    .flatten()
-                    .zip(gb.translation.iter().flatten())
-                {
-                    assert!(
-                        (*x - *y).abs().max_element() <= 1e-10 * (1.0 + x.abs().max_element()),
-                        "{}",
-                        term.name()
-                    );
+                    .zip(gb.rotation.iter().chain(&gb.translation).flatten());
+                for (x, y) in pairs {
+                    let tol = 1e-10 * (1.0 + x.abs().max_element());
+                    assert!((*x - *y).abs().max_element() <= tol, "{}", term.name());
                 }
             }
         }

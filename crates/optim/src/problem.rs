@@ -421,8 +421,12 @@ impl ObjectModel {
         index.observed_order = frames
             .iter()
             .map(|f| ObservedOrder {
-                points: spatial_order(&f.points),
-                part_points: f.part_points.iter().map(|p| spatial_order(p)).collect(),
+                points: geom::query::spatial_order(&f.points),
+                part_points: f
+                    .part_points
+                    .iter()
+                    .map(|p| geom::query::spatial_order(p))
+                    .collect(),
             })
             .collect();
         Ok(ObjectModel {
@@ -447,35 +451,6 @@ impl ObjectModel {
     pub fn centre(&self) -> DVec3 {
         self.index.centre
     }
-}
-
-/// The order of a point set along a Morton (Z-order) curve over its bounding box. A rigid
-/// motion keeps neighbours neighbours, so queries taken in this order stay close to each other
-/// in any pose, and each exact nearest-neighbour search can start from the previous answer's
-/// distance ([`crate::terms`]).
-fn spatial_order(points: &[DVec3]) -> Vec<u32> {
-    let mut order: Vec<u32> = (0..points.len() as u32).collect();
-    if points.len() < 3 {
-        return order;
-    }
-    let (lo, hi) = points.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
-    let extent = (hi - lo).max_element().max(f64::MIN_POSITIVE);
-    // 10 bits per axis: a 1 m set in 1 mm cells.
-    let spread = |x: f64| -> u32 {
-        let mut v = ((x / extent * 1023.0).clamp(0.0, 1023.0)) as u32;
-        v = (v | (v << 16)) & 0x0300_00ff;
-        v = (v | (v << 8)) & 0x0300_f00f;
-        v = (v | (v << 4)) & 0x030c_30c3;
-        (v | (v << 2)) & 0x0924_9249
-    };
-    order.sort_by_cached_key(|&i| {
-        let d = points[i as usize] - lo;
-        spread(d.x) | (spread(d.y) << 1) | (spread(d.z) << 2)
-    });
-    order
 }
 
 impl ObjectIndex {

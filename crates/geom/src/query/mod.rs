@@ -12,7 +12,7 @@ pub mod triangle;
 pub use buckets::PointBuckets2;
 pub use bvh::{ClosestPoint, MeshBvh};
 pub use distance::{DistanceQuery, PointProjection};
-pub use nearest::{KdTree, NearestHit, Reduction, one_sided_distance};
+pub use nearest::{KdTree, NearestHit, Reduction, one_sided_distance, spatial_order};
 pub use ray::{MeshRayCaster, RayHitInfo};
 pub use sdf::{MeshSdf, SignMethod, SignReport};
 pub use triangle::{Feature, closest_point_on_triangle, closest_point_on_triangle_f64};

@@ -139,11 +139,16 @@ impl<const D: usize> KdTree<D> {
         }
         let mut best = (u32::MAX, f64::INFINITY);
         self.search(0, q, &mut best);
-        Some(NearestHit {
-            point: self.points[best.0 as usize],
-            index: self.index[best.0 as usize] as usize,
-            distance_squared: best.1,
-        })
+        Some(self.hit(best))
+    }
+
+    /// The answer for a search's `(slot, squared distance)`.
+    fn hit(&self, (slot, distance_squared): (u32, f64)) -> NearestHit<D> {
+        NearestHit {
+            point: self.points[slot as usize],
+            index: self.index[slot as usize] as usize,
+            distance_squared,
+        }
     }
 
     /// The nearest point to `q`, starting from `start` (any point of the set, e.g. the previous
@@ -159,11 +164,7 @@ impl<const D: usize> KdTree<D> {
                 ..*start
             };
         }
-        NearestHit {
-            point: self.points[best.0 as usize],
-            index: self.index[best.0 as usize] as usize,
-            distance_squared: best.1,
-        }
+        self.hit(best)
     }
 
     /// The nearest point to `q` if it is strictly nearer than `bound` (a squared distance):
@@ -175,11 +176,7 @@ impl<const D: usize> KdTree<D> {
         }
         let mut best = (u32::MAX, bound);
         self.search(0, q, &mut best);
-        (best.0 != u32::MAX).then(|| NearestHit {
-            point: self.points[best.0 as usize],
-            index: self.index[best.0 as usize] as usize,
-            distance_squared: best.1,
-        })
+        (best.0 != u32::MAX).then(|| self.hit(best))
     }
 
     /// Depth-first, nearer side first; the farther side is skipped when its splitting plane
@@ -309,6 +306,38 @@ fn fill_bounds<const D: usize>(
     };
     bounds[n] = b;
     b
+}
+
+/// The order of a point set along a Morton (Z-order) curve over its bounding box, as indices.
+/// A rigid motion keeps neighbours neighbours, so queries taken in this order stay close to
+/// each other in any pose, and each exact search can start from the previous answer
+/// ([`KdTree::nearest_point_from`]).
+pub fn spatial_order(points: &[glam::DVec3]) -> Vec<u32> {
+    let mut order: Vec<u32> = (0..points.len() as u32).collect();
+    if points.len() < 3 {
+        return order;
+    }
+    let (lo, hi) = points.iter().fold(
+        (
+            glam::DVec3::splat(f64::INFINITY),
+            glam::DVec3::splat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let extent = (hi - lo).max_element().max(f64::MIN_POSITIVE);
+    // 10 bits per axis: a 1 m set in 1 mm cells.
+    let spread = |x: f64| -> u32 {
+        let mut v = ((x / extent * 1023.0).clamp(0.0, 1023.0)) as u32;
+        v = (v | (v << 16)) & 0x0300_00ff;
+        v = (v | (v << 8)) & 0x0300_f00f;
+        v = (v | (v << 4)) & 0x030c_30c3;
+        (v | (v << 2)) & 0x0924_9249
+    };
+    order.sort_by_cached_key(|&i| {
+        let d = points[i as usize] - lo;
+        spread(d.x) | (spread(d.y) << 1) | (spread(d.z) << 2)
+    });
+    order
 }
 
 fn build<const D: usize>(
@@ -464,6 +493,40 @@ mod tests {
             ids.dedup();
             prop_assert_eq!(ids.len(), got.len(), "no point twice");
         }
+    }
+
+    #[test]
+    fn the_spatial_order_is_a_permutation_that_keeps_neighbours_together() {
+        use glam::DVec3;
+        // Points on a 16 x 16 x 16 lattice, shuffled: along the order, consecutive points are
+        // much nearer than in the shuffled order.
+        let mut rng = crate::Rng::new(3);
+        let mut pts: Vec<DVec3> = (0..4096)
+            .map(|i| DVec3::new((i % 16) as f64, ((i / 16) % 16) as f64, (i / 256) as f64) * 0.01)
+            .collect();
+        for i in (1..pts.len()).rev() {
+            pts.swap(i, rng.below(i + 1));
+        }
+        let order = spatial_order(&pts);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert!(seen.iter().enumerate().all(|(i, &j)| j as usize == i));
+        let step = |ix: &[usize]| {
+            ix.windows(2)
+                .map(|w| (pts[w[0]] - pts[w[1]]).length())
+                .sum::<f64>()
+                / ix.len() as f64
+        };
+        let along: Vec<usize> = order.iter().map(|&i| i as usize).collect();
+        let stored: Vec<usize> = (0..pts.len()).collect();
+        assert!(
+            step(&along) < 0.25 * step(&stored),
+            "{} vs {}",
+            step(&along),
+            step(&stored)
+        );
+        assert_eq!(spatial_order(&pts[..2]), [0, 1]);
+        assert!(spatial_order(&[]).is_empty());
     }
 
     #[test]

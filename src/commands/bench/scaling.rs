@@ -65,19 +65,15 @@ pub fn cases(base: SceneSize) -> Vec<(&'static str, SceneSize)> {
     out
 }
 
-/// A deterministic offset in [-1, 1)³ for item `i` (SplitMix64), so that resampled points and
-/// pixels are not exact duplicates.
+/// A deterministic offset in [-1, 1)³ for item `i`, so that resampled points and pixels are
+/// not exact duplicates.
 fn jitter(i: usize) -> DVec3 {
-    let mut z = (i as u64).wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut next = || {
-        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut x = z;
-        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        x ^= x >> 31;
-        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
-    DVec3::new(next(), next(), next())
+    let mut r = geom::Rng::new(i as u64);
+    DVec3::new(
+        r.uniform(-1.0, 1.0),
+        r.uniform(-1.0, 1.0),
+        r.uniform(-1.0, 1.0),
+    )
 }
 
 /// `n` items from `items`: evenly spaced ones when fewer, and the items again with `shift(i)`
@@ -262,8 +258,8 @@ pub fn measure(
             },
         )
     };
-    // The base scene is loaded without indices worth the name, so that the peak is the
-    // resized scene's.
+    // The base scene is loaded without distance grids (only its k-d trees), so that most of
+    // the peak is the resized scene's.
     let (problem, poses) = optim::refscene::load(scene, IndexSettings::exact())
         .with_context(|| format!("loading {}", scene.display()))?;
     let t0 = Instant::now();

@@ -72,6 +72,11 @@ pub struct OptimizeArgs {
     /// and planned contacts are only this accurate (docs/objective.md).
     #[arg(long, value_name = "METRES")]
     pub contact_tolerance: Option<f64>,
+    /// Mask pixels closer than this many pixels to the projected object cost nothing in the 2D
+    /// terms (default 1; 0, the reference, pulls every pixel onto the projection): masks are only
+    /// about a pixel accurate at their boundary (docs/objective.md).
+    #[arg(long, value_name = "PIXELS")]
+    pub mask_tolerance: Option<f64>,
     /// What a held object's translation smoothness is measured against: the hands that hold it
     /// (default), so that a carried object may swing with them, or the world (the reference)
     /// (docs/objective.md).
@@ -178,6 +183,7 @@ impl OptimizeArgs {
             }),
             contact_fraction: self.contact_fraction,
             contact_tolerance: self.contact_tolerance,
+            mask_tolerance: self.mask_tolerance,
             smooth_frame: self.smooth_frame.map(|f| match f {
                 SmoothFrameArg::World => SmoothFrame::World,
                 SmoothFrameArg::Holder => SmoothFrame::Holder,

@@ -2,7 +2,7 @@
 //! an end value over the steps. An ablation removes terms from the list.
 
 use crate::problem::Problem;
-use crate::settings::{ObjectiveSettings, WeightRamp};
+use crate::settings::{ObjectiveSettings, PixelUnit, WeightRamp};
 use crate::state::{PoseGradient, Poses};
 use crate::terms::{
     ContactDrift, Context, Fit2d, Fit3d, Level, NoContact, Penetration, SmoothRotation,
@@ -49,9 +49,16 @@ pub enum Ablation {
 }
 
 impl Objective {
-    /// Every term of the reference with its weights (docs/reference.md §5).
+    /// Every term of the reference with its weights (docs/reference.md §5); the 2D terms' weights
+    /// follow the settings' pixel unit (docs/objective.md).
     pub fn standard(settings: ObjectiveSettings) -> Objective {
         let w = |start: f64, end: f64| TermWeight { start, end };
+        // The reference weighs pixels² by 1e-4 at both levels; in metres² at the observed depth
+        // the 2D terms weigh as the 3D terms of their level (docs/objective.md).
+        let (w2d, w2d_part) = match settings.pixel_unit {
+            PixelUnit::Pixel => (1e-4, 1e-4),
+            PixelUnit::ObservedDepth => (1e3, 1e2),
+        };
         let terms: Vec<(Box<dyn Term>, TermWeight)> = vec![
             (
                 Box::new(Fit3d {
@@ -63,10 +70,13 @@ impl Objective {
                 Box::new(Fit2d {
                     level: Level::Object,
                 }),
-                w(1e-4, 1e-4),
+                w(w2d, w2d),
             ),
             (Box::new(Fit3d { level: Level::Part }), w(1e2, 1e2)),
-            (Box::new(Fit2d { level: Level::Part }), w(1e-4, 1e-4)),
+            (
+                Box::new(Fit2d { level: Level::Part }),
+                w(w2d_part, w2d_part),
+            ),
             (Box::new(SmoothTranslation), w(1e3, 1e3)),
             (Box::new(SmoothRotation), w(1e3, 1e3)),
             (Box::new(Penetration), w(0.0, 10.0)),

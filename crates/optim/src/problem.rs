@@ -64,6 +64,9 @@ pub(crate) struct ObjectIndex {
     pub(crate) projected_part_points: Vec<Vec<DVec3>>,
     /// Per frame, the observed points' (and each part's) order along a space-filling curve.
     pub(crate) observed_order: Vec<ObservedOrder>,
+    /// Per frame, the depth (m) at which the 2D terms turn pixels into metres
+    /// ([`observed_depths`]).
+    pub(crate) observed_depth: Vec<f64>,
 }
 
 /// One frame's observed points in a spatially coherent order: indices into the frame's
@@ -429,6 +432,7 @@ impl ObjectModel {
                     .collect(),
             })
             .collect();
+        index.observed_depth = observed_depths(&frames);
         Ok(ObjectModel {
             name,
             parts,
@@ -451,6 +455,32 @@ impl ObjectModel {
     pub fn centre(&self) -> DVec3 {
         self.index.centre
     }
+}
+
+/// Per frame, the median depth (camera z, metres) of the frame's observed 3D points; a frame
+/// without any takes the temporally nearest frame's (the earlier one on a tie), and an object
+/// never observed in 3D takes 1 m. The 2D terms measure pixel distances at this depth.
+pub(crate) fn observed_depths(frames: &[ObjectFrame]) -> Vec<f64> {
+    let own: Vec<Option<f64>> = frames
+        .iter()
+        .map(|f| {
+            let mut z: Vec<f64> = f.points.iter().map(|p| p.z).filter(|z| *z > 0.0).collect();
+            if z.is_empty() {
+                return None;
+            }
+            let k = z.len() / 2;
+            Some(*z.select_nth_unstable_by(k, f64::total_cmp).1)
+        })
+        .collect();
+    (0..frames.len())
+        .map(|t| {
+            (0..frames.len())
+                .flat_map(|d| [t.checked_sub(d), Some(t + d)])
+                .flatten()
+                .find_map(|u| own.get(u).copied().flatten())
+                .unwrap_or(1.0)
+        })
+        .collect()
 }
 
 impl ObjectIndex {
@@ -526,6 +556,7 @@ impl ObjectIndex {
                 })
                 .collect(),
             observed_order: Vec::new(),
+            observed_depth: Vec::new(),
             all: KdTree::new(&arr),
             all_grid: grid_of(points),
             part_grids: part_points.iter().map(|pp| grid_of(pp)).collect(),

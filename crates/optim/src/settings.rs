@@ -62,6 +62,24 @@ pub enum Projection {
     ReferenceAlignment,
 }
 
+/// The unit in which the 2D terms measure a mask pixel's distance to the projected object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PixelUnit {
+    /// Metres at the frame's observed depth (the default): the pixel distance times the
+    /// object's observed depth over the focal length. The 2D terms then pull alike at any image
+    /// resolution and distance, on the 3D terms' scale (docs/objective.md).
+    ObservedDepth,
+    /// Pixels, as the reference: the 2D terms' pull grows with the square of the resolution and
+    /// shrinks with the square of the object's distance.
+    Pixel,
+}
+
+/// Results written before the unit was a setting measured in pixels.
+fn pixel_unit_before_setting() -> PixelUnit {
+    PixelUnit::Pixel
+}
+
 /// How term weights move from their start to their end value over the steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -110,6 +128,14 @@ pub struct ObjectiveSettings {
     pub contact_side: ContactSide,
     /// 2D projection.
     pub projection: Projection,
+    /// The 2D terms' unit of distance.
+    #[serde(default = "pixel_unit_before_setting")]
+    pub pixel_unit: PixelUnit,
+    /// Mask pixels within this many pixels of the projected object cost nothing in the 2D terms
+    /// (0: the reference): a mask's boundary is only about a pixel accurate, and the one-sided
+    /// terms would otherwise reward a projection grown to cover a mask's outer rim.
+    #[serde(default)]
+    pub mask_tolerance_px: f64,
     /// Weight ramp.
     pub ramp: WeightRamp,
     /// Rotation smoothness of non-rotating objects.
@@ -151,6 +177,8 @@ impl Default for ObjectiveSettings {
             robust_rho: 0.2,
             contact_side: ContactSide::Named,
             projection: Projection::Direct,
+            pixel_unit: PixelUnit::ObservedDepth,
+            mask_tolerance_px: 1.0,
             ramp: WeightRamp::EndInclusive,
             rotation_velocity: RotationVelocity::Geodesic,
             sdf_outside: Outside::Extend,
@@ -215,6 +243,13 @@ impl ObjectiveSettings {
             c,
             "a length in [0, 0.5] m",
         )?;
+        let m = self.mask_tolerance_px;
+        check(
+            m.is_finite() && (0.0..=50.0).contains(&m),
+            "mask_tolerance_px",
+            m,
+            "a distance in [0, 50] pixels",
+        )?;
 
         let r = self.robust_rho;
         check(
@@ -242,6 +277,8 @@ impl ObjectiveSettings {
             robust_rho: 0.2,
             contact_side: ContactSide::Closer,
             projection: Projection::ReferenceAlignment,
+            pixel_unit: PixelUnit::Pixel,
+            mask_tolerance_px: 0.0,
             ramp: WeightRamp::Reference,
             rotation_velocity: RotationVelocity::RotationVector,
             sdf_outside: Outside::Clamp,

@@ -66,6 +66,9 @@ pub struct OptimizeOptions {
     pub contact_fraction: Option<f64>,
     /// Body contacts within this distance (metres) cost nothing [default: the objective's].
     pub contact_tolerance: Option<f64>,
+    /// Mask pixels within this distance (pixels) of the projected object cost nothing [default:
+    /// the objective's].
+    pub mask_tolerance: Option<f64>,
     /// What translation smoothness is measured against [default: the objective's, the world].
     pub smooth_frame: Option<SmoothFrame>,
     /// One of the paper's ablations.
@@ -96,6 +99,7 @@ impl Default for OptimizeOptions {
             contact_side: None,
             contact_fraction: None,
             contact_tolerance: None,
+            mask_tolerance: None,
             smooth_frame: None,
             ablation: None,
             without: Vec::new(),
@@ -203,6 +207,9 @@ impl OptimizeOptions {
         }
         if let Some(c) = self.contact_tolerance {
             settings.contact_tolerance = c;
+        }
+        if let Some(m) = self.mask_tolerance {
+            settings.mask_tolerance_px = m;
         }
         settings
             .validate()

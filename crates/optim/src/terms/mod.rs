@@ -248,6 +248,20 @@ mod tests {
     }
 
     #[test]
+    fn every_term_matches_finite_differences_with_a_wide_mask_tolerance_in_pixels() {
+        // 3 px on masks a few pixels off: some pixels inside the tolerance, others beyond it;
+        // in pixels², so without the kernel.
+        check(
+            ObjectiveSettings {
+                mask_tolerance_px: 3.0,
+                pixel_unit: crate::settings::PixelUnit::Pixel,
+                ..ObjectiveSettings::default()
+            },
+            IndexSettings::default(),
+        );
+    }
+
+    #[test]
     fn every_term_matches_finite_differences_with_gripping_hands() {
         // Every hand edge a grip: the distance of the hand's centroid.
         check(

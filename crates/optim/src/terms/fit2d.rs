@@ -1,7 +1,8 @@
 //! `object_cd2d` and `object_part_cd2d`: one-sided Chamfer distance from the mask pixels to the
-//! projected posed object (or part) points, no robust kernel, no visibility test (as the
-//! reference). Averaged like the 3D terms. Measured in metres² at the object's observed depth
-//! by default, in pixels² as the reference ([`PixelUnit`]).
+//! projected posed object (or part) points, no visibility test (as the reference), averaged like
+//! the 3D terms. By default in metres² at the object's observed depth, through the 3D terms'
+//! kernel, and free within a pixel tolerance; in pixels² with neither, as the reference
+//! ([`PixelUnit`]).
 //!
 //! The projected points move every evaluation, so their nearest-neighbour structure is a bucket
 //! grid rebuilt per frame in linear time.

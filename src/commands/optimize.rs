@@ -77,6 +77,11 @@ pub struct OptimizeArgs {
     /// about a pixel accurate at their boundary (docs/objective.md).
     #[arg(long, value_name = "PIXELS")]
     pub mask_tolerance: Option<f64>,
+    /// The object's 2D term measures only its mask's pixels against the projected object (the
+    /// reference), not also the projected object's visible points against the mask: a
+    /// projection may then grow past its mask unpenalized (docs/objective.md).
+    #[arg(long)]
+    pub one_sided_masks: bool,
     /// What a held object's translation smoothness is measured against: the hands that hold it
     /// (default), so that a carried object may swing with them, or the world (the reference)
     /// (docs/objective.md).
@@ -184,6 +189,7 @@ impl OptimizeArgs {
             contact_fraction: self.contact_fraction,
             contact_tolerance: self.contact_tolerance,
             mask_tolerance: self.mask_tolerance,
+            one_sided_masks: self.one_sided_masks,
             smooth_frame: self.smooth_frame.map(|f| match f {
                 SmoothFrameArg::World => SmoothFrame::World,
                 SmoothFrameArg::Holder => SmoothFrame::Holder,

@@ -79,6 +79,8 @@ impl Problem {
             objects: objects.iter().map(|&o| self.objects[o].clone()).collect(),
             humans: self.humans.clone(),
             edges,
+            image_size: self.image_size,
+            silhouettes: Default::default(),
         }
     }
 }

@@ -94,6 +94,8 @@ pub fn problem(bundle: &LoadedBundle, index: IndexSettings) -> Result<Problem, B
         objects,
         humans,
         edges,
+        image_size: Some(bundle.manifest.image_size),
+        silhouettes: Default::default(),
     };
     problem
         .validate()

@@ -42,6 +42,7 @@ pub mod refscene;
 pub mod rotation6d;
 pub mod search;
 pub mod settings;
+pub mod silhouette;
 pub mod so3;
 pub mod solver;
 pub mod state;

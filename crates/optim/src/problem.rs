@@ -165,6 +165,13 @@ pub struct Problem {
     pub humans: Vec<HumanTrack>,
     /// Contact edges.
     pub edges: Vec<ContactEdge>,
+    /// Video width and height in pixels, where known: projected points beyond it cannot be in
+    /// a mask.
+    pub image_size: Option<[u32; 2]>,
+    /// What the two-sided 2D term builds from the masks and people on first use; a new
+    /// problem starts with `SilhouetteCache::default()`, and so does a clone. Changing the
+    /// observations of a problem already evaluated needs a fresh one.
+    pub silhouettes: crate::silhouette::SilhouetteCache,
 }
 
 /// Why a problem cannot be built, by what is wrong.

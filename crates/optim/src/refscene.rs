@@ -160,6 +160,8 @@ pub fn load(dir: &Path, index: IndexSettings) -> Result<(Problem, Poses), Bundle
         objects: vec![object],
         humans: vec![human],
         edges,
+        image_size: None,
+        silhouettes: Default::default(),
     };
     problem.validate().map_err(|x| bad(x.to_string()))?;
 

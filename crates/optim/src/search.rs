@@ -990,6 +990,8 @@ mod tests {
             objects: vec![object],
             humans: Vec::new(),
             edges: Vec::new(),
+            image_size: None,
+            silhouettes: Default::default(),
         };
         (problem, truth)
     }

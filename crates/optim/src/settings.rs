@@ -136,6 +136,12 @@ pub struct ObjectiveSettings {
     /// terms would otherwise reward a projection grown to cover a mask's outer rim.
     #[serde(default)]
     pub mask_tolerance_px: f64,
+    /// Whether the object-level 2D term also measures the projected model against the mask
+    /// (false: the reference's mask-to-model side only). That side is what stops a projection
+    /// from growing past the mask; model points the video hides (behind a person or another
+    /// object, beyond the image) are left out.
+    #[serde(default)]
+    pub two_sided_masks: bool,
     /// Weight ramp.
     pub ramp: WeightRamp,
     /// Rotation smoothness of non-rotating objects.
@@ -179,6 +185,7 @@ impl Default for ObjectiveSettings {
             projection: Projection::Direct,
             pixel_unit: PixelUnit::ObservedDepth,
             mask_tolerance_px: 1.0,
+            two_sided_masks: true,
             ramp: WeightRamp::EndInclusive,
             rotation_velocity: RotationVelocity::Geodesic,
             sdf_outside: Outside::Extend,
@@ -279,6 +286,7 @@ impl ObjectiveSettings {
             projection: Projection::ReferenceAlignment,
             pixel_unit: PixelUnit::Pixel,
             mask_tolerance_px: 0.0,
+            two_sided_masks: false,
             ramp: WeightRamp::Reference,
             rotation_velocity: RotationVelocity::RotationVector,
             sdf_outside: Outside::Clamp,

@@ -69,6 +69,8 @@ pub struct OptimizeOptions {
     /// Mask pixels within this distance (pixels) of the projected object cost nothing [default:
     /// the objective's].
     pub mask_tolerance: Option<f64>,
+    /// Only the mask-to-model side of the object's 2D term (the reference's).
+    pub one_sided_masks: bool,
     /// What translation smoothness is measured against [default: the objective's, the world].
     pub smooth_frame: Option<SmoothFrame>,
     /// One of the paper's ablations.
@@ -100,6 +102,7 @@ impl Default for OptimizeOptions {
             contact_fraction: None,
             contact_tolerance: None,
             mask_tolerance: None,
+            one_sided_masks: false,
             smooth_frame: None,
             ablation: None,
             without: Vec::new(),
@@ -210,6 +213,9 @@ impl OptimizeOptions {
         }
         if let Some(m) = self.mask_tolerance {
             settings.mask_tolerance_px = m;
+        }
+        if self.one_sided_masks {
+            settings.two_sided_masks = false;
         }
         settings
             .validate()

@@ -209,6 +209,8 @@ pub fn resized(
         objects,
         humans,
         edges,
+        image_size: problem.image_size,
+        silhouettes: Default::default(),
     };
     out.validate().context("the resized scene")?;
     Ok((out, object_poses))

@@ -1,11 +1,12 @@
-//! `object_cd2d` and `object_part_cd2d`: one-sided Chamfer distance from the mask pixels to the
-//! projected posed object (or part) points, no visibility test (as the reference), averaged like
-//! the 3D terms. By default in metres² at the object's observed depth, through the 3D terms'
-//! kernel, and free within a pixel tolerance; in pixels² with neither, as the reference
-//! ([`PixelUnit`]).
+//! `object_cd2d` and `object_part_cd2d`: Chamfer distance from the mask pixels to the projected
+//! posed object (or part) points, no visibility test (as the reference), averaged like the 3D
+//! terms; at object level by default also from the projected object's visible points to the mask
+//! ([`crate::silhouette`]). By default in metres² at the object's observed depth, through the 3D
+//! terms' kernel, and free within a pixel tolerance; in pixels² with neither, one-sided, as the
+//! reference ([`PixelUnit`]).
 //!
 //! The projected points move every evaluation, so their nearest-neighbour structure is a bucket
-//! grid rebuilt per frame in linear time.
+//! grid rebuilt per frame in linear time; the masks' structures are built once.
 
 use super::fit3d::fit_groups;
 use super::{Context, Level, Term};
@@ -39,6 +40,8 @@ impl Term for Fit2d {
             return 0.0;
         }
         let mut total = 0.0;
+        let silhouettes = (ctx.settings.two_sided_masks && self.level == Level::Object)
+            .then(|| problem.silhouettes.get(problem));
         let mut buckets = PointBuckets2::default();
         let mut projected: Vec<DVec2> = Vec::new();
         let mut jacobians: Vec<[DVec3; 2]> = Vec::new();
@@ -94,6 +97,7 @@ impl Term for Fit2d {
                     _ => None,
                 };
                 let tolerance = ctx.settings.mask_tolerance_px;
+                let cost = |d: f64, tau: f64| pixel_cost(d, tau, unit, kernel);
                 let mut sum = 0.0;
                 let mut n = 0usize;
                 let mut hits: Vec<(usize, DVec2, f64)> = Vec::new();
@@ -109,30 +113,8 @@ impl Term for Fit2d {
                 for q in observed.iter().step_by(stride) {
                     n += 1;
                     if let Some((j, d)) = buckets.nearest(*q) {
-                        // (√d − τ)² beyond the tolerance, and its slope with respect to d.
-                        let (e2, de) = match tolerance {
-                            0.0 => (d, 1.0),
-                            tau => {
-                                let r = d.sqrt();
-                                if r <= tau {
-                                    (0.0, 0.0)
-                                } else {
-                                    ((r - tau) * (r - tau), (r - tau) / r)
-                                }
-                            }
-                        };
-                        let s = unit * e2;
-                        // The value's slope with respect to the squared pixel distance.
-                        let slope = match kernel {
-                            Some(p2) => {
-                                sum += p2 * s / (s + p2);
-                                de * unit * p2 * p2 / ((s + p2) * (s + p2))
-                            }
-                            None => {
-                                sum += s;
-                                de * unit
-                            }
-                        };
+                        let (value, slope) = cost(d, tolerance);
+                        sum += value;
                         hits.push((j, projected[j] - *q, slope));
                     }
                 }
@@ -140,17 +122,76 @@ impl Term for Fit2d {
                     continue;
                 }
                 total += weight * sum / n as f64;
-                let s = scale * weight / n as f64;
+                let mut scaled = vec![(scale * weight / n as f64, hits)];
+                // The other side: the visible projected model against the mask.
+                if let Some(silhouettes) = silhouettes
+                    && part.is_none()
+                    && let Some(shape) = silhouettes.mask(o, t)
+                {
+                    let tau = tolerance + shape.extra_tolerance;
+                    let occluders = silhouettes.occluders(t);
+                    let mut sum = 0.0;
+                    let mut hits: Vec<(usize, DVec2, f64)> = Vec::new();
+                    for (j, (&u, x)) in projected.iter().zip(model).enumerate() {
+                        if !u.is_finite() || !in_image(u, problem.image_size) || shape.contains(u) {
+                            continue;
+                        }
+                        let z = (a * pose.apply(*x) + b).z;
+                        if occluders.is_some_and(|g| g.hides(o, u, z)) {
+                            continue;
+                        }
+                        if let Some((q, d)) = shape.nearest_boundary(u) {
+                            let (value, slope) = cost(d, tau);
+                            sum += value;
+                            hits.push((j, u - q, slope));
+                        }
+                    }
+                    let m = model.len().max(1) as f64;
+                    total += weight * sum / m;
+                    scaled.push((scale * weight / m, hits));
+                }
                 let at = a.transpose();
-                for (j, r, slope) in hits {
-                    // ∂|u − q|²/∂y' = 2·Jᵀ(u − q); ∂y'/∂y = A.
-                    let [ju, jv] = jacobians[j];
-                    let g = at * ((ju * r.x + jv * r.y) * 2.0);
-                    grad.add_world_point(o, t, pose, model[j], g, s * slope);
+                for (s, hits) in scaled {
+                    for (j, r, slope) in hits {
+                        // ∂|u − q|²/∂y' = 2·Jᵀ(u − q); ∂y'/∂y = A.
+                        let [ju, jv] = jacobians[j];
+                        let g = at * ((ju * r.x + jv * r.y) * 2.0);
+                        grad.add_world_point(o, t, pose, model[j], g, s * slope);
+                    }
                 }
             }
         }
         total
+    }
+}
+
+/// Whether pixel `u` lies in an image of `size` (always, when the size is unknown).
+fn in_image(u: DVec2, size: Option<[u32; 2]>) -> bool {
+    size.is_none_or(|[w, h]| {
+        u.x >= -0.5 && u.y >= -0.5 && u.x < w as f64 - 0.5 && u.y < h as f64 - 0.5
+    })
+}
+
+/// The cost of a squared pixel distance `d` and its slope with respect to `d`: `(√d − τ)²`
+/// beyond the tolerance τ (pixels), times `unit` (metres² per pixel², or 1), through the
+/// Geman–McClure kernel of squared scale `kernel` where one is set.
+fn pixel_cost(d: f64, tau: f64, unit: f64, kernel: Option<f64>) -> (f64, f64) {
+    let (e2, de) = if tau <= 0.0 {
+        (d, 1.0)
+    } else {
+        let r = d.sqrt();
+        if r <= tau {
+            return (0.0, 0.0);
+        }
+        ((r - tau) * (r - tau), (r - tau) / r)
+    };
+    let s = unit * e2;
+    match kernel {
+        Some(p2) => (
+            p2 * s / (s + p2),
+            de * unit * p2 * p2 / ((s + p2) * (s + p2)),
+        ),
+        None => (s, de * unit),
     }
 }
 
@@ -159,7 +200,8 @@ mod tests {
     use super::*;
     use crate::problem::{IndexSettings, observed_depths};
     use crate::settings::ObjectiveSettings;
-    use crate::terms::testing::{random_problem, term_value};
+    use crate::state::Poses;
+    use crate::terms::testing::{finite_difference_error, random_problem, term_value};
 
     /// Doubles the image: focal lengths, principal point and every mask pixel.
     fn doubled_resolution(problem: &mut crate::problem::Problem) {
@@ -182,6 +224,95 @@ mod tests {
         }
     }
 
+    /// One object in one frame whose mask is the full rectangle its points project to at
+    /// `poses`, and a person far behind the camera; and the mask's pixel bounds.
+    fn masked_at_its_pose() -> (crate::problem::Problem, Poses, [f64; 4]) {
+        let (mut problem, poses) = random_problem(5, 1, 1, IndexSettings::exact());
+        let camera = problem.cameras[0];
+        let uv: Vec<DVec2> = problem.objects[0]
+            .index
+            .projected_points
+            .iter()
+            .filter_map(|x| camera.project(poses[0][0].apply(*x)))
+            .collect();
+        let (lo, hi) = uv.iter().fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), u| (lo.min(*u), hi.max(*u)),
+        );
+        let (lo, hi) = (lo.floor(), hi.ceil());
+        let frame = &mut problem.objects[0].frames[0];
+        frame.pixels = (lo.y as i64..=hi.y as i64)
+            .flat_map(|y| (lo.x as i64..=hi.x as i64).map(move |x| DVec2::new(x as f64, y as f64)))
+            .collect();
+        for v in &mut problem.humans[0].vertices {
+            v.z = -5.0;
+        }
+        (problem, poses, [lo.x, lo.y, hi.x, hi.y])
+    }
+
+    /// The model-to-mask side alone: the two-sided object term less the one-sided one.
+    fn model_to_mask(problem: &crate::problem::Problem, poses: &Poses) -> f64 {
+        let term = Fit2d {
+            level: Level::Object,
+        };
+        let both = ObjectiveSettings::default();
+        let one = ObjectiveSettings {
+            two_sided_masks: false,
+            ..both
+        };
+        term_value(&term, problem, poses, &both) - term_value(&term, problem, poses, &one)
+    }
+
+    #[test]
+    fn the_model_to_mask_side_stops_a_projection_growing_past_the_mask() {
+        let (problem, poses, _) = masked_at_its_pose();
+        assert_eq!(model_to_mask(&problem, &poses), 0.0);
+        // Nearer the camera the projection grows past the mask (away from the principal point,
+        // below and above it).
+        let mut nearer = poses.clone();
+        nearer[0][0].translation.z *= 0.7;
+        assert!(model_to_mask(&problem, &nearer) > 0.0);
+        let grown = model_to_mask(&problem, &nearer);
+        assert!(grown > 0.0);
+        // Its gradient is the value's: model-to-mask alone, the one-sided side being ~0 here.
+        let term = Fit2d {
+            level: Level::Object,
+        };
+        let settings = ObjectiveSettings::default();
+        let (value, error) = finite_difference_error(&term, &problem, &nearer, &settings, 1e-6);
+        assert!(value > 0.0 && error < 1e-4, "{value}: {error}");
+        // A sheet of a person's vertices across the whole image, at depth `z`.
+        let sheet = |z: f64| {
+            let mut p = problem.clone();
+            let camera = p.cameras[0];
+            let vertices: Vec<DVec3> = (0..40 * 30)
+                .map(|i| camera.back_project((i % 40) as f64 * 8.0, (i / 40) as f64 * 8.0, z))
+                .collect();
+            let labels = vec![pag::BodyPart::Hips.code(); vertices.len()];
+            p.humans = vec![
+                crate::problem::HumanTrack::new(
+                    "sheet".into(),
+                    vertices.clone(),
+                    vertices.len(),
+                    labels,
+                )
+                .expect("person"),
+            ];
+            p
+        };
+        // In front of the object it hides every point: nothing to compare.
+        let z = nearer[0][0].translation.z;
+        assert_eq!(model_to_mask(&sheet(z - 0.5), &nearer), 0.0);
+        // Far behind it hides nothing.
+        assert_eq!(model_to_mask(&sheet(z + 1.0), &nearer), grown);
+        // Points beyond the image's edge cannot be in the mask: not compared.
+        let (_, _, bounds) = masked_at_its_pose();
+        let mut cropped = problem.clone();
+        cropped.image_size = Some([320, bounds[3] as u32 + 1]);
+        let crop = model_to_mask(&cropped, &nearer);
+        assert!(crop > 0.0 && crop < grown, "{crop} vs {grown}");
+    }
+
     #[test]
     fn metres_at_the_observed_depth_do_not_depend_on_the_image_resolution() {
         for level in [Level::Object, Level::Part] {
@@ -189,9 +320,11 @@ mod tests {
             let (problem, poses) = random_problem(3, 2, 4, IndexSettings::exact());
             let mut doubled = problem.clone();
             doubled_resolution(&mut doubled);
-            // (The mask tolerance is in pixels, as a mask's boundary error is: left out here.)
+            // (The mask tolerance is in pixels, as a mask's boundary error is: left out here.
+            // So is the model-to-mask side: a doubled mask pixel set is a sparse mask.)
             let metres = ObjectiveSettings {
                 mask_tolerance_px: 0.0,
+                two_sided_masks: false,
                 ..ObjectiveSettings::default()
             };
             let pixels = ObjectiveSettings {

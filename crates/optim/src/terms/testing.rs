@@ -199,6 +199,8 @@ pub fn random_problem(
         objects: models,
         humans: vec![human],
         edges,
+        image_size: None,
+        silhouettes: Default::default(),
     };
     problem.validate().unwrap();
     (problem, poses)

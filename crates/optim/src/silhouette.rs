@@ -1,0 +1,369 @@
+//! What the two-sided 2D term tests a projected model point against: each (object, frame) mask
+//! as an inside bitmap with its boundary pixels, and each frame's occluders (the people's nearest
+//! depth and the other objects' masks on a coarse grid), so that a model point the video cannot
+//! show is not asked to lie inside the object's mask.
+//!
+//! Built from the problem on the 2D term's first evaluation and kept with it
+//! ([`SilhouetteCache`]).
+
+use crate::problem::Problem;
+use geom::query::PointBuckets2;
+use glam::DVec2;
+use std::sync::OnceLock;
+
+/// Occluders within this depth (metres) behind a model point still hide it: a hand on a handle
+/// is at the handle's depth, in front of it or behind, and the grid does not know which.
+pub(crate) const OCCLUSION_MARGIN: f64 = 0.05;
+
+/// Side of an occluder cell in pixels (grown for very large images, see [`OccluderGrid`]).
+const OCCLUDER_CELL_PX: f64 = 4.0;
+
+/// At most this many occluder cells per frame.
+const MAX_OCCLUDER_CELLS: usize = 1 << 20;
+
+/// The two-sided 2D term's static data, built on first use from the problem it belongs to.
+/// `Default` (empty) is what a new problem starts with; a clone starts empty too, so that a
+/// cloned problem whose observations or people are then changed never sees the old ones.
+#[derive(Debug, Default)]
+pub struct SilhouetteCache(OnceLock<Silhouettes>);
+
+impl Clone for SilhouetteCache {
+    fn clone(&self) -> Self {
+        SilhouetteCache::default()
+    }
+}
+
+impl SilhouetteCache {
+    /// The data for `problem`, built on the first call.
+    pub(crate) fn get(&self, problem: &Problem) -> &Silhouettes {
+        self.0.get_or_init(|| Silhouettes::build(problem))
+    }
+}
+
+/// Masks and occluders of every frame.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Silhouettes {
+    /// `[object][frame]`: the object's mask, `None` where it has no pixels.
+    masks: Vec<Vec<Option<MaskShape>>>,
+    /// Per frame.
+    occluders: Vec<OccluderGrid>,
+}
+
+impl Silhouettes {
+    fn build(problem: &Problem) -> Silhouettes {
+        let masks = problem
+            .objects
+            .iter()
+            .map(|o| o.frames.iter().map(|f| MaskShape::new(&f.pixels)).collect())
+            .collect();
+        let occluders = (0..problem.frame_count)
+            .map(|t| OccluderGrid::build(problem, t))
+            .collect();
+        Silhouettes { masks, occluders }
+    }
+
+    /// Object `o`'s mask in frame `t`.
+    pub(crate) fn mask(&self, o: usize, t: usize) -> Option<&MaskShape> {
+        self.masks.get(o)?.get(t)?.as_ref()
+    }
+
+    /// Frame `t`'s occluders.
+    pub(crate) fn occluders(&self, t: usize) -> Option<&OccluderGrid> {
+        self.occluders.get(t)
+    }
+}
+
+/// One frame's object mask: which pixels are in it, and its boundary pixels, from which a point
+/// outside is measured.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct MaskShape {
+    x0: i64,
+    y0: i64,
+    width: usize,
+    height: usize,
+    /// Row-major inside bits over the mask's bounding box.
+    bits: Vec<u64>,
+    /// Mask pixels with a 4-neighbour outside the mask.
+    boundary: Vec<DVec2>,
+    buckets: PointBuckets2,
+    /// Pixels added to the tolerance for a mask given as a sparse subset of its pixels (its
+    /// holes would otherwise count as outside): the typical gap between its pixels, less the
+    /// 1 px of a full mask.
+    pub(crate) extra_tolerance: f64,
+}
+
+impl MaskShape {
+    /// The mask of `pixels` (`[column, row]`, rounded to whole pixels); `None` when empty.
+    pub(crate) fn new(pixels: &[DVec2]) -> Option<MaskShape> {
+        let cells: Vec<(i64, i64)> = pixels
+            .iter()
+            .filter(|p| p.is_finite())
+            .map(|p| (p.x.round() as i64, p.y.round() as i64))
+            .collect();
+        let (x0, x1) = cells
+            .iter()
+            .fold((i64::MAX, i64::MIN), |(a, b), c| (a.min(c.0), b.max(c.0)));
+        let (y0, y1) = cells
+            .iter()
+            .fold((i64::MAX, i64::MIN), |(a, b), c| (a.min(c.1), b.max(c.1)));
+        if cells.is_empty() {
+            return None;
+        }
+        let mut shape = MaskShape {
+            x0,
+            y0,
+            width: (x1 - x0 + 1) as usize,
+            height: (y1 - y0 + 1) as usize,
+            ..MaskShape::default()
+        };
+        shape.bits = vec![0; (shape.width * shape.height).div_ceil(64)];
+        for &(x, y) in &cells {
+            let i = shape.bit(x, y).unwrap_or(0);
+            shape.bits[i / 64] |= 1 << (i % 64);
+        }
+        let mut seen = vec![false; shape.width * shape.height];
+        for &(x, y) in &cells {
+            let i = shape.bit(x, y).unwrap_or(0);
+            let outside = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                .iter()
+                .any(|(dx, dy)| !shape.is_set(x + dx, y + dy));
+            if outside && !std::mem::replace(&mut seen[i], true) {
+                shape.boundary.push(DVec2::new(x as f64, y as f64));
+            }
+        }
+        shape.buckets = PointBuckets2::new(&shape.boundary, 3.0);
+        shape.extra_tolerance = (shape.typical_gap(&cells) - 1.0).max(0.0);
+        Some(shape)
+    }
+
+    fn bit(&self, x: i64, y: i64) -> Option<usize> {
+        let (dx, dy) = (x - self.x0, y - self.y0);
+        (dx >= 0 && dy >= 0 && (dx as usize) < self.width && (dy as usize) < self.height)
+            .then(|| dy as usize * self.width + dx as usize)
+    }
+
+    fn is_set(&self, x: i64, y: i64) -> bool {
+        self.bit(x, y)
+            .is_some_and(|i| self.bits[i / 64] >> (i % 64) & 1 == 1)
+    }
+
+    /// Whether the pixel nearest `u` is in the mask.
+    pub(crate) fn contains(&self, u: DVec2) -> bool {
+        self.is_set(u.x.round() as i64, u.y.round() as i64)
+    }
+
+    /// The boundary pixel nearest `u` and its squared distance.
+    pub(crate) fn nearest_boundary(&self, u: DVec2) -> Option<(DVec2, f64)> {
+        self.buckets.nearest(u).map(|(j, d)| (self.boundary[j], d))
+    }
+
+    /// The typical gap between the mask's pixels: 1 over the square root of their density in
+    /// the 8 × 8 blocks they touch (about 1 for a full mask, whose edge blocks are part empty).
+    fn typical_gap(&self, cells: &[(i64, i64)]) -> f64 {
+        let mut blocks: Vec<(i64, i64)> = cells
+            .iter()
+            .map(|&(x, y)| (x.div_euclid(8), y.div_euclid(8)))
+            .collect();
+        blocks.sort_unstable();
+        blocks.dedup();
+        let density = cells.len() as f64 / (64 * blocks.len().max(1)) as f64;
+        1.0 / density.clamp(1e-3, 1.0).sqrt()
+    }
+}
+
+/// One frame's occluders on a grid of coarse cells: the nearest depth of any person's vertex
+/// (each vertex marks its cell and the 8 around it, so a body's surface has no holes between
+/// vertices) and which objects' masks cover each cell.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct OccluderGrid {
+    cell: f64,
+    x0: i64,
+    y0: i64,
+    nx: usize,
+    ny: usize,
+    /// Nearest person depth per cell, metres (infinite where no one is).
+    depth: Vec<f32>,
+    /// Per cell, bit `o` set where object `o`'s mask covers it (objects beyond 64 are not
+    /// occluders).
+    objects: Vec<u64>,
+}
+
+impl OccluderGrid {
+    fn build(problem: &Problem, t: usize) -> OccluderGrid {
+        let camera = &problem.cameras[t];
+        let mut people: Vec<(DVec2, f64)> = Vec::new();
+        for h in &problem.humans {
+            if t < h.frame_count() {
+                for v in h.frame(t) {
+                    if let Some(u) = camera.project(*v) {
+                        people.push((u, v.z));
+                    }
+                }
+            }
+        }
+        let masks = problem
+            .objects
+            .iter()
+            .enumerate()
+            .take(64)
+            .flat_map(|(o, obj)| {
+                obj.frames
+                    .get(t)
+                    .into_iter()
+                    .flat_map(move |f| f.pixels.iter().map(move |p| (o, *p)))
+            });
+        let mut lo = DVec2::splat(f64::INFINITY);
+        let mut hi = DVec2::splat(f64::NEG_INFINITY);
+        for u in people.iter().map(|p| p.0).chain(masks.clone().map(|m| m.1)) {
+            if u.is_finite() {
+                lo = lo.min(u);
+                hi = hi.max(u);
+            }
+        }
+        if let Some([w, h]) = problem.image_size {
+            lo = lo.max(DVec2::splat(-1.0));
+            hi = hi.min(DVec2::new(w as f64, h as f64));
+        }
+        if !(lo.x <= hi.x && lo.y <= hi.y) {
+            return OccluderGrid::default();
+        }
+        let extent = hi - lo + DVec2::splat(2.0 * OCCLUDER_CELL_PX);
+        let mut cell = OCCLUDER_CELL_PX;
+        while (extent.x / cell).ceil() * (extent.y / cell).ceil() > MAX_OCCLUDER_CELLS as f64 {
+            cell *= 2.0;
+        }
+        let mut grid = OccluderGrid {
+            cell,
+            x0: ((lo.x - cell) / cell).floor() as i64,
+            y0: ((lo.y - cell) / cell).floor() as i64,
+            nx: (extent.x / cell).ceil() as usize + 2,
+            ny: (extent.y / cell).ceil() as usize + 2,
+            ..OccluderGrid::default()
+        };
+        grid.depth = vec![f32::INFINITY; grid.nx * grid.ny];
+        grid.objects = vec![0; grid.nx * grid.ny];
+        for (u, z) in people {
+            let Some((cx, cy)) = grid.cell_of(u) else {
+                continue;
+            };
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    if let Some(i) = grid.index(cx + dx, cy + dy) {
+                        grid.depth[i] = grid.depth[i].min(z as f32);
+                    }
+                }
+            }
+        }
+        for (o, u) in masks {
+            if let Some(i) = grid.cell_of(u).and_then(|(x, y)| grid.index(x, y)) {
+                grid.objects[i] |= 1 << o;
+            }
+        }
+        grid
+    }
+
+    fn cell_of(&self, u: DVec2) -> Option<(i64, i64)> {
+        u.is_finite().then(|| {
+            (
+                (u.x / self.cell).floor() as i64,
+                (u.y / self.cell).floor() as i64,
+            )
+        })
+    }
+
+    fn index(&self, x: i64, y: i64) -> Option<usize> {
+        let (dx, dy) = (x - self.x0, y - self.y0);
+        (dx >= 0 && dy >= 0 && (dx as usize) < self.nx && (dy as usize) < self.ny)
+            .then(|| dy as usize * self.nx + dx as usize)
+    }
+
+    /// Whether a point of object `object` at pixel `u` and camera depth `z` may be hidden: a
+    /// person within [`OCCLUSION_MARGIN`] behind it or nearer, or another object's mask, covers
+    /// its cell.
+    pub(crate) fn hides(&self, object: usize, u: DVec2, z: f64) -> bool {
+        let Some(i) = self.cell_of(u).and_then(|(x, y)| self.index(x, y)) else {
+            return false;
+        };
+        let others = self.objects[i] & !(1u64.checked_shl(object as u32).unwrap_or(0));
+        others != 0 || (self.depth[i] as f64) < z + OCCLUSION_MARGIN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn disc(r: f64, step: usize) -> Vec<DVec2> {
+        let n = r.ceil() as i64;
+        (-n..=n)
+            .flat_map(|y| (-n..=n).map(move |x| (x, y)))
+            .filter(|&(x, y)| ((x * x + y * y) as f64) <= r * r)
+            .enumerate()
+            .filter(|(i, _)| i % step == 0)
+            .map(|(_, (x, y))| DVec2::new(x as f64 + 100.0, y as f64 + 50.0))
+            .collect()
+    }
+
+    #[test]
+    fn a_point_outside_a_mask_is_as_far_from_its_boundary_as_from_any_of_its_pixels() {
+        let pixels = disc(20.0, 1);
+        let shape = MaskShape::new(&pixels).expect("mask");
+        for i in 0..200 {
+            let a = i as f64 * 0.37;
+            let r = 5.0 + (i % 40) as f64;
+            let u = DVec2::new(100.0 + r * a.cos(), 50.0 + r * a.sin());
+            let brute = pixels
+                .iter()
+                .map(|p| p.distance_squared(u))
+                .fold(f64::INFINITY, f64::min);
+            let inside = pixels.iter().any(|p| (*p - u).abs().max_element() <= 0.5);
+            assert_eq!(shape.contains(u), inside, "at {u}");
+            if !inside {
+                let (_, d) = shape.nearest_boundary(u).expect("boundary");
+                assert!((d - brute).abs() < 1e-9, "at {u}: {d} vs {brute}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_sparse_mask_widens_the_tolerance_by_its_gaps() {
+        assert_eq!(MaskShape::new(&[]).map(|s| s.extra_tolerance), None);
+        let full = MaskShape::new(&disc(30.0, 1)).expect("mask");
+        let sparse = MaskShape::new(&disc(30.0, 7)).expect("mask");
+        assert!(full.extra_tolerance < 0.2, "{}", full.extra_tolerance);
+        // Every 7th pixel: gaps of √7 px.
+        assert!(
+            (sparse.extra_tolerance - (7f64.sqrt() - 1.0)).abs() < 0.4,
+            "{}",
+            sparse.extra_tolerance
+        );
+    }
+
+    #[test]
+    fn people_hide_what_is_behind_them_or_level_and_other_objects_masks_hide_everything() {
+        use crate::problem::{HumanTrack, IndexSettings};
+        let (mut problem, _) =
+            crate::terms::testing::random_problem(1, 2, 1, IndexSettings::default());
+        let block: Vec<DVec2> = (40..60)
+            .flat_map(|y| (200..220).map(move |x| DVec2::new(x as f64, y as f64)))
+            .collect();
+        problem.objects[0].frames[0].pixels.clear();
+        problem.objects[1].frames[0].pixels = block;
+        let camera = problem.cameras[0];
+        let vertices = vec![camera.back_project(100.0, 100.0, 2.0)];
+        problem.humans = vec![HumanTrack::new("p".into(), vertices, 1, vec![0]).expect("person")];
+        let grid = OccluderGrid::build(&problem, 0);
+        let (behind, level, nearer) = (2.5, 2.0 - 0.5 * OCCLUSION_MARGIN, 1.9);
+        let at_person = DVec2::new(101.0, 99.0);
+        assert!(grid.hides(0, at_person, behind));
+        assert!(grid.hides(0, at_person, level));
+        assert!(!grid.hides(0, at_person, nearer));
+        // A vertex covers its cell and the 8 around it, and nothing beyond.
+        assert!(grid.hides(0, at_person + DVec2::new(6.0, 0.0), behind));
+        assert!(!grid.hides(0, at_person + DVec2::new(16.0, 0.0), behind));
+        // Another object's mask hides at any depth; an object's own does not.
+        assert!(grid.hides(0, DVec2::new(210.0, 50.0), nearer));
+        assert!(!grid.hides(1, DVec2::new(210.0, 50.0), behind));
+        assert!(!grid.hides(0, DVec2::new(150.0, 50.0), behind));
+    }
+}

@@ -18,6 +18,13 @@ pub(crate) const OCCLUSION_MARGIN: f64 = 0.05;
 /// Side of an occluder cell in pixels (grown for very large images, see [`OccluderGrid`]).
 const OCCLUDER_CELL_PX: f64 = 4.0;
 
+/// A mask's bounding box may hold at most this many pixels (8K video is 35 M).
+const MAX_MASK_BOX: usize = 1 << 26;
+
+/// Projected points beyond this many pixels from the image's origin are not occluders when the
+/// image's size is unknown.
+const FAR_PX: f64 = 1e5;
+
 /// At most this many occluder cells per frame.
 const MAX_OCCLUDER_CELLS: usize = 1 << 20;
 
@@ -54,7 +61,12 @@ impl Silhouettes {
         let masks = problem
             .objects
             .iter()
-            .map(|o| o.frames.iter().map(|f| MaskShape::new(&f.pixels)).collect())
+            .map(|o| {
+                o.frames
+                    .iter()
+                    .map(|f| MaskShape::new(&f.pixels, problem.image_size))
+                    .collect()
+            })
             .collect();
         let occluders = (0..problem.frame_count)
             .map(|t| OccluderGrid::build(problem, t))
@@ -93,12 +105,17 @@ pub(crate) struct MaskShape {
 }
 
 impl MaskShape {
-    /// The mask of `pixels` (`[column, row]`, rounded to whole pixels); `None` when empty.
-    pub(crate) fn new(pixels: &[DVec2]) -> Option<MaskShape> {
+    /// The mask of `pixels` (`[column, row]`, rounded to whole pixels) within an image of
+    /// `image_size` where known; `None` when none is left, or when they spread over more than
+    /// [`MAX_MASK_BOX`] pixels (not a mask: nothing to compare with).
+    pub(crate) fn new(pixels: &[DVec2], image_size: Option<[u32; 2]>) -> Option<MaskShape> {
         let cells: Vec<(i64, i64)> = pixels
             .iter()
             .filter(|p| p.is_finite())
             .map(|p| (p.x.round() as i64, p.y.round() as i64))
+            .filter(|&(x, y)| {
+                image_size.is_none_or(|[w, h]| x >= 0 && y >= 0 && x < w as i64 && y < h as i64)
+            })
             .collect();
         let (x0, x1) = cells
             .iter()
@@ -106,7 +123,8 @@ impl MaskShape {
         let (y0, y1) = cells
             .iter()
             .fold((i64::MAX, i64::MIN), |(a, b), c| (a.min(c.1), b.max(c.1)));
-        if cells.is_empty() {
+        let side = |lo: i64, hi: i64| hi.saturating_sub(lo).saturating_add(1);
+        if cells.is_empty() || side(x0, x1).saturating_mul(side(y0, y1)) > MAX_MASK_BOX as i64 {
             return None;
         }
         let mut shape = MaskShape {
@@ -137,7 +155,7 @@ impl MaskShape {
     }
 
     fn bit(&self, x: i64, y: i64) -> Option<usize> {
-        let (dx, dy) = (x - self.x0, y - self.y0);
+        let (dx, dy) = (x.saturating_sub(self.x0), y.saturating_sub(self.y0));
         (dx >= 0 && dy >= 0 && (dx as usize) < self.width && (dy as usize) < self.height)
             .then(|| dy as usize * self.width + dx as usize)
     }
@@ -220,10 +238,12 @@ impl OccluderGrid {
                 hi = hi.max(u);
             }
         }
-        if let Some([w, h]) = problem.image_size {
-            lo = lo.max(DVec2::splat(-1.0));
-            hi = hi.min(DVec2::new(w as f64, h as f64));
-        }
+        let (min, max) = match problem.image_size {
+            Some([w, h]) => (DVec2::splat(-1.0), DVec2::new(w as f64, h as f64)),
+            None => (DVec2::splat(-FAR_PX), DVec2::splat(FAR_PX)),
+        };
+        lo = lo.max(min);
+        hi = hi.min(max);
         if !(lo.x <= hi.x && lo.y <= hi.y) {
             return OccluderGrid::default();
         }
@@ -272,7 +292,7 @@ impl OccluderGrid {
     }
 
     fn index(&self, x: i64, y: i64) -> Option<usize> {
-        let (dx, dy) = (x - self.x0, y - self.y0);
+        let (dx, dy) = (x.saturating_sub(self.x0), y.saturating_sub(self.y0));
         (dx >= 0 && dy >= 0 && (dx as usize) < self.nx && (dy as usize) < self.ny)
             .then(|| dy as usize * self.nx + dx as usize)
     }
@@ -307,7 +327,7 @@ mod tests {
     #[test]
     fn a_point_outside_a_mask_is_as_far_from_its_boundary_as_from_any_of_its_pixels() {
         let pixels = disc(20.0, 1);
-        let shape = MaskShape::new(&pixels).expect("mask");
+        let shape = MaskShape::new(&pixels, None).expect("mask");
         for i in 0..200 {
             let a = i as f64 * 0.37;
             let r = 5.0 + (i % 40) as f64;
@@ -327,9 +347,9 @@ mod tests {
 
     #[test]
     fn a_sparse_mask_widens_the_tolerance_by_its_gaps() {
-        assert_eq!(MaskShape::new(&[]).map(|s| s.extra_tolerance), None);
-        let full = MaskShape::new(&disc(30.0, 1)).expect("mask");
-        let sparse = MaskShape::new(&disc(30.0, 7)).expect("mask");
+        assert_eq!(MaskShape::new(&[], None).map(|s| s.extra_tolerance), None);
+        let full = MaskShape::new(&disc(30.0, 1), None).expect("mask");
+        let sparse = MaskShape::new(&disc(30.0, 7), None).expect("mask");
         assert!(full.extra_tolerance < 0.2, "{}", full.extra_tolerance);
         // Every 7th pixel: gaps of √7 px.
         assert!(
@@ -365,5 +385,27 @@ mod tests {
         assert!(grid.hides(0, DVec2::new(210.0, 50.0), nearer));
         assert!(!grid.hides(1, DVec2::new(210.0, 50.0), behind));
         assert!(!grid.hides(0, DVec2::new(150.0, 50.0), behind));
+        assert!(!grid.hides(0, DVec2::splat(-1e300), behind));
+        assert!(!grid.hides(0, DVec2::splat(1e300), behind));
+    }
+
+    #[test]
+    fn pixels_beyond_the_image_or_spread_over_an_absurd_box_make_no_mask() {
+        let far = [DVec2::new(1.0, 1.0), DVec2::new(1e9, 1e9)];
+        assert!(MaskShape::new(&far, None).is_none());
+        let huge = [DVec2::new(-1e300, 0.0), DVec2::new(1e300, 0.0)];
+        assert!(MaskShape::new(&huge, None).is_none());
+        let kept = MaskShape::new(&far, Some([64, 48])).expect("the pixel in the image");
+        assert!(kept.contains(DVec2::new(1.2, 0.9)));
+        assert!(MaskShape::new(&[DVec2::new(70.0, 3.0)], Some([64, 48])).is_none());
+        // A projected point near the camera plane lands anywhere: never a panic.
+        for u in [
+            DVec2::splat(1e300),
+            DVec2::splat(-1e300),
+            DVec2::new(-9e18, 9e18),
+        ] {
+            assert!(!kept.contains(u));
+            assert!(kept.nearest_boundary(u).is_some());
+        }
     }
 }

@@ -132,7 +132,14 @@ impl Term for Fit2d {
                     let occluders = silhouettes.occluders(t);
                     let mut sum = 0.0;
                     let mut hits: Vec<(usize, DVec2, f64)> = Vec::new();
-                    for (j, (&u, x)) in projected.iter().zip(model).enumerate() {
+                    // The same budget as the mask side: every k-th projected point.
+                    let stride = match ctx.settings.max_2d_pixels {
+                        0 => 1,
+                        m => model.len().div_ceil(m).max(1),
+                    };
+                    let mut m = 0usize;
+                    for (j, (&u, x)) in projected.iter().zip(model).enumerate().step_by(stride) {
+                        m += 1;
                         if !u.is_finite() || !in_image(u, problem.image_size) || shape.contains(u) {
                             continue;
                         }
@@ -146,7 +153,7 @@ impl Term for Fit2d {
                             hits.push((j, u - q, slope));
                         }
                     }
-                    let m = model.len().max(1) as f64;
+                    let m = m.max(1) as f64;
                     total += weight * sum / m;
                     scaled.push((scale * weight / m, hits));
                 }

@@ -98,10 +98,8 @@ pub(crate) struct MaskShape {
     /// Mask pixels with a 4-neighbour outside the mask.
     boundary: Vec<DVec2>,
     buckets: PointBuckets2,
-    /// Pixels added to the tolerance for a mask given as a sparse subset of its pixels (its
-    /// holes would otherwise count as outside): the typical gap between its pixels, less the
-    /// 1 px of a full mask.
-    pub(crate) extra_tolerance: f64,
+    /// How far (pixels) a sparse mask was grown to close its gaps; 0 for a full mask.
+    pub(crate) closing_px: f64,
 }
 
 impl MaskShape {
@@ -127,30 +125,63 @@ impl MaskShape {
         if cells.is_empty() || side(x0, x1).saturating_mul(side(y0, y1)) > MAX_MASK_BOX as i64 {
             return None;
         }
-        let mut shape = MaskShape {
-            x0,
-            y0,
-            width: (x1 - x0 + 1) as usize,
-            height: (y1 - y0 + 1) as usize,
-            ..MaskShape::default()
+        // Inside bits: the pixels, each grown to a disc of radius r.
+        let fill = |r: i64| {
+            let mut shape = MaskShape {
+                x0: x0 - r,
+                y0: y0 - r,
+                width: (x1 - x0 + 1 + 2 * r) as usize,
+                height: (y1 - y0 + 1 + 2 * r) as usize,
+                ..MaskShape::default()
+            };
+            shape.bits = vec![0; (shape.width * shape.height).div_ceil(64)];
+            for &(x, y) in &cells {
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        if dx * dx + dy * dy <= r * r {
+                            let i = shape.bit(x + dx, y + dy).unwrap_or(0);
+                            shape.bits[i / 64] |= 1 << (i % 64);
+                        }
+                    }
+                }
+            }
+            shape
         };
-        shape.bits = vec![0; (shape.width * shape.height).div_ceil(64)];
-        for &(x, y) in &cells {
-            let i = shape.bit(x, y).unwrap_or(0);
-            shape.bits[i / 64] |= 1 << (i % 64);
+        // A sparse subset of a mask's pixels is closed first: every pixel within its typical
+        // gap of one of them is inside.
+        let mut shape = fill(0);
+        let gap = shape.typical_gap(&cells);
+        let r = if gap >= 1.5 { gap.ceil() as i64 } else { 0 };
+        if r > 0 {
+            shape = fill(r);
         }
-        let mut seen = vec![false; shape.width * shape.height];
-        for &(x, y) in &cells {
-            let i = shape.bit(x, y).unwrap_or(0);
-            let outside = [(1, 0), (-1, 0), (0, 1), (0, -1)]
-                .iter()
-                .any(|(dx, dy)| !shape.is_set(x + dx, y + dy));
-            if outside && !std::mem::replace(&mut seen[i], true) {
-                shape.boundary.push(DVec2::new(x as f64, y as f64));
+        let on_boundary = |shape: &MaskShape, x: i64, y: i64| {
+            shape.is_set(x, y)
+                && [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|(dx, dy)| !shape.is_set(x + dx, y + dy))
+        };
+        let mut boundary = Vec::new();
+        if r == 0 {
+            let mut seen = vec![false; shape.width * shape.height];
+            for &(x, y) in &cells {
+                let i = shape.bit(x, y).unwrap_or(0);
+                if on_boundary(&shape, x, y) && !std::mem::replace(&mut seen[i], true) {
+                    boundary.push(DVec2::new(x as f64, y as f64));
+                }
+            }
+        } else {
+            for y in shape.y0..shape.y0 + shape.height as i64 {
+                for x in shape.x0..shape.x0 + shape.width as i64 {
+                    if on_boundary(&shape, x, y) {
+                        boundary.push(DVec2::new(x as f64, y as f64));
+                    }
+                }
             }
         }
-        shape.buckets = PointBuckets2::new(&shape.boundary, 3.0);
-        shape.extra_tolerance = (shape.typical_gap(&cells) - 1.0).max(0.0);
+        shape.buckets = PointBuckets2::new(&boundary, 3.0);
+        shape.boundary = boundary;
+        shape.closing_px = r as f64;
         Some(shape)
     }
 
@@ -165,6 +196,23 @@ impl MaskShape {
             .is_some_and(|i| self.bits[i / 64] >> (i % 64) & 1 == 1)
     }
 
+    /// The typical gap between mask pixels, from the share `f` of them with a 4-neighbour in the
+    /// mask: a random subset of density ρ has `f = 1 − (1 − ρ)⁴`, and its gap is `1/√ρ`. A full
+    /// mask, and a thin line of pixels, have `f = 1`: gap 1.
+    fn typical_gap(&self, cells: &[(i64, i64)]) -> f64 {
+        let linked = cells
+            .iter()
+            .filter(|&&(x, y)| {
+                [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|(dx, dy)| self.is_set(x + dx, y + dy))
+            })
+            .count();
+        let f = linked as f64 / cells.len().max(1) as f64;
+        let density = 1.0 - (1.0 - f).max(0.0).powf(0.25);
+        1.0 / density.clamp(1e-3, 1.0).sqrt()
+    }
+
     /// Whether the pixel nearest `u` is in the mask.
     pub(crate) fn contains(&self, u: DVec2) -> bool {
         self.is_set(u.x.round() as i64, u.y.round() as i64)
@@ -173,19 +221,6 @@ impl MaskShape {
     /// The boundary pixel nearest `u` and its squared distance.
     pub(crate) fn nearest_boundary(&self, u: DVec2) -> Option<(DVec2, f64)> {
         self.buckets.nearest(u).map(|(j, d)| (self.boundary[j], d))
-    }
-
-    /// The typical gap between the mask's pixels: 1 over the square root of their density in
-    /// the 8 × 8 blocks they touch (about 1 for a full mask, whose edge blocks are part empty).
-    fn typical_gap(&self, cells: &[(i64, i64)]) -> f64 {
-        let mut blocks: Vec<(i64, i64)> = cells
-            .iter()
-            .map(|&(x, y)| (x.div_euclid(8), y.div_euclid(8)))
-            .collect();
-        blocks.sort_unstable();
-        blocks.dedup();
-        let density = cells.len() as f64 / (64 * blocks.len().max(1)) as f64;
-        1.0 / density.clamp(1e-3, 1.0).sqrt()
     }
 }
 
@@ -346,17 +381,36 @@ mod tests {
     }
 
     #[test]
-    fn a_sparse_mask_widens_the_tolerance_by_its_gaps() {
-        assert_eq!(MaskShape::new(&[], None).map(|s| s.extra_tolerance), None);
+    fn a_sparse_mask_is_closed_over_its_gaps_and_a_full_one_is_not() {
+        assert!(MaskShape::new(&[], None).is_none());
         let full = MaskShape::new(&disc(30.0, 1), None).expect("mask");
-        let sparse = MaskShape::new(&disc(30.0, 7), None).expect("mask");
-        assert!(full.extra_tolerance < 0.2, "{}", full.extra_tolerance);
-        // Every 7th pixel: gaps of √7 px.
+        assert_eq!(full.closing_px, 0.0);
+        // A random tenth of the disc's pixels.
+        let mut rng = geom::Rng::new(3);
+        let tenth: Vec<DVec2> = disc(30.0, 1)
+            .into_iter()
+            .filter(|_| rng.uniform(0.0, 1.0) < 0.1)
+            .collect();
+        let sparse = MaskShape::new(&tenth, None).expect("mask");
         assert!(
-            (sparse.extra_tolerance - (7f64.sqrt() - 1.0)).abs() < 0.4,
+            (3.0..=4.0).contains(&sparse.closing_px),
             "{}",
-            sparse.extra_tolerance
+            sparse.closing_px
         );
+        // Nearly all of the disc is inside, and nothing beyond it by more than the closing.
+        let inside = disc(29.0, 1)
+            .iter()
+            .filter(|p| sparse.contains(**p))
+            .count();
+        assert!(
+            inside as f64 >= 0.99 * disc(29.0, 1).len() as f64,
+            "{inside}"
+        );
+        let centre = DVec2::new(100.0, 50.0);
+        for a in 0..360 {
+            let d = DVec2::from_angle((a as f64).to_radians());
+            assert!(!sparse.contains(centre + d * (31.0 + sparse.closing_px)));
+        }
     }
 
     #[test]

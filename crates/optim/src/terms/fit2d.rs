@@ -128,7 +128,6 @@ impl Term for Fit2d {
                     && part.is_none()
                     && let Some(shape) = silhouettes.mask(o, t)
                 {
-                    let tau = tolerance + shape.extra_tolerance;
                     let occluders = silhouettes.occluders(t);
                     let mut sum = 0.0;
                     let mut hits: Vec<(usize, DVec2, f64)> = Vec::new();
@@ -148,7 +147,7 @@ impl Term for Fit2d {
                             continue;
                         }
                         if let Some((q, d)) = shape.nearest_boundary(u) {
-                            let (value, slope) = cost(d, tau);
+                            let (value, slope) = cost(d, tolerance);
                             sum += value;
                             hits.push((j, u - q, slope));
                         }

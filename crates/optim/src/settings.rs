@@ -131,9 +131,9 @@ pub struct ObjectiveSettings {
     /// The 2D terms' unit of distance.
     #[serde(default = "pixel_unit_before_setting")]
     pub pixel_unit: PixelUnit,
-    /// Mask pixels within this many pixels of the projected object cost nothing in the 2D terms
-    /// (0: the reference): a mask's boundary is only about a pixel accurate, and the one-sided
-    /// terms would otherwise reward a projection grown to cover a mask's outer rim.
+    /// Mask pixels within this many pixels of the projected object, and projected points within
+    /// it of the mask, cost nothing in the 2D terms (0: the reference): a mask's boundary is only
+    /// about a pixel accurate, and its grown or shrunk rim would otherwise pull the projection.
     #[serde(default)]
     pub mask_tolerance_px: f64,
     /// Whether the object-level 2D term also measures the projected model against the mask

@@ -97,7 +97,7 @@ impl Term for Fit2d {
                     _ => None,
                 };
                 let tolerance = ctx.settings.mask_tolerance_px;
-                let cost = |d: f64, tau: f64| pixel_cost(d, tau, unit, kernel);
+                let cost = |d: f64| pixel_cost(d, tolerance, unit, kernel);
                 let mut sum = 0.0;
                 let mut n = 0usize;
                 let mut hits: Vec<(usize, DVec2, f64)> = Vec::new();
@@ -106,14 +106,11 @@ impl Term for Fit2d {
                     Some(p) => &frame.part_pixels[p],
                 };
                 // A pixel budget takes every k-th pixel (an even subset of raster-ordered masks).
-                let stride = match ctx.settings.max_2d_pixels {
-                    0 => 1,
-                    m => observed.len().div_ceil(m).max(1),
-                };
+                let stride = budget_stride(observed.len(), ctx.settings.max_2d_pixels);
                 for q in observed.iter().step_by(stride) {
                     n += 1;
                     if let Some((j, d)) = buckets.nearest(*q) {
-                        let (value, slope) = cost(d, tolerance);
+                        let (value, slope) = cost(d);
                         sum += value;
                         hits.push((j, projected[j] - *q, slope));
                     }
@@ -132,10 +129,7 @@ impl Term for Fit2d {
                     let mut sum = 0.0;
                     let mut hits: Vec<(usize, DVec2, f64)> = Vec::new();
                     // The same budget as the mask side: every k-th projected point.
-                    let stride = match ctx.settings.max_2d_pixels {
-                        0 => 1,
-                        m => model.len().div_ceil(m).max(1),
-                    };
+                    let stride = budget_stride(model.len(), ctx.settings.max_2d_pixels);
                     let mut m = 0usize;
                     for (j, (&u, x)) in projected.iter().zip(model).enumerate().step_by(stride) {
                         m += 1;
@@ -147,7 +141,7 @@ impl Term for Fit2d {
                             continue;
                         }
                         if let Some((q, d)) = shape.nearest_boundary(u) {
-                            let (value, slope) = cost(d, tolerance);
+                            let (value, slope) = cost(d);
                             sum += value;
                             hits.push((j, u - q, slope));
                         }
@@ -168,6 +162,14 @@ impl Term for Fit2d {
             }
         }
         total
+    }
+}
+
+/// The step that takes at most `budget` of `len` items (every one when the budget is 0).
+fn budget_stride(len: usize, budget: usize) -> usize {
+    match budget {
+        0 => 1,
+        m => len.div_ceil(m).max(1),
     }
 }
 
@@ -271,7 +273,7 @@ mod tests {
 
     #[test]
     fn the_model_to_mask_side_stops_a_projection_growing_past_the_mask() {
-        let (problem, poses, _) = masked_at_its_pose();
+        let (problem, poses, bounds) = masked_at_its_pose();
         assert_eq!(model_to_mask(&problem, &poses), 0.0);
         // Nearer the camera the projection grows past the mask (away from the principal point,
         // below and above it).
@@ -312,7 +314,6 @@ mod tests {
         // Far behind it hides nothing.
         assert_eq!(model_to_mask(&sheet(z + 1.0), &nearer), grown);
         // Points beyond the image's edge cannot be in the mask: not compared.
-        let (_, _, bounds) = masked_at_its_pose();
         let mut cropped = problem.clone();
         cropped.image_size = Some([320, bounds[3] as u32 + 1]);
         let crop = model_to_mask(&cropped, &nearer);

@@ -29,7 +29,7 @@ impl PixelMask {
     /// `image_size` where known; `None` when none is left, or when their bounding box holds more
     /// than 2²⁶ (67 M) pixels (not a mask: nothing to compare with).
     pub fn new(pixels: &[DVec2], image_size: Option<[u32; 2]>) -> Option<PixelMask> {
-        let mut cells: Vec<(i64, i64)> = pixels
+        let cells: Vec<(i64, i64)> = pixels
             .iter()
             .filter(|p| p.is_finite())
             .map(|p| (p.x.round() as i64, p.y.round() as i64))
@@ -37,8 +37,6 @@ impl PixelMask {
                 image_size.is_none_or(|[w, h]| x >= 0 && y >= 0 && x < w as i64 && y < h as i64)
             })
             .collect();
-        cells.sort_unstable();
-        cells.dedup();
         let (x0, x1) = cells
             .iter()
             .fold((i64::MAX, i64::MIN), |(a, b), c| (a.min(c.0), b.max(c.0)));
@@ -87,8 +85,11 @@ impl PixelMask {
         };
         let mut boundary = Vec::new();
         if r == 0 {
+            // (A pixel listed twice is one boundary pixel.)
+            let mut seen = vec![false; shape.width * shape.height];
             for &(x, y) in &cells {
-                if on_boundary(&shape, x, y) {
+                let i = shape.bit(x, y).unwrap_or(0);
+                if on_boundary(&shape, x, y) && !std::mem::replace(&mut seen[i], true) {
                     boundary.push(DVec2::new(x as f64, y as f64));
                 }
             }

@@ -634,48 +634,48 @@ fn search_object(
     }
     let scorer = Scorer::new(problem, settings, o);
     let separation = search.separation_deg.to_radians();
-    // Coarse scores of every rotation in every observed frame, then the best re-scored finely.
-    let per_frame: Vec<Vec<Hypothesis>> = observed
-        .par_iter()
-        .map(|&t| {
-            if cancel.load(Ordering::Relaxed) {
-                return Vec::new();
-            }
-            let d = data[t].as_ref().expect("observed");
-            let mut coarse: Vec<(usize, f64, DVec3)> = rotations
-                .iter()
-                .enumerate()
-                .map(|(i, &r)| {
-                    let (c, tr) = scorer.score(d, r, scorer.start(d, r), 3, true);
-                    (i, c, tr)
-                })
-                .collect();
-            let n = search.rescored.min(coarse.len()).max(1);
-            coarse.select_nth_unstable_by(n - 1, |a, b| a.1.total_cmp(&b.1));
-            coarse.truncate(n);
-            coarse
-                .into_iter()
-                .map(|(i, _, tr)| {
-                    let r = rotations[i];
-                    let (c, tr) = scorer.score(d, r, tr, FINE_STEPS, false);
-                    Hypothesis {
-                        pose: Pose {
-                            rotation: r,
-                            translation: tr,
-                        },
-                        cost: c,
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    if cancel.load(Ordering::Relaxed) {
-        return None;
-    }
     let tie = tie_static_motion && !settings.ignore_motion_flags && !obj.is_rotational;
     let (paths, path_costs) = if tie {
         static_paths(&scorer, &data, &observed, search, rotations, separation)
     } else {
+        // Coarse scores of every rotation in every observed frame, then the best re-scored finely.
+        let per_frame: Vec<Vec<Hypothesis>> = observed
+            .par_iter()
+            .map(|&t| {
+                if cancel.load(Ordering::Relaxed) {
+                    return Vec::new();
+                }
+                let d = data[t].as_ref().expect("observed");
+                let mut coarse: Vec<(usize, f64, DVec3)> = rotations
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &r)| {
+                        let (c, tr) = scorer.score(d, r, scorer.start(d, r), 3, true);
+                        (i, c, tr)
+                    })
+                    .collect();
+                let n = search.rescored.min(coarse.len()).max(1);
+                coarse.select_nth_unstable_by(n - 1, |a, b| a.1.total_cmp(&b.1));
+                coarse.truncate(n);
+                coarse
+                    .into_iter()
+                    .map(|(i, _, tr)| {
+                        let r = rotations[i];
+                        let (c, tr) = scorer.score(d, r, tr, FINE_STEPS, false);
+                        Hypothesis {
+                            pose: Pose {
+                                rotation: r,
+                                translation: tr,
+                            },
+                            cost: c,
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
         let states: Vec<Vec<Hypothesis>> = per_frame
             .into_par_iter()
             .zip(observed.par_iter())
@@ -730,15 +730,16 @@ fn static_paths(
     };
     // Coarse on a thinned set of frames, so long clips stay cheap.
     let frames_step = (observed.len() / 12).max(1);
-    let coarse_frames: Vec<usize> = observed.iter().copied().step_by(frames_step).collect();
+    // Indices into `observed`.
+    let coarse_frames: Vec<usize> = (0..observed.len()).step_by(frames_step).collect();
     let mut scored: Vec<(usize, f64)> = rotations
         .par_iter()
         .enumerate()
         .map(|(i, &r)| {
             let c = coarse_frames
                 .iter()
-                .map(|&t| {
-                    let d = data[t].as_ref().expect("observed");
+                .map(|&i| {
+                    let d = data[observed[i]].as_ref().expect("observed");
                     scorer.score(d, r, scorer.start(d, r), 3, true).0
                 })
                 .sum::<f64>();
@@ -766,16 +767,29 @@ fn static_paths(
     let mut out: Vec<(f64, Vec<Pose>)> = kept
         .par_iter()
         .map(|&i| {
-            let (r0, c0, ts0) = &fine[i];
+            let (r0, _, ts0) = &fine[i];
+            // Polished on the coarse pass's dozen frames (one rotation: a dozen spread frames
+            // settle it as well as all of them, at a quarter of the cost), from the fine pass's
+            // translations; the refinement takes it from there.
+            let cost = |r: DMat3| {
+                let total: f64 = coarse_frames
+                    .iter()
+                    .map(|&i| {
+                        let d = data[observed[i]].as_ref().expect("observed");
+                        scorer.score(d, r, ts0[i], POLISH_STEPS, false).0
+                    })
+                    .sum();
+                total / coarse_frames.len() as f64
+            };
             let polished = polish(
                 Hypothesis {
                     pose: Pose {
                         rotation: *r0,
                         translation: DVec3::ZERO,
                     },
-                    cost: *c0,
+                    cost: cost(*r0),
                 },
-                &|r, _| (joint(r, false, Some(ts0)).0, DVec3::ZERO),
+                &|r, _| (cost(r), DVec3::ZERO),
             );
             let (c, ts) = joint(polished.pose.rotation, false, Some(ts0));
             let per_observed: Vec<Pose> = ts

@@ -8,6 +8,7 @@ use crate::terms::{
     ContactDrift, Context, Fit2d, Fit3d, Level, NoContact, Penetration, SmoothRotation,
     SmoothTranslation, Term,
 };
+use rayon::prelude::*;
 
 /// A term's weight at the first and the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -127,22 +128,51 @@ impl Objective {
         steps: usize,
         grad: &mut PoseGradient,
     ) -> Evaluation {
+        self.evaluate_with(&self.settings, problem, poses, step, steps, grad)
+    }
+
+    /// [`Objective::evaluate`] with other switches than the objective's own (e.g. coarser
+    /// budgets for the first steps); the weights are the objective's.
+    pub fn evaluate_with(
+        &self,
+        settings: &ObjectiveSettings,
+        problem: &Problem,
+        poses: &Poses,
+        step: usize,
+        steps: usize,
+        grad: &mut PoseGradient,
+    ) -> Evaluation {
         grad.clear();
         let cache = std::sync::OnceLock::new();
         let ctx = Context {
             problem,
             poses,
-            settings: &self.settings,
+            settings,
             contact_cache: Some(&cache),
         };
+        // The contact groups first, so that the terms sharing them never wait on each other.
+        crate::terms::contact_groups(&ctx);
+        // The terms run in parallel, each into a gradient of its own; the values and gradients
+        // are then summed in the terms' order, so the result does not depend on the threads.
+        // One restart alone (or fewer restarts than cores) thereby uses every core.
+        let parts: Vec<(f64, f64, PoseGradient)> = self
+            .terms
+            .par_iter()
+            .with_max_len(1)
+            .map(|(term, w)| {
+                let weight = self.weight(*w, step, steps);
+                let mut g = PoseGradient::zeros_like(poses);
+                // A zero weight still reports the value (the gradient contribution is zero).
+                let value = term.evaluate(&ctx, weight, &mut g);
+                (value, weight, g)
+            })
+            .collect();
         let mut total = 0.0;
         let mut terms = Vec::with_capacity(self.terms.len());
-        for (term, w) in &self.terms {
-            let weight = self.weight(*w, step, steps);
-            // A zero weight still reports the value (the gradient contribution is zero).
-            let value = term.evaluate(&ctx, weight, grad);
+        for ((term, _), (value, weight, g)) in self.terms.iter().zip(&parts) {
+            grad.add_scaled(g, 1.0);
             total += weight * value;
-            terms.push((term.name(), value, weight));
+            terms.push((term.name(), *value, *weight));
         }
         Evaluation { total, terms }
     }

@@ -154,6 +154,15 @@ pub struct ObjectiveSettings {
     /// At most this many mask pixels per frame (and part) enter the 2D terms, taken evenly;
     /// 0 uses all (the reference).
     pub max_2d_pixels: usize,
+    /// At most this many observed points per frame (and part) enter the 3D terms, taken evenly
+    /// along the frame's order; 0 uses all (the reference, and a result written before it).
+    #[serde(default)]
+    pub max_3d_points: usize,
+    /// At most this many of the object's (or part's) projected model points per frame enter
+    /// the 2D terms, taken evenly; 0 uses every one the index holds (the default, the
+    /// reference, and a result written before it).
+    #[serde(default)]
+    pub max_2d_model_points: usize,
     /// Hand and foot contacts: the frame's distance is the mean over this fraction of the part's
     /// vertices closest to the object part (1: all of them, the reference). Below 1 a flat palm
     /// on a surface is not pulled into it by the knuckles and the back of the hand.
@@ -191,6 +200,8 @@ impl Default for ObjectiveSettings {
             sdf_outside: Outside::Extend,
             ignore_motion_flags: false,
             max_2d_pixels: 500,
+            max_3d_points: 0,
+            max_2d_model_points: 0,
             contact_fraction: 0.02,
             grip_ratio: 0.6,
             contact_tolerance: 0.015,
@@ -292,6 +303,8 @@ impl ObjectiveSettings {
             sdf_outside: Outside::Clamp,
             ignore_motion_flags: false,
             max_2d_pixels: 0,
+            max_3d_points: 0,
+            max_2d_model_points: 0,
             contact_fraction: 1.0,
             grip_ratio: 0.0,
             contact_tolerance: 0.0,

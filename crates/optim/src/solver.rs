@@ -29,23 +29,102 @@ pub struct SolverSettings {
     pub tie_static_motion: bool,
     /// Successive halving of the restarts: after a first stretch, only the most promising go on.
     pub screening: Screening,
+    /// Coarse-to-fine: the first steps fit fewer points and pixels (none for a result written
+    /// before it).
+    #[serde(default)]
+    pub coarse: CoarseBudgets,
 }
 
-/// Successive halving: every restart runs `steps` steps, then only the best `keep` of each
-/// interaction component (on the component's own loss, with the final weights) run to the end;
-/// the others stop there, marked screened out. `keep` = 0 (or no more restarts than `keep`)
-/// runs every restart to the end.
+/// Coarse-to-fine budgets: the first `fraction` of the steps evaluate the fitting terms on at
+/// most this many observed points and mask pixels per frame (and part), the rest on the
+/// objective's own budgets. The early steps move the poses by centimetres, which a tenth of the
+/// points settles as well as all of them; the last steps, which set the millimetres, see every
+/// point. Never finer than the objective's budgets.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CoarseBudgets {
+    /// Share of the steps run coarse, in [0, 1] (0: none).
+    pub fraction: f64,
+    /// Mask pixels (and projected model points) per frame and part while coarse.
+    pub max_2d_pixels: usize,
+    /// Observed 3D points per frame and part while coarse.
+    pub max_3d_points: usize,
+    /// Projected model points per frame and part of the 2D terms while coarse.
+    #[serde(default)]
+    pub max_2d_model_points: usize,
+}
+
+impl CoarseBudgets {
+    /// Every step at the objective's budgets.
+    pub const NONE: CoarseBudgets = CoarseBudgets {
+        fraction: 0.0,
+        max_2d_pixels: 0,
+        max_3d_points: 0,
+        max_2d_model_points: 0,
+    };
+
+    /// Whether step `step` of `steps` runs coarse.
+    pub fn applies(&self, step: usize, steps: usize) -> bool {
+        (step as f64) < self.fraction * steps as f64
+    }
+
+    /// The objective's settings with these budgets where they are tighter.
+    pub fn tighten(
+        &self,
+        full: &crate::settings::ObjectiveSettings,
+    ) -> crate::settings::ObjectiveSettings {
+        // 0 means no budget: the tighter of two budgets is the smaller non-zero one.
+        let tighter = |a: usize, b: usize| match (a, b) {
+            (0, b) => b,
+            (a, 0) => a,
+            (a, b) => a.min(b),
+        };
+        crate::settings::ObjectiveSettings {
+            max_2d_pixels: tighter(full.max_2d_pixels, self.max_2d_pixels),
+            max_3d_points: tighter(full.max_3d_points, self.max_3d_points),
+            max_2d_model_points: tighter(full.max_2d_model_points, self.max_2d_model_points),
+            ..*full
+        }
+    }
+}
+
+impl Default for CoarseBudgets {
+    fn default() -> Self {
+        CoarseBudgets::NONE
+    }
+}
+
+/// Successive halving: every restart runs `steps` steps, then per interaction component (on the
+/// component's own loss, with the final weights) the best restart and at most `keep` − 1 more
+/// run to the end; the others stop there, marked screened out. A further restart goes on only
+/// when it is not a duplicate of one kept (its poses within [`DUPLICATE_DEG`] and
+/// [`DUPLICATE_M`] in the median frame: the same basin, which would end at the same answer) and
+/// its loss is within `margin` of the best (relatively). `keep` = 0 (or no more restarts than
+/// `keep`) runs every restart to the end.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Screening {
     /// Steps every restart takes before the choice.
     pub steps: usize,
-    /// Restarts kept per interaction component.
+    /// At most this many restarts kept per interaction component.
     pub keep: usize,
+    /// A restart after the best is kept only within this relative loss of the best, and never
+    /// as a duplicate of a kept one (`None`: the best `keep`, as a result written before it).
+    #[serde(default)]
+    pub margin: Option<f64>,
 }
+
+/// Two restarts whose poses are this close (degrees, in the median frame of every object of
+/// the component) and [`DUPLICATE_M`] are in one basin after the screening's steps.
+pub const DUPLICATE_DEG: f64 = 2.0;
+/// See [`DUPLICATE_DEG`]: metres.
+pub const DUPLICATE_M: f64 = 0.02;
 
 impl Screening {
     /// Every restart to the end.
-    pub const NONE: Screening = Screening { steps: 0, keep: 0 };
+    pub const NONE: Screening = Screening {
+        steps: 0,
+        keep: 0,
+        margin: None,
+    };
 
     /// Whether `restarts` restarts of `steps` steps are screened.
     pub fn applies(&self, restarts: usize, steps: usize) -> bool {
@@ -105,6 +184,13 @@ impl Default for SolverSettings {
             screening: Screening {
                 steps: 100,
                 keep: 2,
+                margin: Some(0.03),
+            },
+            coarse: CoarseBudgets {
+                fraction: 2.0 / 3.0,
+                max_2d_pixels: 100,
+                max_3d_points: 200,
+                max_2d_model_points: 800,
             },
         }
     }
@@ -115,6 +201,13 @@ impl SolverSettings {
     pub fn validate(&self) -> Result<(), crate::settings::SettingsError> {
         use crate::settings::check;
         check(self.steps >= 1, "steps", self.steps as f64, "at least 1")?;
+        let c = self.coarse.fraction;
+        check(
+            (0.0..=1.0).contains(&c),
+            "coarse.fraction",
+            c,
+            "a fraction in [0, 1]",
+        )?;
         let a = &self.adam;
         let lr = a.learning_rate;
         check(
@@ -163,6 +256,7 @@ impl SolverSettings {
             schedule: LearningRateSchedule::Constant,
             tie_static_motion: false,
             screening: Screening::NONE,
+            coarse: CoarseBudgets::NONE,
         }
     }
 }
@@ -396,8 +490,19 @@ impl Run {
             if cancel.load(Ordering::Relaxed) {
                 break;
             }
-            let eval =
-                objective.evaluate(problem, &self.poses, step, settings.steps, &mut self.grad);
+            let eval = if settings.coarse.applies(step, settings.steps) {
+                let coarse = settings.coarse.tighten(&objective.settings);
+                objective.evaluate_with(
+                    &coarse,
+                    problem,
+                    &self.poses,
+                    step,
+                    settings.steps,
+                    &mut self.grad,
+                )
+            } else {
+                objective.evaluate(problem, &self.poses, step, settings.steps, &mut self.grad)
+            };
             self.history.total.push(eval.total);
             for ((_, values), (_, v, _)) in self.history.terms.iter_mut().zip(&eval.terms) {
                 values.push(*v);
@@ -557,7 +662,7 @@ pub fn optimize_starts(
             );
         });
         if !cancel.load(Ordering::Relaxed) {
-            going = screened(problem, objective, &runs, settings.steps, screening.keep);
+            going = screened(problem, objective, &runs, settings.steps, screening);
         }
     }
     runs.par_iter_mut()
@@ -592,14 +697,15 @@ pub fn optimize_starts(
         .collect()
 }
 
-/// Which runs go on after the screening: per interaction component, the `keep` with the lowest
-/// loss on that component alone (final weights); a run goes on when any component keeps it.
+/// Which runs go on after the screening: per interaction component, the run with the lowest
+/// loss on that component alone (final weights) and up to `keep` − 1 more as [`Screening`]
+/// says; a run goes on when any component keeps it.
 fn screened(
     problem: &Problem,
     objective: &Objective,
     runs: &[Run],
     steps: usize,
-    keep: usize,
+    screening: Screening,
 ) -> Vec<bool> {
     let mut going = vec![false; runs.len()];
     for objects in crate::components::interaction_components(problem) {
@@ -621,7 +727,24 @@ fn screened(
             })
             .collect();
         losses.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-        for &(k, _) in losses.iter().take(keep) {
+        let mut kept: Vec<usize> = Vec::with_capacity(screening.keep);
+        for &(k, loss) in &losses {
+            if kept.len() == screening.keep {
+                break;
+            }
+            if let (Some(margin), false) = (screening.margin, kept.is_empty()) {
+                let best_loss = losses[0].1;
+                let behind = loss > best_loss + margin * best_loss.abs();
+                let duplicate = kept
+                    .iter()
+                    .any(|&j| same_basin(&objects, &runs[j].poses, &runs[k].poses));
+                if behind || duplicate {
+                    continue;
+                }
+            }
+            kept.push(k);
+        }
+        for k in kept {
             going[k] = true;
         }
     }
@@ -629,6 +752,28 @@ fn screened(
         going.fill(true);
     }
     going
+}
+
+/// Whether two runs' poses of `objects` are within [`DUPLICATE_DEG`] and [`DUPLICATE_M`] of
+/// each other in the median frame, for every one of the objects.
+fn same_basin(objects: &[usize], a: &Poses, b: &Poses) -> bool {
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    objects.iter().all(|&o| {
+        let angles = a[o]
+            .iter()
+            .zip(&b[o])
+            .map(|(p, q)| crate::so3::log(p.rotation * q.rotation.transpose()).length())
+            .collect();
+        let shifts = a[o]
+            .iter()
+            .zip(&b[o])
+            .map(|(p, q)| (p.translation - q.translation).length())
+            .collect();
+        median(angles) <= DUPLICATE_DEG.to_radians() && median(shifts) <= DUPLICATE_M
+    })
 }
 
 /// Objects whose rotation is tied start from one rotation for all frames (their first frame's):
@@ -824,7 +969,11 @@ mod tests {
         let settings = SolverSettings {
             steps: 120,
             tie_static_motion: false,
-            screening: Screening { steps: 30, keep: 1 },
+            screening: Screening {
+                steps: 30,
+                keep: 1,
+                margin: None,
+            },
             ..Default::default()
         };
         let cancel = AtomicBool::new(false);
@@ -860,6 +1009,119 @@ mod tests {
         let (_, choices) =
             crate::components::choose_per_component(&problem, &objective, &screened, 120).unwrap();
         assert!(choices.iter().all(|c| c.restart == 0), "{choices:?}");
+    }
+
+    #[test]
+    fn screening_keeps_neither_a_duplicate_of_the_best_nor_a_restart_far_behind_it() {
+        let (problem, truth) = random_problem(3, 1, 6, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let settings = SolverSettings {
+            steps: 120,
+            tie_static_motion: false,
+            ..Default::default()
+        };
+        let turned: Vec<Pose> = truth[0]
+            .iter()
+            .map(|p| Pose {
+                rotation: exp(DVec3::new(0.0, 3.0, 0.0)) * p.rotation,
+                ..*p
+            })
+            .collect();
+        // A hair off the truth in every frame: the truth's basin.
+        let nudged: Vec<Pose> = truth[0]
+            .iter()
+            .map(|p| Pose {
+                translation: p.translation + DVec3::new(0.005, 0.0, 0.0),
+                ..*p
+            })
+            .collect();
+        let runs: Vec<Run> = [truth.clone(), vec![nudged], vec![turned]]
+            .into_iter()
+            .map(|p| Run::new(&problem, &objective, p, &settings))
+            .collect();
+        let keep = |margin: Option<f64>| {
+            let screening = Screening {
+                steps: 30,
+                keep: 2,
+                margin,
+            };
+            screened(&problem, &objective, &runs, 120, screening)
+        };
+        // Without a margin the best two, duplicate or not.
+        assert_eq!(keep(None), vec![true, true, false]);
+        // With one the duplicate (whichever of the two is behind) gives way to the next restart
+        // within the margin.
+        let k = keep(Some(1e9));
+        assert!(k[0] != k[1] && k[2], "{k:?}");
+        // The turned restart is far behind: only the best goes on.
+        let k = keep(Some(0.03));
+        assert!(k[0] != k[1] && !k[2], "{k:?}");
+        assert!(same_basin(&[0], &runs[0].poses, &runs[1].poses));
+        assert!(!same_basin(&[0], &runs[0].poses, &runs[2].poses));
+    }
+
+    #[test]
+    fn coarse_steps_fit_the_coarse_budgets_and_the_rest_the_objective_s() {
+        let full = ObjectiveSettings {
+            max_2d_pixels: 500,
+            max_3d_points: 0,
+            ..ObjectiveSettings::default()
+        };
+        let coarse = CoarseBudgets {
+            fraction: 0.8,
+            max_2d_pixels: 100,
+            max_3d_points: 200,
+            max_2d_model_points: 400,
+        };
+        let c = coarse.tighten(&full);
+        let budgets =
+            |c: &ObjectiveSettings| (c.max_2d_pixels, c.max_3d_points, c.max_2d_model_points);
+        assert_eq!(budgets(&c), (100, 200, 400));
+        // Never finer than the objective's own budgets.
+        let tight = ObjectiveSettings {
+            max_2d_pixels: 50,
+            max_3d_points: 20,
+            max_2d_model_points: 300,
+            ..full
+        };
+        assert_eq!(budgets(&coarse.tighten(&tight)), (50, 20, 300));
+        assert!(coarse.applies(479, 600) && !coarse.applies(480, 600));
+        assert!(!CoarseBudgets::NONE.applies(0, 600));
+
+        // A run's first steps evaluate the coarse objective, its last the full one.
+        let (problem, truth) = random_problem(3, 1, 6, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let tiny = CoarseBudgets {
+            fraction: 0.5,
+            max_2d_pixels: 2,
+            max_3d_points: 2,
+            max_2d_model_points: 5,
+        };
+        let settings = SolverSettings {
+            steps: 4,
+            tie_static_motion: false,
+            screening: Screening::NONE,
+            coarse: tiny,
+            ..Default::default()
+        };
+        let advance = |run: &mut Run, until: usize| {
+            let cancel = AtomicBool::new(false);
+            run.advance(&problem, &objective, &settings, until, &cancel, &|_, _| {});
+        };
+        let mut run = Run::new(&problem, &objective, truth.clone(), &settings);
+        advance(&mut run, 4);
+        let mut g = PoseGradient::zeros_like(&truth);
+        let coarse_settings = tiny.tighten(&objective.settings);
+        let at_coarse = objective.evaluate_with(&coarse_settings, &problem, &truth, 0, 4, &mut g);
+        let at_full = objective.evaluate(&problem, &truth, 0, 4, &mut g);
+        assert_eq!(run.history.total[0], at_coarse.total);
+        assert_ne!(at_coarse.total, at_full.total);
+        // Step 2 of 4 is past the coarse half: the full objective.
+        let mut later = Run::new(&problem, &objective, truth.clone(), &settings);
+        advance(&mut later, 2);
+        let at_step2 = objective.evaluate(&problem, &later.poses, 2, 4, &mut g);
+        advance(&mut later, 3);
+        assert_eq!(later.history.total[2], at_step2.total);
     }
 
     #[test]

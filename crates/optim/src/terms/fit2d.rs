@@ -9,7 +9,7 @@
 //! grid rebuilt per frame in linear time; the masks' structures are built once.
 
 use super::fit3d::fit_groups;
-use super::{Context, Level, Term};
+use super::{Context, Level, Term, budget_stride};
 use crate::settings::{FitKernel, PixelUnit, Projection};
 use crate::state::PoseGradient;
 use geom::query::PointBuckets2;
@@ -44,7 +44,10 @@ impl Term for Fit2d {
             .then(|| problem.silhouettes.get(problem));
         let mut buckets = PointBuckets2::default();
         let mut projected: Vec<DVec2> = Vec::new();
-        let mut jacobians: Vec<[DVec3; 2]> = Vec::new();
+        // The camera-frame point of every projected one (its Jacobian is taken only for the
+        // few points a gradient reaches).
+        let mut in_camera: Vec<DVec3> = Vec::new();
+        let mut thinned: Vec<DVec3> = Vec::new();
         for (o, obj_groups) in groups.iter().enumerate() {
             let obj = &problem.objects[o];
             let weight = 1.0 / (objects * obj_groups.len().max(1)) as f64;
@@ -59,24 +62,25 @@ impl Term for Fit2d {
                         (m.rotation * m.scale, m.translation)
                     }
                 };
-                let model: &[DVec3] = match part {
+                let all: &[DVec3] = match part {
                     None => &obj.index.projected_points,
                     Some(p) => &obj.index.projected_part_points[p],
                 };
+                // A model budget takes every k-th of the index's projected points.
+                let model_stride = budget_stride(all.len(), ctx.settings.max_2d_model_points);
+                let model: &[DVec3] = if model_stride == 1 {
+                    all
+                } else {
+                    thinned.clear();
+                    thinned.extend(all.iter().step_by(model_stride));
+                    &thinned
+                };
                 projected.clear();
-                jacobians.clear();
+                in_camera.clear();
                 for x in model {
                     let y = a * pose.apply(*x) + b;
-                    match camera.project_with_jacobian(y) {
-                        Some((uv, j)) => {
-                            projected.push(uv);
-                            jacobians.push(j);
-                        }
-                        None => {
-                            projected.push(DVec2::NAN);
-                            jacobians.push([DVec3::ZERO; 2]);
-                        }
-                    }
+                    in_camera.push(y);
+                    projected.push(camera.project(y).unwrap_or(DVec2::NAN));
                 }
                 buckets.rebuild(&projected, 3.0);
                 let frame = &obj.frames[t];
@@ -131,13 +135,12 @@ impl Term for Fit2d {
                     // The same budget as the mask side: every k-th projected point.
                     let stride = budget_stride(model.len(), ctx.settings.max_2d_pixels);
                     let mut m = 0usize;
-                    for (j, (&u, x)) in projected.iter().zip(model).enumerate().step_by(stride) {
+                    for (j, &u) in projected.iter().enumerate().step_by(stride) {
                         m += 1;
                         if !u.is_finite() || !in_image(u, problem.image_size) || shape.contains(u) {
                             continue;
                         }
-                        let z = (a * pose.apply(*x) + b).z;
-                        if occluders.is_some_and(|g| g.hides(o, u, z)) {
+                        if occluders.is_some_and(|g| g.hides(o, u, in_camera[j].z)) {
                             continue;
                         }
                         if let Some((q, d)) = shape.nearest_boundary(u) {
@@ -154,7 +157,9 @@ impl Term for Fit2d {
                 for (s, hits) in scaled {
                     for (j, r, slope) in hits {
                         // ∂|u − q|²/∂y' = 2·Jᵀ(u − q); ∂y'/∂y = A.
-                        let [ju, jv] = jacobians[j];
+                        let Some((_, [ju, jv])) = camera.project_with_jacobian(in_camera[j]) else {
+                            continue;
+                        };
                         let g = at * ((ju * r.x + jv * r.y) * 2.0);
                         grad.add_world_point(o, t, pose, model[j], g, s * slope);
                     }
@@ -162,14 +167,6 @@ impl Term for Fit2d {
             }
         }
         total
-    }
-}
-
-/// The step that takes at most `budget` of `len` items (every one when the budget is 0).
-fn budget_stride(len: usize, budget: usize) -> usize {
-    match budget {
-        0 => 1,
-        m => len.div_ceil(m).max(1),
     }
 }
 

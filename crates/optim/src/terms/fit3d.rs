@@ -102,7 +102,11 @@ impl Term for Fit3d {
                 let natural = observed
                     .iter()
                     .take(if order.is_some() { 0 } else { usize::MAX });
-                for y in ordered.chain(natural) {
+                // A point budget takes every k-th point along that order.
+                let stride = super::budget_stride(observed.len(), ctx.settings.max_3d_points);
+                let mut n = 0usize;
+                for y in ordered.chain(natural).step_by(stride) {
+                    n += 1;
                     let q = pose.apply_inverse(*y);
                     let (d, g) =
                         squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
@@ -123,7 +127,7 @@ impl Term for Fit3d {
                         }
                     }
                 }
-                let n = observed.len() as f64;
+                let n = n as f64;
                 let (value, slope) = match pointwise {
                     Some(_) => (r / n, 1.0),
                     None => geman_mcclure(r / n, ctx.settings.robust_rho),

@@ -61,6 +61,14 @@ pub(crate) fn geman_mcclure(r: f64, rho: f64) -> (f64, f64) {
     (p2 * r2 / d, 2.0 * p2 * p2 * r / (d * d))
 }
 
+/// The step that takes at most `budget` of `len` items (every one when the budget is 0).
+pub(crate) fn budget_stride(len: usize, budget: usize) -> usize {
+    match budget {
+        0 => 1,
+        m => len.div_ceil(m).max(1),
+    }
+}
+
 /// The set a distance query searches: an object's points or a part's, with its grid.
 #[inline]
 fn query_set(
@@ -283,6 +291,58 @@ mod tests {
             },
             IndexSettings::default(),
         );
+    }
+
+    #[test]
+    fn every_term_matches_finite_differences_with_point_and_pixel_budgets() {
+        check(
+            ObjectiveSettings {
+                max_2d_pixels: 3,
+                max_3d_points: 3,
+                max_2d_model_points: 7,
+                ..ObjectiveSettings::default()
+            },
+            IndexSettings::default(),
+        );
+    }
+
+    /// The terms run in parallel: the total and its gradient are still the weighted sums of
+    /// the terms evaluated alone, whatever the threads did.
+    #[test]
+    fn the_total_is_the_weighted_sum_of_the_terms_alone() {
+        let (problem, poses) = random_problem(4, 2, 5, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let mut grad = crate::state::PoseGradient::zeros_like(&poses);
+        let (step, steps) = (200, 600);
+        let eval = objective.evaluate(&problem, &poses, step, steps, &mut grad);
+        let mut sum = 0.0;
+        let mut sum_grad = crate::state::PoseGradient::zeros_like(&poses);
+        for ((term, w), (name, value, weight)) in objective.terms.iter().zip(&eval.terms) {
+            let (alone, g) = objective
+                .evaluate_term(term.name(), &problem, &poses)
+                .expect("a term");
+            assert_eq!(term.name(), *name);
+            assert_eq!(*weight, objective.weight(*w, step, steps));
+            assert_eq!(alone, *value, "{name}");
+            sum += weight * alone;
+            sum_grad.add_scaled(&g, *weight);
+        }
+        assert!(
+            (sum - eval.total).abs() <= 1e-12 * eval.total.abs(),
+            "{sum} vs {}",
+            eval.total
+        );
+        let scale = grad.norm();
+        sum_grad.add_scaled(&grad, -1.0);
+        assert!(sum_grad.norm() <= 1e-9 * scale, "{}", sum_grad.norm());
+        // And it is the same every time.
+        let mut again = crate::state::PoseGradient::zeros_like(&poses);
+        assert_eq!(
+            objective.evaluate(&problem, &poses, step, steps, &mut again),
+            eval
+        );
+        assert_eq!(again.rotation, grad.rotation);
+        assert_eq!(again.translation, grad.translation);
     }
 
     #[test]

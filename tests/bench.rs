@@ -7,26 +7,32 @@ mod common;
 use common::hoipage;
 use std::path::Path;
 
-#[test]
-fn bench_json_reports_every_term_of_both_configurations_as_a_ratio_to_the_baseline() {
+/// `hoipage bench --json` on the standard scene with one evaluation per timing and `extra`.
+fn bench_json(extra: &[&str]) -> serde_json::Value {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/refscene");
-    let (stdout, stderr, code) = hoipage(&[
+    let mut args = vec![
         "bench",
         "--scene",
         scene.to_str().unwrap(),
         "--evaluations",
         "1",
-        "--no-full",
         "--json",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let (stdout, stderr, code) = hoipage(&args);
     assert_eq!(code, 0, "{stderr}");
-    let report: serde_json::Value =
-        serde_json::from_str(&stdout).expect("stdout is one JSON document");
+    serde_json::from_str(&stdout).expect("stdout is one JSON document")
+}
+
+#[test]
+fn bench_json_reports_every_term_of_every_configuration_as_a_ratio_to_the_baseline() {
+    let report = bench_json(&["--no-full"]);
     assert_eq!(report["hoipage_bench"], 1);
     assert!(report["machine"]["threads"].as_u64().unwrap() >= 1);
     assert!(report["full"].is_null(), "--no-full");
     let configurations = report["configurations"].as_array().unwrap();
-    assert_eq!(configurations.len(), 2);
+    // Exact, default, and the default's coarse budgets.
+    assert_eq!(configurations.len(), 3);
     let names = |c: &serde_json::Value| -> Vec<String> {
         c["terms"]
             .as_array()
@@ -35,8 +41,10 @@ fn bench_json_reports_every_term_of_both_configurations_as_a_ratio_to_the_baseli
             .map(|t| t["term"].as_str().unwrap().to_string())
             .collect()
     };
-    let (exact, default) = (&configurations[0], &configurations[1]);
-    assert_eq!(names(exact), names(default));
+    let exact = &configurations[0];
+    for c in &configurations[1..] {
+        assert_eq!(names(exact), names(c));
+    }
     for term in [
         "object_cd3d",
         "object_cd2d",
@@ -50,24 +58,59 @@ fn bench_json_reports_every_term_of_both_configurations_as_a_ratio_to_the_baseli
             names(exact)
         );
     }
-    for (e, d) in exact["terms"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(default["terms"].as_array().unwrap())
-    {
-        assert_eq!(e["speedup"], 1.0, "the baseline against itself: {e}");
-        let (em, dm) = (e["ms"].as_f64().unwrap(), d["ms"].as_f64().unwrap());
-        assert!(em > 0.0 && dm > 0.0, "{e} {d}");
-        let ratio = d["speedup"].as_f64().unwrap();
-        assert!(
-            (ratio - em / dm).abs() <= 1e-9 * ratio.max(1.0),
-            "{d}: {ratio} vs {em}/{dm}"
-        );
+    for other in &configurations[1..] {
+        for (e, d) in exact["terms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(other["terms"].as_array().unwrap())
+        {
+            assert_eq!(e["speedup"], 1.0, "the baseline against itself: {e}");
+            let (em, dm) = (e["ms"].as_f64().unwrap(), d["ms"].as_f64().unwrap());
+            assert!(em > 0.0 && dm > 0.0, "{e} {d}");
+            let ratio = d["speedup"].as_f64().unwrap();
+            assert!(
+                (ratio - em / dm).abs() <= 1e-9 * ratio.max(1.0),
+                "{d}: {ratio} vs {em}/{dm}"
+            );
+        }
     }
+    let default = &configurations[1];
     let whole = exact["ms_per_evaluation"].as_f64().unwrap()
         / default["ms_per_evaluation"].as_f64().unwrap();
     assert!((report["default_speedup"].as_f64().unwrap() - whole).abs() <= 1e-9 * whole);
+}
+
+/// The full optimisation: the fixed workload, then the default fit (search, screening, coarse
+/// to fine) timed against it in the same run.
+#[test]
+fn bench_json_times_the_default_fit_against_the_fixed_workload() {
+    let report = bench_json(&["--restarts", "2", "--steps", "12"]);
+    let full = &report["full"];
+    assert_eq!(
+        (full["restarts"].as_u64(), full["steps"].as_u64()),
+        (Some(2), Some(12))
+    );
+    let fixed = full["seconds"].as_f64().unwrap();
+    let fit = &full["default_fit"];
+    let (search, refine, seconds) = (
+        fit["search_s"].as_f64().unwrap(),
+        fit["refine_s"].as_f64().unwrap(),
+        fit["seconds"].as_f64().unwrap(),
+    );
+    assert!(search > 0.0 && refine > 0.0, "{fit}");
+    assert!(
+        (seconds - (search + refine)).abs() <= 1e-9 * seconds,
+        "{fit}"
+    );
+    let ratio = fit["speedup"].as_f64().unwrap();
+    assert!((ratio - fixed / seconds).abs() <= 1e-9 * ratio, "{fit}");
+    // One restart per search path (8), at least one of them run to the end.
+    let restarts = fit["restarts"].as_u64().unwrap();
+    let to_the_end = fit["restarts_to_the_end"].as_u64().unwrap();
+    assert_eq!(restarts, 8, "{fit}");
+    assert!((1..=2).contains(&to_the_end), "{fit}");
+    assert!(fit["final_loss"].as_f64().unwrap().is_finite(), "{fit}");
 }
 
 /// One case of `hoipage bench --scaling`, as its child process runs it: the resized scene's

@@ -46,9 +46,13 @@ pub struct OptimizeOptions {
     pub init: Option<Start>,
     /// Paths the global search returns per object, one restart each.
     pub paths: usize,
-    /// Restarts kept per interaction component after the screening's first stretch of steps
+    /// Restarts kept per interaction component after the screening's first stretch of steps, at
+    /// most: the best, and others within the screening's margin and outside its basin
     /// (successive halving; 0 runs every restart to the end).
     pub keep: usize,
+    /// Share of the steps fitted on coarse point and pixel budgets (coarse-to-fine; 0: every
+    /// step on the full budgets) [default: the solver's, 2/3].
+    pub coarse: Option<f64>,
     /// Rotations the global search scores per frame.
     pub search_rotations: usize,
     /// Initial yaws in degrees when the bundle has no `init` [default: 0, 90, 180, 270].
@@ -93,6 +97,7 @@ impl Default for OptimizeOptions {
             init: None,
             paths: 8,
             keep: 2,
+            coarse: None,
             search_rotations: 2048,
             yaw: None,
             seed: 0,
@@ -262,10 +267,15 @@ impl OptimizeOptions {
                 optim::Screening {
                     steps: (self.steps / 6).max(1),
                     keep: self.keep,
+                    margin: base.screening.margin,
                 }
             },
             ..base
         };
+        let mut solver = solver;
+        if let Some(f) = self.coarse {
+            solver.coarse.fraction = f;
+        }
         solver
             .validate()
             .map_err(|e| PipelineError::Options(format!("solver: {e}")))?;
@@ -283,7 +293,8 @@ impl OptimizeOptions {
             .unwrap_or_else(|| vec![0.0, 90.0, 180.0, 270.0])
     }
 
-    fn search_settings(&self) -> optim::SearchSettings {
+    /// The global pose search's settings these options ask for.
+    pub fn search_settings(&self) -> optim::SearchSettings {
         optim::SearchSettings {
             rotations: self.search_rotations,
             paths: self.paths,

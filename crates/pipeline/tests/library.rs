@@ -30,11 +30,11 @@ fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
     assert_eq!(o.written, result);
     assert!(result.join("result.json").is_file() && result.join("poses.npy").is_file());
     assert_eq!(o.restarts.len(), 8, "eight search paths by default");
-    // Successive halving: all take the first sixth of the steps, two go on to the end.
+    // Successive halving: all take the first sixth of the steps, the best and at most one more
+    // go on to the end.
     let full: Vec<usize> = (0..8).filter(|&k| o.restarts[k].steps_done == 20).collect();
-    assert_eq!(
-        full.len(),
-        2,
+    assert!(
+        (1..=2).contains(&full.len()),
         "{:?}",
         o.restarts.iter().map(|r| r.steps_done).collect::<Vec<_>>()
     );

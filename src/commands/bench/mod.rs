@@ -71,7 +71,8 @@ struct BenchReport {
     scene: String,
     /// Evaluations timed per configuration and term.
     evaluations: usize,
-    /// The exact reference-compatible objective (the baseline), then hoipage's default.
+    /// The exact reference-compatible objective (the baseline), then hoipage's default, then the
+    /// default with the coarse budgets of the first steps.
     configurations: Vec<ConfigurationTiming>,
     /// Baseline time over default time, for a whole evaluation.
     default_speedup: f64,
@@ -127,6 +128,28 @@ struct FullTiming {
     seconds: f64,
     /// The best restart's final loss.
     best_loss: f64,
+    /// The default fit on the same scene, with this fixed workload as its baseline (none with
+    /// `--reference`).
+    default_fit: Option<DefaultFitTiming>,
+}
+
+/// The default fit's wall time: what `hoipage optimize` runs after loading.
+#[derive(Serialize)]
+struct DefaultFitTiming {
+    /// The global pose search, seconds.
+    search_s: f64,
+    /// The restarts from its paths (screened, coarse to fine), seconds.
+    refine_s: f64,
+    /// Both, seconds.
+    seconds: f64,
+    /// Restarts started (one per search path).
+    restarts: usize,
+    /// Restarts the screening let run to the end.
+    restarts_to_the_end: usize,
+    /// The final loss of the poses chosen per interaction component.
+    final_loss: f64,
+    /// The fixed workload's time over this one.
+    speedup: f64,
 }
 
 /// This machine.
@@ -206,6 +229,11 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             ObjectiveSettings::reference(),
         ),
         ("default (grids, budgets)", IndexSettings::default(), closer),
+        (
+            "coarse (the first 2/3 of steps)",
+            IndexSettings::default(),
+            SolverSettings::default().coarse.tighten(&closer),
+        ),
     ] {
         let t0 = Instant::now();
         let (problem, poses) = optim::refscene::load(&args.scene, index)
@@ -302,11 +330,12 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             &problem,
             &objective,
             &inits,
-            // The fixed workload of the figures (every restart to the end): the screening of
-            // `optimize` would make it a different one.
+            // The fixed workload of the figures (every restart to the end, every step on the
+            // full budgets): the baseline of the default fit below.
             &SolverSettings {
                 steps: args.steps,
                 screening: optim::Screening::NONE,
+                coarse: optim::CoarseBudgets::NONE,
                 ..solver
             },
             &cancel,
@@ -314,6 +343,13 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         );
         let secs = t.elapsed().as_secs_f64();
         let best = optim::best_restart(&results).unwrap_or(0);
+        let default_fit = if args.reference {
+            None
+        } else {
+            Some(default_fit(
+                &problem, &objective, &solver, args.steps, secs,
+            )?)
+        };
         full = Some(FullTiming {
             settings: if args.reference {
                 "reference"
@@ -324,6 +360,7 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             steps: args.steps,
             seconds: secs,
             best_loss: results[best].final_evaluation.total,
+            default_fit,
         });
         say(format!(
             "full optimisation: {} restarts × {} steps in {secs:.1} s ({:.1} ms per step per restart, wall); best final loss {:.6}",
@@ -333,6 +370,20 @@ pub fn run(args: BenchArgs) -> Result<u8> {
                 * threads.min(args.restarts) as f64,
             results[best].final_evaluation.total
         ));
+        if let Some(d) = full.as_ref().and_then(|f| f.default_fit.as_ref()) {
+            say(format!(
+                "default fit (the search's paths, screened, coarse to fine): {:.1} s (search {:.1} s, restarts {:.1} s; {} of {} restarts to the end), final loss {:.6}: {:.1}× faster than the {} restarts × {} steps above",
+                d.seconds,
+                d.search_s,
+                d.refine_s,
+                d.restarts_to_the_end,
+                d.restarts,
+                d.final_loss,
+                d.speedup,
+                args.restarts,
+                args.steps
+            ));
+        }
         // Where the time goes at the poses the restarts reached.
         for r in &results {
             let mut line = format!(
@@ -373,4 +424,62 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     }
     Ok(exit::OK)
+}
+
+/// Runs the default fit on `problem` as `hoipage optimize` does after loading (the global pose
+/// search's paths, one restart each, screened and coarse to fine, chosen per interaction
+/// component) and times it against `baseline_s`, the fixed workload's seconds.
+fn default_fit(
+    problem: &optim::Problem,
+    objective: &Objective,
+    solver: &SolverSettings,
+    steps: usize,
+    baseline_s: f64,
+) -> Result<DefaultFitTiming> {
+    let options = pipeline::OptimizeOptions {
+        steps,
+        ..Default::default()
+    };
+    let solver = SolverSettings {
+        steps,
+        screening: optim::Screening {
+            steps: (steps / 6).max(1),
+            keep: options.keep,
+            ..solver.screening
+        },
+        ..*solver
+    };
+    let cancel = AtomicBool::new(false);
+    let t = Instant::now();
+    let found = optim::search_poses(
+        problem,
+        &objective.settings,
+        &options.search_settings(),
+        solver.tie_static_motion,
+        &cancel,
+    )
+    .context("the pose search stopped")?;
+    let search_s = t.elapsed().as_secs_f64();
+    let starts: Vec<optim::Poses> = (0..found.starts()).map(|k| found.start(k)).collect();
+    let restarts = starts.len();
+    let t = Instant::now();
+    let results =
+        optim::optimize_starts(problem, objective, starts, &solver, &cancel, &|_, _, _| {});
+    let (poses, _) = optim::choose_per_component(problem, objective, &results, steps)
+        .context("every restart diverged")?;
+    let refine_s = t.elapsed().as_secs_f64();
+    let mut grad = PoseGradient::zeros_like(&poses);
+    let final_loss = objective
+        .evaluate(problem, &poses, steps.saturating_sub(1), steps, &mut grad)
+        .total;
+    let seconds = search_s + refine_s;
+    Ok(DefaultFitTiming {
+        search_s,
+        refine_s,
+        seconds,
+        restarts,
+        restarts_to_the_end: results.iter().filter(|r| !r.screened_out).count(),
+        final_loss,
+        speedup: baseline_s / seconds.max(1e-9),
+    })
 }

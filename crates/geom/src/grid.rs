@@ -316,6 +316,119 @@ impl DistanceGrid {
     }
 }
 
+/// Where a ray leaves the inside of a signed field: the distance along the ray and the field's
+/// gradient there ([`RayPass::Exit`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayExit {
+    /// Distance from the ray's start to the exit.
+    pub distance: f64,
+    /// The field's gradient at the exit (pointing out of the object).
+    pub gradient: DVec3,
+}
+
+/// How much steeper than 1 the trilinear interpolant of a distance field may be (√3 at worst).
+const SLOPE_BOUND: f64 = 1.75;
+
+/// What a ray does in a signed field ([`DistanceGrid::exit_along`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RayPass {
+    /// It leaves the inside here.
+    Exit(RayExit),
+    /// It is inside at the distance given and has not left.
+    Inside,
+    /// It never reaches the inside.
+    Missed,
+}
+
+impl DistanceGrid {
+    /// What the ray from `start` along the unit vector `dir` does in this signed field
+    /// (negative inside) within `max_distance`: leaves the inside (after starting there or
+    /// reaching it) at a distance, with the field's gradient there; is still inside at
+    /// `max_distance`; or never reaches the inside (it misses the object, or the field has no
+    /// inside, as an unsigned one). A ray that starts outside and passes its closest approach to
+    /// the surface without entering counts as a miss, even where a concave object would let it
+    /// enter further on. Steps by the field's value (sphere tracing), at least a
+    /// half the smallest grid spacing, and refines the crossing to the interpolant's own
+    /// root, so that the distance is a smooth function of `start` and `dir` away from grazing
+    /// exits.
+    pub fn exit_along(
+        &self,
+        start: DVec3,
+        dir: DVec3,
+        max_distance: f64,
+        outside: Outside,
+    ) -> RayPass {
+        let min_step = 0.5 / self.inv_spacing.max_element();
+        let field = |s: f64| self.sample_with_gradient_in(start + dir * s, outside);
+        let (mut s, mut inside, mut last_inside) = (0.0, false, 0.0);
+        for _ in 0..256 {
+            let (value, gradient) = field(s);
+            if value < 0.0 {
+                inside = true;
+                last_inside = s;
+            } else if inside {
+                return RayPass::Exit(self.refine_exit(start, dir, last_inside, s, outside));
+            }
+            // Not yet inside, and either moving away from the nearest surface (past the ray's
+            // closest approach to it) or farther from every surface than what is left of the
+            // range (with the slope bound of an interpolated distance field): taken as a miss.
+            let receding = s > 0.0 && gradient.dot(dir) >= 0.0;
+            let beyond = value > SLOPE_BOUND * (max_distance - s);
+            if s >= max_distance || (!inside && (receding || beyond)) {
+                break;
+            }
+            // 0.9: the interpolant of a distance field can be slightly steeper than 1; a step
+            // past the exit is bracketed and refined.
+            s = (s + (0.9 * value.abs()).max(min_step)).min(max_distance);
+        }
+        match inside {
+            true => RayPass::Inside,
+            false => RayPass::Missed,
+        }
+    }
+
+    /// The root of the field on the ray between `a` (inside) and `b` (outside): Newton's
+    /// method along the ray, kept inside the bracket (bisection where a step would leave it).
+    fn refine_exit(&self, start: DVec3, dir: DVec3, a: f64, b: f64, outside: Outside) -> RayExit {
+        let (mut a, mut b) = (a, b);
+        let mut s = b;
+        for _ in 0..60 {
+            let (value, gradient) = self.sample_with_gradient_in(start + dir * s, outside);
+            if value == 0.0 {
+                return RayExit {
+                    distance: s,
+                    gradient,
+                };
+            }
+            if value < 0.0 {
+                a = s;
+            } else {
+                b = s;
+            }
+            let slope = gradient.dot(dir);
+            let newton = s - value / slope;
+            let next = if slope > 0.0 && newton > a && newton < b {
+                newton
+            } else {
+                0.5 * (a + b)
+            };
+            if (next - s).abs() <= 1e-13 * (1.0 + s) || b - a <= 1e-13 * (1.0 + b) {
+                return RayExit {
+                    distance: s,
+                    gradient,
+                };
+            }
+            s = next;
+        }
+        // Not converged (a kink of the interpolant at the root): the outside end.
+        let (_, gradient) = self.sample_with_gradient_in(start + dir * b, outside);
+        RayExit {
+            distance: b,
+            gradient,
+        }
+    }
+}
+
 /// The part of [`DistanceGrid::sample_with_gradient`] for points outside the box.
 #[cold]
 fn outside_sample(mode: Outside, p: DVec3, c: DVec3, value: f64, grad: DVec3) -> (f64, DVec3) {

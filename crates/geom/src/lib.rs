@@ -44,7 +44,7 @@ pub mod sample;
 pub mod shapes;
 
 pub use camera::PinholeCamera;
-pub use grid::{DistanceGrid, Outside};
+pub use grid::{DistanceGrid, Outside, RayExit, RayPass};
 pub use mesh::{Labels, MeshError, PointCloud, TriMesh};
 pub use query::{
     ClosestPoint, DistanceQuery, KdTree, MeshBvh, MeshSdf, PointProjection, SignMethod,

@@ -292,6 +292,78 @@ fn sdf_grid_of_a_box_matches_the_analytic_field() {
     );
 }
 
+/// A ray's exit from a box's signed grid equals a brute-force march in steps of 10 µm along the
+/// same interpolated field (the first inside-to-outside crossing after the ray has been inside),
+/// found or missed alike; rays from outside, from inside, through the box and past it.
+#[test]
+fn ray_exits_match_a_fine_march_through_the_grid() {
+    let half = Vec3::new(0.3, 0.05, 0.2);
+    let sdf = MeshSdf::new(&box_mesh(Vec3::ZERO, half, 4));
+    let (grid, _) =
+        DistanceGrid::signed_from_mesh(&sdf, DVec3::splat(-0.6), DVec3::splat(0.6), [49, 49, 49])
+            .unwrap();
+    let max = 1.5;
+    let brute = |start: DVec3, dir: DVec3| {
+        let (mut inside, mut s) = (false, 0.0);
+        while s <= max {
+            let v = grid.sample(start + dir * s);
+            if v < 0.0 {
+                inside = true;
+            } else if inside {
+                return Some(s);
+            }
+            s += 1e-5;
+        }
+        None
+    };
+    let mut rng = Rng::new(5);
+    let (mut found, mut missed) = (0, 0);
+    for _ in 0..300 {
+        let start = DVec3::new(
+            rng.uniform(-0.5, 0.5),
+            rng.uniform(-0.3, 0.3),
+            rng.uniform(-0.5, 0.5),
+        );
+        let dir = DVec3::new(
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+        )
+        .normalize();
+        let traced = match grid.exit_along(start, dir, max, geom::Outside::Extend) {
+            geom::RayPass::Exit(e) => Some(e),
+            geom::RayPass::Inside => panic!("{start} {dir}: still inside a 10 cm box after {max}"),
+            geom::RayPass::Missed => None,
+        };
+        match (traced, brute(start, dir)) {
+            (Some(e), Some(b)) => {
+                found += 1;
+                assert!(
+                    (e.distance - b).abs() < 2e-5,
+                    "{start} {dir}: {} vs {b}",
+                    e.distance
+                );
+                assert!(grid.sample(start + dir * e.distance).abs() < 1e-9);
+                // Leaving: the field grows along the ray there.
+                assert!(e.gradient.dot(dir) > 0.0);
+            }
+            (None, None) => missed += 1,
+            (t, b) => {
+                // Only a grazing pass through a sliver thinner than the march's step may differ.
+                let t = t.map(|e| e.distance);
+                let depth = (0..=1000)
+                    .map(|i| grid.sample(start + dir * (max * i as f64 / 1000.0)))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    depth > -2e-3,
+                    "{start} {dir}: traced {t:?} vs brute {b:?}, depth {depth}"
+                );
+            }
+        }
+    }
+    assert!(found > 50 && missed > 50, "found {found}, missed {missed}");
+}
+
 /// The double-precision distances equal a brute-force f64 search over every triangle of the
 /// mesh's own corners (to 1e-12), and keep the sign of the analytic box field.
 #[test]

@@ -88,6 +88,12 @@ pub struct OptimizeArgs {
     /// projection may then grow past its mask unpenalized (docs/objective.md).
     #[arg(long)]
     pub one_sided_masks: bool,
+    /// The 3D terms measure each observed point to the nearest model point (the reference),
+    /// not along its line of sight to the model's surface facing the camera where the nearest
+    /// one faces away: a model slid by its own thickness then fits as well as the true one
+    /// (docs/objective.md).
+    #[arg(long)]
+    pub nearest_points: bool,
     /// What a held object's translation smoothness is measured against: the hands that hold it
     /// (default), so that a carried object may swing with them, or the world (the reference)
     /// (docs/objective.md).
@@ -197,6 +203,7 @@ impl OptimizeArgs {
             contact_tolerance: self.contact_tolerance,
             mask_tolerance: self.mask_tolerance,
             one_sided_masks: self.one_sided_masks,
+            nearest_points: self.nearest_points,
             smooth_frame: self.smooth_frame.map(|f| match f {
                 SmoothFrameArg::World => SmoothFrame::World,
                 SmoothFrameArg::Holder => SmoothFrame::Holder,

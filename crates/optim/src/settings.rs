@@ -142,6 +142,15 @@ pub struct ObjectiveSettings {
     /// object, beyond the image) are left out.
     #[serde(default)]
     pub two_sided_masks: bool,
+    /// Whether the 3D terms measure an observed point against the model's surface that faces
+    /// the camera (false: the nearest model point, the reference). A point map only sees
+    /// surfaces facing the camera; where the nearest one to an observed point faces away (a
+    /// dumbbell plate's inner side, a box's far wall, the back of a thin bar the depth noise put
+    /// the point behind), the point is measured along its line of sight to where that line
+    /// leaves the model towards the camera. Without it, a model slid by its own thickness fits
+    /// the front face's points with its back face at no cost (docs/objective.md).
+    #[serde(default)]
+    pub line_of_sight: bool,
     /// Weight ramp.
     pub ramp: WeightRamp,
     /// Rotation smoothness of non-rotating objects.
@@ -195,6 +204,7 @@ impl Default for ObjectiveSettings {
             pixel_unit: PixelUnit::ObservedDepth,
             mask_tolerance_px: 1.0,
             two_sided_masks: true,
+            line_of_sight: true,
             ramp: WeightRamp::EndInclusive,
             rotation_velocity: RotationVelocity::Geodesic,
             sdf_outside: Outside::Extend,
@@ -298,6 +308,7 @@ impl ObjectiveSettings {
             pixel_unit: PixelUnit::Pixel,
             mask_tolerance_px: 0.0,
             two_sided_masks: false,
+            line_of_sight: false,
             ramp: WeightRamp::Reference,
             rotation_velocity: RotationVelocity::RotationVector,
             sdf_outside: Outside::Clamp,

@@ -75,6 +75,8 @@ pub struct OptimizeOptions {
     pub mask_tolerance: Option<f64>,
     /// Only the mask-to-model side of the object's 2D term (the reference's).
     pub one_sided_masks: bool,
+    /// The 3D terms measure observed points to the nearest model point (the reference's).
+    pub nearest_points: bool,
     /// What translation smoothness is measured against [default: the objective's, the world].
     pub smooth_frame: Option<SmoothFrame>,
     /// One of the paper's ablations.
@@ -108,6 +110,7 @@ impl Default for OptimizeOptions {
             contact_tolerance: None,
             mask_tolerance: None,
             one_sided_masks: false,
+            nearest_points: false,
             smooth_frame: None,
             ablation: None,
             without: Vec::new(),
@@ -221,6 +224,9 @@ impl OptimizeOptions {
         }
         if self.one_sided_masks {
             settings.two_sided_masks = false;
+        }
+        if self.nearest_points {
+            settings.line_of_sight = false;
         }
         settings
             .validate()

@@ -113,3 +113,26 @@ fn interruptions_and_bad_options_are_kinds_not_messages() {
         "lists the scenes: {e}"
     );
 }
+
+/// The objective's switches follow the options: the line of sight is on by default, off with
+/// `nearest_points` and with the reference's settings.
+#[test]
+fn the_line_of_sight_follows_the_options() {
+    let on = |options: OptimizeOptions| {
+        options
+            .fit_settings()
+            .expect("valid options")
+            .objective
+            .settings
+            .line_of_sight
+    };
+    assert!(on(OptimizeOptions::default()));
+    assert!(!on(OptimizeOptions {
+        nearest_points: true,
+        ..OptimizeOptions::default()
+    }));
+    assert!(!on(OptimizeOptions {
+        reference: true,
+        ..OptimizeOptions::default()
+    }));
+}

@@ -8,8 +8,10 @@
 
 use super::{Context, Level, Term, geman_mcclure, squared_distance_from};
 use crate::problem::Problem;
-use crate::settings::FitKernel;
+use crate::settings::{FitKernel, ObjectiveSettings, Projection};
+use crate::so3::Pose;
 use crate::state::PoseGradient;
+use geom::{DistanceGrid, RayPass};
 use glam::DVec3;
 
 /// The 3D fitting term at object or part level.
@@ -84,6 +86,13 @@ impl Term for Fit3d {
                     FitKernel::PointwiseGemanMcClure { rho } => Some(rho * rho),
                     FitKernel::ReferenceMeanGemanMcClure => None,
                 };
+                // How far along its line of sight a point is followed through the model: at
+                // object level only (the part level, a tenth of its weight, keeps the nearest
+                // points and half the cost).
+                let sight = match self.level {
+                    Level::Object => sight_range(ctx.settings),
+                    Level::Part => None,
+                };
                 // Exact searches go along the frame's space-filling curve, so that each starts
                 // near its answer (in the stored order when the frames were changed after the
                 // build); grid lookups gain nothing from it.
@@ -105,9 +114,30 @@ impl Term for Fit3d {
                 // A point budget takes every k-th point along that order.
                 let stride = super::budget_stride(observed.len(), ctx.settings.max_3d_points);
                 let mut n = 0usize;
+                // Gradient sums of the points measured along their line of sight, in the world.
+                let (mut sight_t, mut sight_r) = (DVec3::ZERO, DVec3::ZERO);
                 for y in ordered.chain(natural).step_by(stride) {
                     n += 1;
                     let q = pose.apply_inverse(*y);
+                    if let Some(seen) = sight.and_then(|max| {
+                        line_of_sight(&problem.objects[o].sdf, ctx.settings, pose, *y, q, max)
+                    }) {
+                        let d = seen.distance * seen.distance;
+                        let slope = match pointwise {
+                            Some(p2) => {
+                                r += p2 * d / (d + p2);
+                                p2 * p2 / ((d + p2) * (d + p2))
+                            }
+                            None => {
+                                r += d;
+                                1.0
+                            }
+                        };
+                        let k = 2.0 * seen.distance * slope;
+                        sight_t += seen.d_translation * k;
+                        sight_r += seen.d_rotation * k;
+                        continue;
+                    }
                     let (d, g) =
                         squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
                             .expect("groups have points");
@@ -133,9 +163,243 @@ impl Term for Fit3d {
                     None => geman_mcclure(r / n, ctx.settings.robust_rho),
                 };
                 total += weight * value;
-                grad.add_canonical_sums(o, t, pose, sum_g, sum_gq, scale * weight * slope / n);
+                let k = scale * weight * slope / n;
+                grad.add_canonical_sums(o, t, pose, sum_g, sum_gq, k);
+                grad.translation[o][t] += sight_t * k;
+                grad.rotation[o][t] += sight_r * k;
             }
         }
         total
+    }
+}
+
+/// An observed point whose nearest model surface faces away from the camera is followed along
+/// its line of sight: a normal that far from perpendicular to the line (cosine) counts as facing
+/// away; nearer to perpendicular (a side seen at a grazing angle) the nearest point stands.
+const FACING_AWAY_COS: f64 = 0.3;
+
+/// Exits at a grazing angle: the distance's derivative grows as 1/cos, bounded here.
+const GRAZING_COS: f64 = 0.05;
+
+/// How far the line of sight is followed through a model (metres), when the setting is on and
+/// the world is the camera's frame (the camera at the origin).
+fn sight_range(settings: &ObjectiveSettings) -> Option<f64> {
+    if !settings.line_of_sight || settings.projection != Projection::Direct {
+        return None;
+    }
+    Some(match settings.fit_kernel {
+        // Beyond 2.5 ρ the kernel is nearly flat (86 % of its bound): the point costs what an
+        // outlier costs.
+        FitKernel::PointwiseGemanMcClure { rho } => 2.5 * rho,
+        FitKernel::ReferenceMeanGemanMcClure => 0.2,
+    })
+}
+
+/// An observed point measured along its line of sight: the distance from it towards the camera
+/// to where the line leaves the posed model, and that distance's derivatives with respect to
+/// the pose's translation and left rotation step (world frame).
+struct SightDistance {
+    distance: f64,
+    d_translation: DVec3,
+    d_rotation: DVec3,
+}
+
+/// `Some` when the model surface nearest to the observed world point `y` (canonical `q`) faces
+/// away from the camera at the origin and the point's line of sight passes through the model. A
+/// point with more than `max` of model along its line has the distance `max` and no gradient:
+/// the model would hide it.
+fn line_of_sight(
+    sdf: &DistanceGrid,
+    settings: &ObjectiveSettings,
+    pose: &Pose,
+    y: DVec3,
+    q: DVec3,
+    max: f64,
+) -> Option<SightDistance> {
+    let (value, normal) = sdf.sample_with_gradient_in(q, settings.sdf_outside);
+    // Facing away: the outward normal points along the line of sight y, away from the camera
+    // (cos > FACING_AWAY_COS, compared squared). A point farther from the surface than the
+    // range is an outlier either way.
+    let along = (pose.rotation * normal).dot(y);
+    let facing_away = along > 0.0
+        && along * along
+            > FACING_AWAY_COS * FACING_AWAY_COS * normal.length_squared() * y.length_squared();
+    if !facing_away || value.abs() > max {
+        return None;
+    }
+    let toward = -y.try_normalize()?; // world: from the point to the camera
+    let toward_c = pose.rotation.transpose() * toward;
+    let exit = match sdf.exit_along(q, toward_c, max, settings.sdf_outside) {
+        RayPass::Exit(exit) => exit,
+        RayPass::Inside => {
+            return Some(SightDistance {
+                distance: max,
+                d_translation: DVec3::ZERO,
+                d_rotation: DVec3::ZERO,
+            });
+        }
+        // Beside the model (a point off its silhouette next to a far side): the nearest point.
+        RayPass::Missed => return None,
+    };
+    // The exit e = y + s·toward satisfies φ(Rᵀ(e − t)) = 0; with n the field's gradient there
+    // in the world, ds = (n·dt + δ·((e − t) × n)) / (n·toward).
+    let n = pose.rotation * exit.gradient;
+    let facing = n.dot(toward).max(GRAZING_COS * n.length());
+    let offset = y + toward * exit.distance - pose.translation;
+    Some(SightDistance {
+        distance: exit.distance,
+        d_translation: n / facing,
+        d_rotation: offset.cross(n) / facing,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{IndexSettings, ObjectFrame, ObjectModel, Problem};
+    use crate::terms::testing::{random_problem, term_value};
+    use geom::shapes::box_mesh;
+    use geom::{MeshSdf, PinholeCamera};
+    use glam::{DVec2, Vec3};
+
+    /// The distance along the line of sight and its pose derivatives agree with central
+    /// differences, point by point, on random boxes whose observations fill their volume (so that
+    /// many points face a far wall).
+    #[test]
+    fn line_of_sight_distances_match_finite_differences() {
+        let settings = ObjectiveSettings::default();
+        let max = sight_range(&settings).expect("on by default");
+        let mut checked = 0;
+        for seed in 0..4 {
+            let (problem, poses) = random_problem(seed, 2, 5, IndexSettings::default());
+            for (o, object) in problem.objects.iter().enumerate() {
+                for (t, pose) in poses[o].iter().enumerate() {
+                    for y in &object.frames[t].points {
+                        let at = |p: &Pose| {
+                            line_of_sight(&object.sdf, &settings, p, *y, p.apply_inverse(*y), max)
+                        };
+                        let Some(seen) = at(pose) else { continue };
+                        if seen.distance >= max {
+                            continue;
+                        }
+                        checked += 1;
+                        let h = 1e-6;
+                        for k in 0..6 {
+                            let mut e = DVec3::ZERO;
+                            e[k % 3] = h;
+                            let step = |sign: f64| match k < 3 {
+                                true => pose.retract(e * sign, DVec3::ZERO),
+                                false => pose.retract(DVec3::ZERO, e * sign),
+                            };
+                            let (a, b) = (at(&step(1.0)), at(&step(-1.0)));
+                            let (Some(a), Some(b)) = (a, b) else {
+                                panic!("seed {seed}: the point changed sides within {h}")
+                            };
+                            let fd = (a.distance - b.distance) / (2.0 * h);
+                            let an = match k < 3 {
+                                true => seen.d_rotation[k],
+                                false => seen.d_translation[k - 3],
+                            };
+                            assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "{fd} vs {an}");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 20, "only {checked} points took the line of sight");
+    }
+
+    /// A 5 cm plate facing the camera, observed on its front face only: slid towards the camera
+    /// by its thickness, its back face fits those points as well as the true pose's front face
+    /// does under the nearest-point distance; measured along the lines of sight, the slid pose
+    /// costs what a 5 cm miss costs.
+    #[test]
+    fn a_plate_slid_by_its_thickness_no_longer_fits_its_front_face() {
+        let half = Vec3::new(0.2, 0.2, 0.025);
+        let sdf = MeshSdf::new(&box_mesh(Vec3::ZERO, half, 8));
+        let (grid, _) = DistanceGrid::signed_from_mesh(
+            &sdf,
+            DVec3::splat(-0.3),
+            DVec3::splat(0.3),
+            [48, 48, 48],
+        )
+        .expect("grid");
+        // Model points on the whole surface, observed points on the face towards the camera.
+        let mut model = Vec::new();
+        let steps = 20;
+        for i in 0..=steps {
+            for j in 0..=steps {
+                let (a, b) = (
+                    -0.2 + 0.4 * i as f64 / steps as f64,
+                    -0.2 + 0.4 * j as f64 / steps as f64,
+                );
+                model.push(DVec3::new(a, b, -0.025));
+                model.push(DVec3::new(a, b, 0.025));
+            }
+        }
+        let truth = Pose {
+            rotation: glam::DMat3::IDENTITY,
+            translation: DVec3::new(0.0, 0.0, 3.0),
+        };
+        let seen: Vec<DVec3> = model
+            .iter()
+            .filter(|p| p.z < 0.0)
+            .map(|p| truth.apply(*p))
+            .collect();
+        let labels = vec![0; seen.len()];
+        let frame = ObjectFrame::from_labelled(1, &seen, &labels, &[DVec2::ZERO], &[0]);
+        let object = ObjectModel::new(
+            "plate".into(),
+            vec!["plate".into()],
+            model.clone(),
+            vec![0; model.len()],
+            grid,
+            true,
+            true,
+            vec![frame],
+            IndexSettings::default(),
+        )
+        .expect("object");
+        let camera = PinholeCamera {
+            fx: 500.0,
+            fy: 500.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let problem = Problem {
+            frame_count: 1,
+            cameras: vec![camera],
+            alignment: vec![crate::problem::Similarity::IDENTITY],
+            objects: vec![object],
+            humans: Vec::new(),
+            edges: Vec::new(),
+            image_size: None,
+            silhouettes: Default::default(),
+        };
+        let slid = Pose {
+            translation: truth.translation - DVec3::new(0.0, 0.0, 0.05),
+            ..truth
+        };
+        let cost = |pose: Pose, line_of_sight: bool| {
+            let settings = ObjectiveSettings {
+                line_of_sight,
+                distance: crate::settings::DistanceBackend::Exact,
+                ..ObjectiveSettings::default()
+            };
+            let term = Fit3d {
+                level: Level::Object,
+            };
+            term_value(&term, &problem, &vec![vec![pose]], &settings)
+        };
+        // Nearest points: the slid plate fits as well as the true one (both exact).
+        assert!(cost(truth, false) < 1e-12 && cost(slid, false) < 1e-12);
+        // Along the lines of sight the slid one misses by 5 cm: ρ²s²/(s² + ρ²) = ρ²/2 at ρ = s.
+        assert!(cost(truth, true) < 1e-12, "{}", cost(truth, true));
+        let missed = 0.05f64 * 0.05 / 2.0;
+        assert!(
+            (cost(slid, true) / missed - 1.0).abs() < 0.05,
+            "{}",
+            cost(slid, true)
+        );
     }
 }

@@ -88,10 +88,10 @@ pub struct OptimizeArgs {
     /// projection may then grow past its mask unpenalized (docs/objective.md).
     #[arg(long)]
     pub one_sided_masks: bool,
-    /// The 3D terms measure each observed point to the nearest model point (the reference),
-    /// not along its line of sight to the model's surface facing the camera where the nearest
-    /// one faces away: a model slid by its own thickness then fits as well as the true one
-    /// (docs/objective.md).
+    /// The object-level 3D term measures each observed point to the nearest model point (the
+    /// reference), not along its line of sight to the model's surface facing the camera where
+    /// the nearest one faces away: a model slid by its own thickness then fits as well as the
+    /// true one (docs/objective.md).
     #[arg(long)]
     pub nearest_points: bool,
     /// What a held object's translation smoothness is measured against: the hands that hold it

@@ -347,8 +347,8 @@ impl DistanceGrid {
     /// `max_distance`; or never reaches the inside (it misses the object, or the field has no
     /// inside, as an unsigned one). A ray that starts outside and passes its closest approach to
     /// the surface without entering counts as a miss, even where a concave object would let it
-    /// enter further on. Steps by the field's value (sphere tracing), at least a
-    /// half the smallest grid spacing, and refines the crossing to the interpolant's own
+    /// enter further on. Steps by the field's value (sphere tracing), at least half the
+    /// smallest grid spacing, and refines the crossing to the interpolant's own
     /// root, so that the distance is a smooth function of `start` and `dir` away from grazing
     /// exits.
     pub fn exit_along(

@@ -142,8 +142,9 @@ pub struct ObjectiveSettings {
     /// object, beyond the image) are left out.
     #[serde(default)]
     pub two_sided_masks: bool,
-    /// Whether the 3D terms measure an observed point against the model's surface that faces
-    /// the camera (false: the nearest model point, the reference). A point map only sees
+    /// Whether the object-level 3D term measures an observed point against the model's surface
+    /// that faces the camera (false: the nearest model point, the reference; the part-level
+    /// term always takes the nearest). A point map only sees
     /// surfaces facing the camera; where the nearest one to an observed point faces away (a
     /// dumbbell plate's inner side, a box's far wall, the back of a thin bar the depth noise put
     /// the point behind), the point is measured along its line of sight to where that line

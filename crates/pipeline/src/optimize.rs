@@ -75,7 +75,8 @@ pub struct OptimizeOptions {
     pub mask_tolerance: Option<f64>,
     /// Only the mask-to-model side of the object's 2D term (the reference's).
     pub one_sided_masks: bool,
-    /// The 3D terms measure observed points to the nearest model point (the reference's).
+    /// The object-level 3D term measures observed points to the nearest model point too (the
+    /// reference's), not along their lines of sight.
     pub nearest_points: bool,
     /// What translation smoothness is measured against [default: the objective's, the world].
     pub smooth_frame: Option<SmoothFrame>,

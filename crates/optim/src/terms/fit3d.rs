@@ -122,17 +122,8 @@ impl Term for Fit3d {
                     if let Some(seen) = sight.and_then(|max| {
                         line_of_sight(&problem.objects[o].sdf, ctx.settings, pose, *y, q, max)
                     }) {
-                        let d = seen.distance * seen.distance;
-                        let slope = match pointwise {
-                            Some(p2) => {
-                                r += p2 * d / (d + p2);
-                                p2 * p2 / ((d + p2) * (d + p2))
-                            }
-                            None => {
-                                r += d;
-                                1.0
-                            }
-                        };
+                        let (value, slope) = point_kernel(seen.distance * seen.distance, pointwise);
+                        r += value;
                         let k = 2.0 * seen.distance * slope;
                         sight_t += seen.d_translation * k;
                         sight_r += seen.d_rotation * k;
@@ -141,21 +132,10 @@ impl Term for Fit3d {
                     let (d, g) =
                         squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
                             .expect("groups have points");
-                    match pointwise {
-                        // ρ²s/(s + ρ²) per point: quadratic for inliers, bounded for outliers.
-                        Some(p2) => {
-                            let s = d.max(0.0);
-                            r += p2 * s / (s + p2);
-                            let slope = p2 * p2 / ((s + p2) * (s + p2));
-                            sum_g += g * slope;
-                            sum_gq += g.cross(q) * slope;
-                        }
-                        None => {
-                            r += d;
-                            sum_g += g;
-                            sum_gq += g.cross(q);
-                        }
-                    }
+                    let (value, slope) = point_kernel(d, pointwise);
+                    r += value;
+                    sum_g += g * slope;
+                    sum_gq += g.cross(q) * slope;
                 }
                 let n = n as f64;
                 let (value, slope) = match pointwise {
@@ -170,6 +150,20 @@ impl Term for Fit3d {
             }
         }
         total
+    }
+}
+
+/// One point's share of a frame's sum and its derivative with respect to the squared distance
+/// `d`: ρ²d/(d + ρ²) with `p2` = ρ² (quadratic for inliers, bounded for outliers), or `d` itself
+/// for the reference's kernel, which applies Geman–McClure to the frame's mean instead.
+#[inline]
+fn point_kernel(d: f64, p2: Option<f64>) -> (f64, f64) {
+    match p2 {
+        Some(p2) => {
+            let d = d.max(0.0);
+            (p2 * d / (d + p2), p2 * p2 / ((d + p2) * (d + p2)))
+        }
+        None => (d, 1.0),
     }
 }
 

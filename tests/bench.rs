@@ -45,6 +45,8 @@ fn bench_json_reports_every_term_of_every_configuration_as_a_ratio_to_the_baseli
     for c in &configurations[1..] {
         assert_eq!(names(exact), names(c));
     }
+    // The contact edges' resolution is timed on its own line, before the terms.
+    assert_eq!(names(exact)[0], "(contact groups)");
     for term in [
         "object_cd3d",
         "object_cd2d",

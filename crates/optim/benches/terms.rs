@@ -3,7 +3,8 @@
 //! 10,475-vertex person, 2,000 observed points and pixels per frame). Each term is timed in two
 //! configurations in the same run: the exact, reference-compatible objective (the baseline)
 //! and hoipage's default (distance grids, pixel budgets), so a regression shows as a ratio.
-//! The whole objective is timed the same way.
+//! The whole objective is timed the same way, and the contact edges' resolution that every
+//! evaluation does once (the body side of each edge) on its own.
 //!
 //! Run: `cargo bench -p optim --bench terms`
 
@@ -35,12 +36,24 @@ fn terms(c: &mut Criterion) {
         let (problem, poses) = optim::refscene::load(&scene, index).expect("the standard scene");
         let objective = Objective::standard(settings);
         let mut g = c.benchmark_group(format!("term_{label}"));
+        // An evaluation resolves the contact edges once and its terms share them: timed alone,
+        // and given to every term.
+        g.bench_function("contact_groups", |b| {
+            b.iter(|| one_thread.install(|| black_box(objective.contact_groups(&problem, &poses))))
+        });
+        let groups = objective.contact_groups(&problem, &poses);
         for (term, _) in &objective.terms {
             let name = term.name();
             g.bench_function(name, |b| {
                 b.iter(|| {
-                    one_thread
-                        .install(|| black_box(objective.evaluate_term(name, &problem, &poses)))
+                    one_thread.install(|| {
+                        black_box(objective.evaluate_term_sharing(
+                            name,
+                            &problem,
+                            &poses,
+                            Some(groups.clone()),
+                        ))
+                    })
                 })
             });
         }

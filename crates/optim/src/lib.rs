@@ -50,7 +50,7 @@ pub mod terms;
 
 pub use adam::{Adam, AdamSettings};
 pub use components::{ComponentChoice, choose_per_component, interaction_components};
-pub use objective::{Objective, TermWeight};
+pub use objective::{ContactReuse, Objective, TermWeight};
 pub use problem::{
     ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectFrame, ObjectModel, Problem,
     ProblemError, Similarity,

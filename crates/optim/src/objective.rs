@@ -5,8 +5,8 @@ use crate::problem::Problem;
 use crate::settings::{ObjectiveSettings, PixelUnit, WeightRamp};
 use crate::state::{PoseGradient, Poses};
 use crate::terms::{
-    ContactDrift, Context, Fit2d, Fit3d, Level, NoContact, Penetration, SmoothRotation,
-    SmoothTranslation, Term,
+    ContactDrift, ContactGroup, Context, Fit2d, Fit3d, Level, NoContact, Penetration,
+    SmoothRotation, SmoothTranslation, Term,
 };
 use rayon::prelude::*;
 
@@ -34,6 +34,48 @@ pub struct Evaluation {
     pub total: f64,
     /// (name, unweighted value, weight at this step).
     pub terms: Vec<(&'static str, f64, f64)>,
+}
+
+/// The contact groups of one evaluation kept for the next ones of a run
+/// ([`crate::SolverSettings::contact_refresh`]). Resolving them is what chooses the body side of
+/// an edge under [`crate::settings::ContactSide::Closer`], from every frame's distances to both
+/// hands: on a scene with several such edges as much as a sixth of an evaluation, for a choice
+/// that poses moving by millimetres per step rarely change.
+#[derive(Debug, Clone, Default)]
+pub struct ContactReuse {
+    /// Evaluations that share one resolution (0 or 1: each resolves its own).
+    pub every: usize,
+    /// The last groups and how many evaluations have used them.
+    kept: Option<(usize, Vec<ContactGroup>)>,
+}
+
+impl ContactReuse {
+    /// Reuse over `every` evaluations.
+    pub fn every(every: usize) -> ContactReuse {
+        ContactReuse { every, kept: None }
+    }
+
+    /// The kept groups if fewer than `every` evaluations have used them (counting this one).
+    fn take_fresh(&mut self) -> Option<Vec<ContactGroup>> {
+        match self.kept.as_mut() {
+            Some((used, groups)) if *used < self.every => {
+                *used += 1;
+                Some(groups.clone())
+            }
+            _ => {
+                self.kept = None;
+                None
+            }
+        }
+    }
+
+    /// Keeps an evaluation's groups: a new resolution starts its count at one.
+    fn keep(&mut self, groups: Option<Vec<ContactGroup>>) {
+        match (&self.kept, groups) {
+            (Some(_), _) | (None, None) => {}
+            (None, Some(g)) => self.kept = Some((1, g)),
+        }
+    }
 }
 
 /// The paper's ablations (HOI-PAGE Table 3).
@@ -142,8 +184,35 @@ impl Objective {
         steps: usize,
         grad: &mut PoseGradient,
     ) -> Evaluation {
+        self.evaluate_reusing(
+            settings,
+            problem,
+            poses,
+            step,
+            steps,
+            grad,
+            &mut ContactReuse::default(),
+        )
+    }
+
+    /// [`Objective::evaluate_with`], taking the contact groups from `reuse` while they are
+    /// fresh enough and leaving this evaluation's there (resolved anew when they were not).
+    #[allow(clippy::too_many_arguments)]
+    pub fn evaluate_reusing(
+        &self,
+        settings: &ObjectiveSettings,
+        problem: &Problem,
+        poses: &Poses,
+        step: usize,
+        steps: usize,
+        grad: &mut PoseGradient,
+        reuse: &mut ContactReuse,
+    ) -> Evaluation {
         grad.clear();
         let cache = std::sync::OnceLock::new();
+        if let Some(groups) = reuse.take_fresh() {
+            let _ = cache.set(groups);
+        }
         let ctx = Context {
             problem,
             poses,
@@ -167,6 +236,7 @@ impl Objective {
                 (value, weight, g)
             })
             .collect();
+        reuse.keep(cache.into_inner());
         let mut total = 0.0;
         let mut terms = Vec::with_capacity(self.terms.len());
         for ((term, _), (value, weight, g)) in self.terms.iter().zip(&parts) {
@@ -184,15 +254,95 @@ impl Objective {
         problem: &Problem,
         poses: &Poses,
     ) -> Option<(f64, PoseGradient)> {
-        let (term, _) = self.terms.iter().find(|(t, _)| t.name() == name)?;
+        self.evaluate_term_sharing(name, problem, poses, None)
+    }
+
+    /// The contact groups that an evaluation at `poses` resolves first and its terms share.
+    pub fn contact_groups(&self, problem: &Problem, poses: &Poses) -> Vec<ContactGroup> {
         let ctx = Context {
             problem,
             poses,
             settings: &self.settings,
             contact_cache: None,
         };
+        crate::terms::contact_groups(&ctx)
+    }
+
+    /// [`Objective::evaluate_term`] with the contact groups already resolved (by
+    /// [`Objective::contact_groups`] at the same poses), as an evaluation's terms get them: the
+    /// term's own cost, without the resolution's.
+    pub fn evaluate_term_sharing(
+        &self,
+        name: &str,
+        problem: &Problem,
+        poses: &Poses,
+        groups: Option<Vec<ContactGroup>>,
+    ) -> Option<(f64, PoseGradient)> {
+        let (term, _) = self.terms.iter().find(|(t, _)| t.name() == name)?;
+        let cache = std::sync::OnceLock::new();
+        if let Some(groups) = groups {
+            let _ = cache.set(groups);
+        }
+        let ctx = Context {
+            problem,
+            poses,
+            settings: &self.settings,
+            contact_cache: Some(&cache),
+        };
         let mut grad = PoseGradient::zeros_like(poses);
         let value = term.evaluate(&ctx, 1.0, &mut grad);
         Some((value, grad))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::IndexSettings;
+    use crate::settings::ContactSide;
+    use crate::terms::testing::random_problem;
+    use glam::DVec3;
+
+    #[test]
+    fn reused_contact_groups_last_their_evaluations_then_follow_the_poses() {
+        // The test person's hands are 0.4 m apart in x; object 0 starts at the left one.
+        let (problem, poses) = random_problem(5, 1, 3, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings {
+            contact_side: ContactSide::Closer,
+            ..Default::default()
+        });
+        let mut moved = poses.clone();
+        for pose in &mut moved[0] {
+            pose.translation += DVec3::new(0.4, 0.0, 0.0);
+        }
+        assert_ne!(
+            objective.contact_groups(&problem, &poses),
+            objective.contact_groups(&problem, &moved),
+            "the closer side follows the poses"
+        );
+        let mut grad = PoseGradient::zeros_like(&poses);
+        let mut fresh = |p: &Poses| objective.evaluate(&problem, p, 2, 10, &mut grad).total;
+        let (at_start, at_moved) = (fresh(&poses), fresh(&moved));
+        let mut reuse = ContactReuse::every(3);
+        let mut grad = PoseGradient::zeros_like(&poses);
+        let mut reusing = |p: &Poses, reuse: &mut ContactReuse| {
+            objective
+                .evaluate_reusing(&objective.settings, &problem, p, 2, 10, &mut grad, reuse)
+                .total
+        };
+        assert_eq!(reusing(&poses, &mut reuse), at_start);
+        // The next two evaluations keep the start's sides.
+        let stale = reusing(&moved, &mut reuse);
+        assert_ne!(stale, at_moved);
+        assert_eq!(reusing(&moved, &mut reuse), stale);
+        // The fourth resolves at its own poses, and keeps those.
+        assert_eq!(reusing(&moved, &mut reuse), at_moved);
+        assert_eq!(reusing(&moved, &mut reuse), at_moved);
+        // Every evaluation resolves its own with 1 (and 0).
+        for every in [0, 1] {
+            let mut reuse = ContactReuse::every(every);
+            assert_eq!(reusing(&poses, &mut reuse), at_start);
+            assert_eq!(reusing(&moved, &mut reuse), at_moved);
+        }
     }
 }

@@ -6,7 +6,7 @@
 //! takes an Adam step in that tangent space and retracts: `R ← exp(δ)·R`, `t ← t + Δt`.
 
 use crate::adam::{Adam, AdamSettings};
-use crate::objective::{Evaluation, Objective};
+use crate::objective::{ContactReuse, Evaluation, Objective};
 use crate::problem::Problem;
 use crate::so3::{Pose, exp};
 use crate::state::{PoseGradient, Poses};
@@ -33,6 +33,16 @@ pub struct SolverSettings {
     /// before it).
     #[serde(default)]
     pub coarse: CoarseBudgets,
+    /// Steps between two resolutions of the contact groups (which body side an edge takes
+    /// under `ContactSide::Closer`, from the current poses); the steps between reuse the last
+    /// one. 1: every evaluation resolves its own (the reference's per-step choice, and results
+    /// written before this setting).
+    #[serde(default = "every_step")]
+    pub contact_refresh: usize,
+}
+
+fn every_step() -> usize {
+    1
 }
 
 /// Coarse-to-fine budgets: the first `fraction` of the steps evaluate the fitting terms on at
@@ -182,7 +192,7 @@ impl Default for SolverSettings {
             },
             tie_static_motion: true,
             screening: Screening {
-                steps: 100,
+                steps: 50,
                 keep: 2,
                 margin: Some(0.03),
             },
@@ -192,6 +202,7 @@ impl Default for SolverSettings {
                 max_3d_points: 200,
                 max_2d_model_points: 800,
             },
+            contact_refresh: 10,
         }
     }
 }
@@ -257,6 +268,7 @@ impl SolverSettings {
             tie_static_motion: false,
             screening: Screening::NONE,
             coarse: CoarseBudgets::NONE,
+            contact_refresh: 1,
         }
     }
 }
@@ -446,6 +458,7 @@ struct Run {
     step_vec: Vec<f64>,
     history: LossHistory,
     done: usize,
+    contacts: ContactReuse,
 }
 
 impl Run {
@@ -472,6 +485,7 @@ impl Run {
             poses: initial,
             layout,
             done: 0,
+            contacts: ContactReuse::every(settings.contact_refresh),
         }
     }
 
@@ -490,19 +504,22 @@ impl Run {
             if cancel.load(Ordering::Relaxed) {
                 break;
             }
-            let eval = if settings.coarse.applies(step, settings.steps) {
-                let coarse = settings.coarse.tighten(&objective.settings);
-                objective.evaluate_with(
-                    &coarse,
-                    problem,
-                    &self.poses,
-                    step,
-                    settings.steps,
-                    &mut self.grad,
-                )
+            let coarse;
+            let switches = if settings.coarse.applies(step, settings.steps) {
+                coarse = settings.coarse.tighten(&objective.settings);
+                &coarse
             } else {
-                objective.evaluate(problem, &self.poses, step, settings.steps, &mut self.grad)
+                &objective.settings
             };
+            let eval = objective.evaluate_reusing(
+                switches,
+                problem,
+                &self.poses,
+                step,
+                settings.steps,
+                &mut self.grad,
+                &mut self.contacts,
+            );
             self.history.total.push(eval.total);
             for ((_, values), (_, v, _)) in self.history.terms.iter_mut().zip(&eval.terms) {
                 values.push(*v);
@@ -898,6 +915,36 @@ mod tests {
         let r = InitialRotations::from_yaws(&[vec![90.0]], &[gltf], world).rotations[0][0];
         assert!((r * DVec3::Z - DVec3::X).length() < 1e-12);
         assert!((r * DVec3::Y - world.up).length() < 1e-12);
+    }
+
+    #[test]
+    fn reusing_pose_independent_contact_groups_changes_nothing() {
+        // Named sides do not depend on the poses: any refresh gives the same bits.
+        let (problem, truth) = random_problem(4, 2, 5, IndexSettings::default());
+        let objective = Objective::standard(ObjectiveSettings::default());
+        let inits = InitialRotations {
+            rotations: vec![vec![truth[0][0].rotation, truth[1][0].rotation]],
+        };
+        let cancel = AtomicBool::new(false);
+        let run = |contact_refresh: usize| {
+            let settings = SolverSettings {
+                steps: 30,
+                contact_refresh,
+                ..Default::default()
+            };
+            optimize_restarts(
+                &problem,
+                &objective,
+                &inits,
+                &settings,
+                &cancel,
+                &|_, _, _| {},
+            )
+            .remove(0)
+        };
+        let (every, reused) = (run(1), run(7));
+        assert_eq!(every.history.total, reused.history.total);
+        assert_eq!(every.poses, reused.poses);
     }
 
     #[test]

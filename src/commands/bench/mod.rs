@@ -107,7 +107,8 @@ struct ConfigurationTiming {
 /// One term's time.
 #[derive(Serialize)]
 struct TermTiming {
-    /// The term's name (the reference's).
+    /// The term's name (the reference's), or `(contact groups)`: the resolution of the contact
+    /// edges that every evaluation does once and its terms share (not counted in theirs).
     term: &'static str,
     /// Milliseconds per evaluation with gradient.
     ms: f64,
@@ -153,6 +154,9 @@ struct DefaultFitTiming {
 }
 
 /// This machine.
+/// The bench's name for the contact groups' resolution, timed next to the terms.
+const CONTACT_GROUPS: &str = "(contact groups)";
+
 fn machine() -> Machine {
     Machine {
         threads: rayon::current_num_threads(),
@@ -249,14 +253,31 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             })
         });
         let baseline = configurations.first();
-        let terms: Vec<TermTiming> = objective
-            .terms
-            .iter()
-            .map(|(term, _)| {
-                let term = term.name();
+        // The contact groups (body sides, reductions) are resolved once per evaluation and
+        // shared by the terms: timed on their own, and given to each term below.
+        let groups = objective.contact_groups(&problem, &poses);
+        let resolution = (CONTACT_GROUPS, None);
+        let terms: Vec<TermTiming> = std::iter::once(resolution)
+            .chain(
+                objective
+                    .terms
+                    .iter()
+                    .map(|(t, _)| (t.name(), Some(t.name()))),
+            )
+            .map(|(term, name)| {
                 let ms = one_thread.install(|| {
-                    time_ms(evaluations, || {
-                        let _ = objective.evaluate_term(term, &problem, &poses);
+                    time_ms(evaluations, || match name {
+                        None => {
+                            let _ = objective.contact_groups(&problem, &poses);
+                        }
+                        Some(name) => {
+                            let _ = objective.evaluate_term_sharing(
+                                name,
+                                &problem,
+                                &poses,
+                                Some(groups.clone()),
+                            );
+                        }
                     })
                 });
                 let base = baseline
@@ -390,9 +411,20 @@ pub fn run(args: BenchArgs) -> Result<u8> {
                 "  restart {} final loss {:.4}:",
                 r.index, r.final_evaluation.total
             );
+            let t = Instant::now();
+            let groups = objective.contact_groups(&problem, &r.poses);
+            line += &format!(
+                " {CONTACT_GROUPS} {:.1}ms",
+                t.elapsed().as_secs_f64() * 1000.0
+            );
             for (term, _) in &objective.terms {
                 let t = Instant::now();
-                let _ = objective.evaluate_term(term.name(), &problem, &r.poses);
+                let _ = objective.evaluate_term_sharing(
+                    term.name(),
+                    &problem,
+                    &r.poses,
+                    Some(groups.clone()),
+                );
                 line += &format!(
                     " {} {:.1}ms",
                     term.name(),
@@ -440,13 +472,15 @@ fn default_fit(
         steps,
         ..Default::default()
     };
+    // The screening `hoipage optimize` does for these options.
+    let screening = options
+        .fit_settings()
+        .context("the default options")?
+        .solver
+        .screening;
     let solver = SolverSettings {
         steps,
-        screening: optim::Screening {
-            steps: (steps / 6).max(1),
-            keep: options.keep,
-            ..solver.screening
-        },
+        screening,
         ..*solver
     };
     let cancel = AtomicBool::new(false);

@@ -92,13 +92,22 @@ pub struct HumanTrack {
 }
 
 /// Vertices grouped into small spatial chunks with per-frame bounding spheres, so that
-/// penetration tests can skip chunks far from an object with one SDF sample.
+/// penetration tests can skip chunks far from an object with one SDF sample; and the chunks
+/// into groups of [`CHUNKS_PER_GROUP`] neighbours with spheres of their own, so that most of a
+/// body far from an object is skipped a group at a time.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct HumanChunks {
     pub(crate) members: Vec<Vec<u32>>,
     /// Per frame, per chunk: centre and radius.
     pub(crate) spheres: Vec<Vec<(DVec3, f64)>>,
+    /// Per frame, per group of chunks `[g·CHUNKS_PER_GROUP, (g + 1)·CHUNKS_PER_GROUP)`: the
+    /// centre and radius of a sphere holding all their vertices.
+    pub(crate) group_spheres: Vec<Vec<(DVec3, f64)>>,
 }
+
+/// Chunks per group: consecutive chunks are a subtree of the median split, so a group is a
+/// compact piece of the body (about 160 vertices of a 10,475-vertex SMPL-X mesh).
+pub(crate) const CHUNKS_PER_GROUP: usize = 16;
 
 impl HumanTrack {
     /// Vertices of frame `t`.
@@ -680,23 +689,38 @@ fn build_chunks(h: &HumanTrack, size: usize) -> HumanChunks {
     let mut ids: Vec<u32> = (0..h.vertex_count as u32).collect();
     let mut members = Vec::new();
     split(&mut ids, h.frame(0), size, &mut members);
+    let sphere = |v: &[DVec3], ids: &mut dyn Iterator<Item = u32>| {
+        let ids: Vec<u32> = ids.collect();
+        let c = ids.iter().fold(DVec3::ZERO, |s, &i| s + v[i as usize]) / ids.len().max(1) as f64;
+        let r = ids
+            .iter()
+            .map(|&i| (v[i as usize] - c).length())
+            .fold(0.0, f64::max);
+        (c, r)
+    };
     let spheres = (0..h.frame_count())
         .map(|t| {
             let v = h.frame(t);
             members
                 .iter()
-                .map(|m| {
-                    let c = m.iter().fold(DVec3::ZERO, |s, &i| s + v[i as usize]) / m.len() as f64;
-                    let r = m
-                        .iter()
-                        .map(|&i| (v[i as usize] - c).length())
-                        .fold(0.0, f64::max);
-                    (c, r)
-                })
+                .map(|m| sphere(v, &mut m.iter().copied()))
                 .collect()
         })
         .collect();
-    HumanChunks { members, spheres }
+    let group_spheres = (0..h.frame_count())
+        .map(|t| {
+            let v = h.frame(t);
+            members
+                .chunks(CHUNKS_PER_GROUP)
+                .map(|g| sphere(v, &mut g.iter().flatten().copied()))
+                .collect()
+        })
+        .collect();
+    HumanChunks {
+        members,
+        spheres,
+        group_spheres,
+    }
 }
 
 impl Problem {

@@ -3,12 +3,13 @@
 //!
 //! Per (person, object) pair: pen = relu(−sdf(Rᵀ(v − t))) over all vertices of all frames; the
 //! pair's value is Σ pen / #(pen > 0), skipped when nothing penetrates; the term is the mean over
-//! pairs that penetrate (as the reference). Vertices are tested in chunks: one SDF sample at a
-//! chunk's centre proves the whole chunk outside when it exceeds the chunk radius times the
-//! grid's Lipschitz bound.
+//! pairs that penetrate (as the reference). Vertices are tested in chunks, and chunks in groups:
+//! one SDF sample at a group's or a chunk's centre proves all its vertices outside when it
+//! exceeds its radius times the grid's Lipschitz bound.
 
 use super::contact::{BodyReduction, ContactQuery, contact_groups};
 use super::{Context, Term};
+use crate::problem::CHUNKS_PER_GROUP;
 use crate::state::PoseGradient;
 use glam::DVec3;
 
@@ -86,38 +87,48 @@ impl Term for Penetration {
                     depth: 0.0,
                     hits: Vec::new(),
                 };
+                // Whether a sphere in the world is proved free of the object's inside.
+                let outside = |pose: &crate::so3::Pose, (centre, radius): (DVec3, f64)| {
+                    let c = pose.apply_inverse(centre);
+                    // Wholly outside the box: every vertex samples the border (clamped) or
+                    // more (extended), which is never negative when the border is not.
+                    let gap = (obj.sdf.min() - c)
+                        .max(c - obj.sdf.max())
+                        .max(DVec3::ZERO)
+                        .length();
+                    (gap > radius && obj.sdf.min_border_value() >= 0.0)
+                        || obj.sdf.sample_with_gradient_in(c, mode).0 > LIPSCHITZ * radius
+                };
                 for t in 0..problem.frame_count {
                     let pose = &ctx.poses[o][t];
                     let verts = h.frame(t);
-                    for (chunk, &(centre, radius)) in
-                        h.chunks.members.iter().zip(&h.chunks.spheres[t])
-                    {
-                        let c = pose.apply_inverse(centre);
-                        // Wholly outside the box: every vertex samples the border (clamped) or
-                        // more (extended), which is never negative when the border is not.
-                        let gap = (obj.sdf.min() - c)
-                            .max(c - obj.sdf.max())
-                            .max(DVec3::ZERO)
-                            .length();
-                        if gap > radius && obj.sdf.min_border_value() >= 0.0 {
+                    let (members, spheres) = (&h.chunks.members, &h.chunks.spheres[t]);
+                    for (g, &group) in h.chunks.group_spheres[t].iter().enumerate() {
+                        if outside(pose, group) {
                             continue;
                         }
-                        if obj.sdf.sample_with_gradient_in(c, mode).0 > LIPSCHITZ * radius {
-                            continue;
-                        }
-                        for &v in chunk {
-                            let gripped = skip.is_some_and(|s| s[v as usize]);
-                            let y = verts[v as usize];
-                            let (s, g) =
-                                obj.sdf.sample_with_gradient_in(pose.apply_inverse(y), mode);
-                            if s < 0.0 {
-                                if gripped {
-                                    // Counted, as the reference counts it, but no depth and
-                                    // no push.
-                                    pair.hits.push((t, y, DVec3::ZERO));
-                                } else {
-                                    pair.depth -= s;
-                                    pair.hits.push((t, y, g));
+                        let first = g * CHUNKS_PER_GROUP;
+                        let last = (first + CHUNKS_PER_GROUP).min(members.len());
+                        for (chunk, &sphere) in
+                            members[first..last].iter().zip(&spheres[first..last])
+                        {
+                            if outside(pose, sphere) {
+                                continue;
+                            }
+                            for &v in chunk {
+                                let gripped = skip.is_some_and(|s| s[v as usize]);
+                                let y = verts[v as usize];
+                                let (s, g) =
+                                    obj.sdf.sample_with_gradient_in(pose.apply_inverse(y), mode);
+                                if s < 0.0 {
+                                    if gripped {
+                                        // Counted, as the reference counts it, but no depth
+                                        // and no push.
+                                        pair.hits.push((t, y, DVec3::ZERO));
+                                    } else {
+                                        pair.depth -= s;
+                                        pair.hits.push((t, y, g));
+                                    }
                                 }
                             }
                         }
@@ -178,6 +189,54 @@ mod tests {
             }
         }
         pairs.iter().sum::<f64>() / pairs.len().max(1) as f64
+    }
+
+    #[test]
+    fn a_large_body_culled_by_groups_and_chunks_gives_the_brute_force_value() {
+        // A person of 6,000 vertices spread over 2 m, some of them through object 0 in every
+        // frame: most groups are culled whole, some chunks alone, and the rest tested vertex by
+        // vertex; the value and gradient must be the brute force's.
+        let (mut problem, poses) = random_problem(8, 2, 3, IndexSettings::default());
+        let mut r = geom::rng::Rng::new(17);
+        let n = 6000;
+        let mut vertices = Vec::with_capacity(n * 3);
+        for pose in &poses[0] {
+            let centre = pose.translation;
+            for i in 0..n {
+                let u = DVec3::new(
+                    r.uniform(-1.0, 1.0),
+                    r.uniform(-1.0, 1.0),
+                    r.uniform(-1.0, 1.0),
+                );
+                // A quarter of the vertices in a 0.6 m cube about the object (0.3 m long), so
+                // that groups and chunks straddle its surface; the rest anywhere.
+                vertices.push(if i % 4 == 0 {
+                    centre + u * 0.3
+                } else {
+                    centre + u
+                });
+            }
+        }
+        let labels = vec![BodyPart::Head.code(); n];
+        problem.humans =
+            vec![crate::problem::HumanTrack::new("big".into(), vertices, n, labels).unwrap()];
+        problem.edges.clear();
+        let groups = &problem.humans[0].chunks.group_spheres[0];
+        assert!(groups.len() >= 16, "{} groups", groups.len());
+        let settings = ObjectiveSettings::default();
+        for k in 0..4 {
+            let mut posed = poses.clone();
+            for pose in &mut posed[0] {
+                *pose = pose.retract(
+                    DVec3::new(0.3 * k as f64, 0.1, 0.0),
+                    DVec3::splat(0.02 * k as f64),
+                );
+            }
+            let value = term_value(&Penetration, &problem, &posed, &settings);
+            let expected = brute(&problem, &posed, &[]);
+            assert!(expected > 0.0);
+            assert!((value - expected).abs() < 1e-12, "{value} vs {expected}");
+        }
     }
 
     #[test]

@@ -36,11 +36,16 @@ pub struct OptimizeArgs {
     /// Paths the global search returns per object, one restart each.
     #[arg(long, default_value_t = 8)]
     pub paths: usize,
-    /// Restarts kept per interaction component after the first sixth of the steps, at most: the
-    /// best, and others only within 3 % of its loss and not in its basin (successive halving,
-    /// docs/search.md); the others stop there. 0 runs every restart to the end.
+    /// Restarts kept per interaction component after the screening's first steps
+    /// (--screen-steps), at most: the best, and others only within 3 % of its loss and not in its
+    /// basin (successive halving, docs/search.md); the others stop there. 0 runs every restart
+    /// to the end.
     #[arg(long, default_value_t = 2)]
     pub keep: usize,
+    /// Steps every restart takes before the screening keeps the promising ones [default: a
+    /// twelfth of --steps, 50].
+    #[arg(long, value_name = "STEPS")]
+    pub screen_steps: Option<usize>,
     /// Share of the steps fitted on coarse budgets, at most 200 observed points and 100 mask
     /// pixels per frame and part; the rest see every point (coarse to fine, docs/search.md; 0:
     /// every step on the full budgets) [default: 2/3].
@@ -189,6 +194,7 @@ impl OptimizeArgs {
             }),
             paths: self.paths,
             keep: self.keep,
+            screen_steps: self.screen_steps,
             coarse: self.coarse,
             search_rotations: self.search_rotations,
             yaw: self.yaw.clone(),

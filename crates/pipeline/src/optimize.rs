@@ -50,6 +50,8 @@ pub struct OptimizeOptions {
     /// most: the best, and others within the screening's margin and outside its basin
     /// (successive halving; 0 runs every restart to the end).
     pub keep: usize,
+    /// Steps every restart takes before the screening [default: a twelfth of `steps`].
+    pub screen_steps: Option<usize>,
     /// Share of the steps fitted on coarse point and pixel budgets (coarse-to-fine; 0: every
     /// step on the full budgets) [default: the solver's, 2/3].
     pub coarse: Option<f64>,
@@ -100,6 +102,7 @@ impl Default for OptimizeOptions {
             init: None,
             paths: 8,
             keep: 2,
+            screen_steps: None,
             coarse: None,
             search_rotations: 2048,
             yaw: None,
@@ -272,7 +275,7 @@ impl OptimizeOptions {
                 optim::Screening::NONE
             } else {
                 optim::Screening {
-                    steps: (self.steps / 6).max(1),
+                    steps: self.screen_steps.unwrap_or(self.steps / 12).max(1),
                     keep: self.keep,
                     margin: base.screening.margin,
                 }

@@ -30,8 +30,8 @@ fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
     assert_eq!(o.written, result);
     assert!(result.join("result.json").is_file() && result.join("poses.npy").is_file());
     assert_eq!(o.restarts.len(), 8, "eight search paths by default");
-    // Successive halving: all take the first sixth of the steps, the best and at most one more
-    // go on to the end.
+    // Successive halving: all take the first twelfth of the steps (20 / 12 = 1), the best and
+    // at most one more go on to the end.
     let full: Vec<usize> = (0..8).filter(|&k| o.restarts[k].steps_done == 20).collect();
     assert!(
         (1..=2).contains(&full.len()),
@@ -41,7 +41,7 @@ fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
     for r in &o.restarts {
         assert_eq!(
             r.screened_out,
-            r.steps_done == 3,
+            r.steps_done == 1,
             "restart {}: {} steps",
             r.index,
             r.steps_done
@@ -135,4 +135,30 @@ fn the_line_of_sight_follows_the_options() {
         reference: true,
         ..OptimizeOptions::default()
     }));
+}
+
+#[test]
+fn the_screening_and_the_contact_refresh_follow_the_options() {
+    let solver = |options: OptimizeOptions| options.fit_settings().expect("valid options").solver;
+    let default = solver(OptimizeOptions::default());
+    // A twelfth of the steps by default; the refresh every 10 steps.
+    assert_eq!(default.screening.steps, 50);
+    assert_eq!(default.contact_refresh, 10);
+    let longer = solver(OptimizeOptions {
+        steps: 1200,
+        ..OptimizeOptions::default()
+    });
+    assert_eq!(longer.screening.steps, 100);
+    let set = solver(OptimizeOptions {
+        screen_steps: Some(120),
+        ..OptimizeOptions::default()
+    });
+    assert_eq!(set.screening.steps, 120);
+    // The reference screens nothing and chooses the body side at every step.
+    let reference = solver(OptimizeOptions {
+        reference: true,
+        ..OptimizeOptions::default()
+    });
+    assert_eq!(reference.screening, optim::Screening::NONE);
+    assert_eq!(reference.contact_refresh, 1);
 }

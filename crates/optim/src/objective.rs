@@ -39,7 +39,7 @@ pub struct Evaluation {
 /// The contact groups of one evaluation kept for the next ones of a run
 /// ([`crate::SolverSettings::contact_refresh`]). Resolving them is what chooses the body side of
 /// an edge under [`crate::settings::ContactSide::Closer`], from every frame's distances to both
-/// hands: on a scene with several such edges as much as a sixth of an evaluation, for a choice
+/// hands: on the standard scene (four such edges) a fifth of a coarse evaluation, for a choice
 /// that poses moving by millimetres per step rarely change.
 #[derive(Debug, Clone, Default)]
 pub struct ContactReuse {

@@ -42,8 +42,11 @@ fn bench_json_reports_every_term_of_every_configuration_as_a_ratio_to_the_baseli
             .collect()
     };
     let exact = &configurations[0];
+    // The default's terms are the reference's and the observation scales' prior.
+    let mut with_scales = names(exact);
+    with_scales.push("observation_scale".to_string());
     for c in &configurations[1..] {
-        assert_eq!(names(exact), names(c));
+        assert_eq!(names(c), with_scales);
     }
     // The contact edges' resolution is timed on its own line, before the terms.
     assert_eq!(names(exact)[0], "(contact groups)");

@@ -201,6 +201,10 @@ fn optimize_lifts_and_aligns_raw_only_bundles_in_memory_without_writing_into_the
             "120",
             "--yaw",
             "0",
+            // The alignment's own effect: fitted observation scales would take part of the
+            // drift it removes (docs/objective.md, "Observation scale").
+            "--scale-prior",
+            "0",
             "-q",
         ];
         if align {

@@ -99,6 +99,13 @@ pub struct OptimizeArgs {
     /// true one (docs/objective.md).
     #[arg(long)]
     pub nearest_points: bool,
+    /// Weight of the prior that holds each object's per-frame observation scale (the scale
+    /// about the camera at which its observed 3D points are fitted) at 1: lower lets contacts
+    /// and masks correct more of a point map's per-frame scale drift, higher trusts the point
+    /// map's depth more; 0 fits the points at their observed scale (the reference)
+    /// (docs/objective.md, "Observation scale") [default: 100]
+    #[arg(long, value_name = "WEIGHT")]
+    pub scale_prior: Option<f64>,
     /// What a held object's translation smoothness is measured against: the hands that hold it
     /// (default), so that a carried object may swing with them, or the world (the reference)
     /// (docs/objective.md).
@@ -210,6 +217,7 @@ impl OptimizeArgs {
             mask_tolerance: self.mask_tolerance,
             one_sided_masks: self.one_sided_masks,
             nearest_points: self.nearest_points,
+            scale_prior: self.scale_prior,
             smooth_frame: self.smooth_frame.map(|f| match f {
                 SmoothFrameArg::World => SmoothFrame::World,
                 SmoothFrameArg::Holder => SmoothFrame::Holder,

@@ -48,6 +48,11 @@ pub struct ResultManifest {
     /// Each object's unweighted final terms, on its own (edges to other objects left out).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub object_terms: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Per object, the scale about the camera centre at which each frame's observed 3D points
+    /// were fitted (1: as observed; docs/objective.md, "Observation scale"); absent when the
+    /// scales were not fitted.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub observation_scales: BTreeMap<String, Vec<f64>>,
 }
 
 /// One interaction component in `result.json`.
@@ -149,6 +154,9 @@ pub struct ResultInfo {
     pub components: Vec<ComponentEntry>,
     /// Each object's final terms on its own.
     pub object_terms: BTreeMap<String, BTreeMap<String, f64>>,
+    /// The written poses' observation scales, log, per object and frame: `None` for an object
+    /// whose scales were not fitted (empty when none were).
+    pub observation_scales: Vec<Option<Vec<f64>>>,
 }
 
 /// Poses (internal frame) as the (O, T, 4, 4) row-major array of the bundle's declared axes,
@@ -242,6 +250,17 @@ pub fn write_result(
         interrupted: info.interrupted,
         components: info.components.clone(),
         object_terms: info.object_terms.clone(),
+        observation_scales: info
+            .observation_scales
+            .iter()
+            .zip(&bundle.objects)
+            .filter_map(|(s, o)| {
+                Some((
+                    o.name.clone(),
+                    s.as_ref()?.iter().map(|x| x.exp()).collect(),
+                ))
+            })
+            .collect(),
     };
     dir.write_json("result.json", &manifest)?;
     dir.commit()

@@ -10,10 +10,10 @@
 //! are therefore independent problems: a restart that fits one well and the other badly should
 //! not lose to one that fits both moderately, as a choice on the pooled loss would have it.
 
-use crate::objective::Objective;
+use crate::objective::{ContactReuse, Objective};
 use crate::problem::{ContactOther, Problem};
 use crate::solver::RestartResult;
-use crate::state::{PoseGradient, Poses};
+use crate::state::{ObservationScales, PoseGradient, Poses};
 
 /// Objects grouped by object–object edges, each group ascending, groups by their first object.
 pub fn interaction_components(problem: &Problem) -> Vec<Vec<usize>> {
@@ -98,43 +98,65 @@ pub struct ComponentChoice {
     pub terms: Vec<(&'static str, f64)>,
 }
 
-/// The objective of `objects` alone at `poses` (full-problem poses), with the last step's
-/// weights: its total and unweighted terms.
+/// The objective of `objects` alone at `poses` (full-problem poses) and, when given, the
+/// observation scales, with the last step's weights: its total and unweighted terms.
 pub fn restricted_loss(
     problem: &Problem,
     objective: &Objective,
     objects: &[usize],
     poses: &Poses,
+    scales: Option<&ObservationScales>,
     steps: usize,
 ) -> (f64, Vec<(&'static str, f64)>) {
     let sub = problem.restricted_to(objects);
     let sub_poses: Poses = objects.iter().map(|&o| poses[o].clone()).collect();
+    let sub_scales: Option<ObservationScales> =
+        scales.map(|s| objects.iter().map(|&o| s[o].clone()).collect());
     let mut grad = PoseGradient::zeros_like(&sub_poses);
-    let e = objective.evaluate(
+    let e = objective.evaluate_reusing(
+        &objective.settings,
         &sub,
         &sub_poses,
+        sub_scales.as_deref(),
         steps.saturating_sub(1),
         steps.max(1),
         &mut grad,
+        &mut ContactReuse::default(),
     );
     (e.total, e.terms.iter().map(|(n, v, _)| (*n, *v)).collect())
 }
 
-/// Per component, the restart with the lowest loss on that component alone, and the poses that
-/// combine those choices. `None` when every restart diverged on some component.
+/// The restarts' results combined per interaction component.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Combination {
+    /// Every object's poses, from its component's chosen restart.
+    pub poses: Poses,
+    /// Every object's observation scales, from the same restart, when they were fitted.
+    pub observation_scales: Option<ObservationScales>,
+    /// Each component's choice.
+    pub choices: Vec<ComponentChoice>,
+}
+
+/// Per component, the restart with the lowest loss on that component alone, and the poses (and
+/// observation scales) that combine those choices. `None` when every restart diverged on some
+/// component.
 pub fn choose_per_component(
     problem: &Problem,
     objective: &Objective,
     results: &[RestartResult],
     steps: usize,
-) -> Option<(Poses, Vec<ComponentChoice>)> {
+) -> Option<Combination> {
     let first = results.first()?;
     let mut poses = first.poses.clone();
+    let mut scales = first.observation_scales.clone();
     let mut choices = Vec::new();
     for objects in interaction_components(problem) {
         let scored: Vec<(f64, Vec<(&'static str, f64)>)> = results
             .iter()
-            .map(|r| restricted_loss(problem, objective, &objects, &r.poses, steps))
+            .map(|r| {
+                let scales = r.observation_scales.as_ref();
+                restricted_loss(problem, objective, &objects, &r.poses, scales, steps)
+            })
             .collect();
         let best = scored
             .iter()
@@ -144,6 +166,10 @@ pub fn choose_per_component(
             .map(|(i, _)| i)?;
         for &o in &objects {
             poses[o] = results[best].poses[o].clone();
+            if let (Some(all), Some(chosen)) = (scales.as_mut(), &results[best].observation_scales)
+            {
+                all[o] = chosen[o].clone();
+            }
         }
         choices.push(ComponentChoice {
             objects,
@@ -152,7 +178,11 @@ pub fn choose_per_component(
             terms: scored[best].1.clone(),
         });
     }
-    Some((poses, choices))
+    Some(Combination {
+        poses,
+        observation_scales: scales,
+        choices,
+    })
 }
 
 #[cfg(test)]
@@ -213,15 +243,16 @@ mod tests {
             history: Default::default(),
             steps_done: 600,
             screened_out: false,
+            observation_scales: None,
         };
         let results = vec![make(0, a, &mut grad), make(1, b, &mut grad)];
-        let (poses, choices) =
+        let Combination { poses, choices, .. } =
             choose_per_component(&problem, &objective, &results, 600).expect("finite");
         assert_eq!(poses, truth);
         assert_eq!(choices[0].restart, 0);
         assert_eq!(choices[1].restart, 1);
         // The restricted losses add up to at most the pooled loss (objects average, not sum).
-        let (l0, _) = restricted_loss(&problem, &objective, &[0], &truth, 600);
+        let (l0, _) = restricted_loss(&problem, &objective, &[0], &truth, None, 600);
         assert!(l0.is_finite());
     }
 }

@@ -49,7 +49,7 @@ pub mod state;
 pub mod terms;
 
 pub use adam::{Adam, AdamSettings};
-pub use components::{ComponentChoice, choose_per_component, interaction_components};
+pub use components::{Combination, ComponentChoice, choose_per_component, interaction_components};
 pub use objective::{ContactReuse, Objective, TermWeight};
 pub use problem::{
     ContactEdge, ContactOther, HumanTrack, IndexSettings, ObjectFrame, ObjectModel, Problem,
@@ -63,4 +63,4 @@ pub use solver::{
     UprightFrame, best_restart, initial_poses, optimize, optimize_restarts, optimize_starts,
     upright,
 };
-pub use state::{PoseGradient, Poses};
+pub use state::{ObservationScales, PoseGradient, Poses};

@@ -5,8 +5,8 @@ use crate::problem::Problem;
 use crate::settings::{ObjectiveSettings, PixelUnit, WeightRamp};
 use crate::state::{PoseGradient, Poses};
 use crate::terms::{
-    ContactDrift, ContactGroup, Context, Fit2d, Fit3d, Level, NoContact, Penetration,
-    SmoothRotation, SmoothTranslation, Term,
+    ContactDrift, ContactGroup, Context, Fit2d, Fit3d, Level, NoContact, ObservationScalePrior,
+    Penetration, SmoothRotation, SmoothTranslation, Term,
 };
 use rayon::prelude::*;
 
@@ -126,6 +126,10 @@ impl Objective {
             (Box::new(NoContact), w(1e3, 1e3)),
             (Box::new(ContactDrift), w(10.0, 1e3)),
         ];
+        let mut terms = terms;
+        if settings.observation_scale {
+            terms.push((Box::new(ObservationScalePrior), w(1e2, 1e2)));
+        }
         Objective { terms, settings }
     }
 
@@ -150,6 +154,17 @@ impl Objective {
         self.terms.len() != before
     }
 
+    /// Sets a term's weight by name; returns whether it was there.
+    pub fn set_weight(&mut self, name: &str, weight: TermWeight) -> bool {
+        match self.terms.iter_mut().find(|(t, _)| t.name() == name) {
+            Some((_, w)) => {
+                *w = weight;
+                true
+            }
+            None => false,
+        }
+    }
+
     /// A term's weight at `step` of `steps`.
     pub fn weight(&self, w: TermWeight, step: usize, steps: usize) -> f64 {
         let f = match self.settings.ramp {
@@ -158,6 +173,18 @@ impl Objective {
             WeightRamp::Reference => step as f64 / steps.max(1) as f64,
         };
         w.start + (w.end - w.start) * f
+    }
+
+    /// Whether the solver fits the observation scales with the poses: the setting is on, the
+    /// world is the camera's frame (the scales are about the camera centre), and the prior that
+    /// holds them is among the terms.
+    pub fn fits_observation_scales(&self) -> bool {
+        self.settings.observation_scale
+            && self.settings.projection == crate::settings::Projection::Direct
+            && self
+                .terms
+                .iter()
+                .any(|(t, _)| t.name() == "observation_scale")
     }
 
     /// Evaluates the objective at `poses` for `step` of `steps`, writing the gradient of the
@@ -188,6 +215,7 @@ impl Objective {
             settings,
             problem,
             poses,
+            None,
             step,
             steps,
             grad,
@@ -195,14 +223,16 @@ impl Objective {
         )
     }
 
-    /// [`Objective::evaluate_with`], taking the contact groups from `reuse` while they are
-    /// fresh enough and leaving this evaluation's there (resolved anew when they were not).
+    /// [`Objective::evaluate_with`] at the observation scales `scales` (`None`: the points as
+    /// observed, and no gradient for them), taking the contact groups from `reuse` while they
+    /// are fresh enough and leaving this evaluation's there (resolved anew when they were not).
     #[allow(clippy::too_many_arguments)]
     pub fn evaluate_reusing(
         &self,
         settings: &ObjectiveSettings,
         problem: &Problem,
         poses: &Poses,
+        scales: Option<&[Vec<f64>]>,
         step: usize,
         steps: usize,
         grad: &mut PoseGradient,
@@ -218,6 +248,7 @@ impl Objective {
             poses,
             settings,
             contact_cache: Some(&cache),
+            observation_scales: scales,
         };
         // The contact groups first, so that the terms sharing them never wait on each other.
         crate::terms::contact_groups(&ctx);
@@ -264,6 +295,7 @@ impl Objective {
             poses,
             settings: &self.settings,
             contact_cache: None,
+            observation_scales: None,
         };
         crate::terms::contact_groups(&ctx)
     }
@@ -288,6 +320,7 @@ impl Objective {
             poses,
             settings: &self.settings,
             contact_cache: Some(&cache),
+            observation_scales: None,
         };
         let mut grad = PoseGradient::zeros_like(poses);
         let value = term.evaluate(&ctx, 1.0, &mut grad);
@@ -327,7 +360,16 @@ mod tests {
         let mut grad = PoseGradient::zeros_like(&poses);
         let mut reusing = |p: &Poses, reuse: &mut ContactReuse| {
             objective
-                .evaluate_reusing(&objective.settings, &problem, p, 2, 10, &mut grad, reuse)
+                .evaluate_reusing(
+                    &objective.settings,
+                    &problem,
+                    p,
+                    None,
+                    2,
+                    10,
+                    &mut grad,
+                    reuse,
+                )
                 .total
         };
         assert_eq!(reusing(&poses, &mut reuse), at_start);

@@ -724,6 +724,16 @@ fn build_chunks(h: &HumanTrack, size: usize) -> HumanChunks {
 }
 
 impl Problem {
+    /// Whether a continuous contact edge ties object `o` to a person's body part: then every
+    /// frame's observed points can be reconciled with a metric body, and the solver fits their
+    /// scale ([`crate::ObjectiveSettings::observation_scale`]). Elsewhere nothing but the point
+    /// map measures the object's depth, and its points keep their observed scale.
+    pub fn has_continuous_body_contact(&self, o: usize) -> bool {
+        self.edges.iter().any(|e| {
+            e.object == o && e.is_continuous && matches!(e.other, ContactOther::Body { .. })
+        })
+    }
+
     /// Checks that every per-frame array has `frame_count` entries and edges are in range.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let t = self.frame_count;

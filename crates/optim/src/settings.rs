@@ -152,6 +152,14 @@ pub struct ObjectiveSettings {
     /// the front face's points with its back face at no cost (docs/objective.md).
     #[serde(default)]
     pub line_of_sight: bool,
+    /// Whether each object's observed 3D points of a frame are taken at a scale about the
+    /// camera centre that the solver fits with the poses, under the `observation_scale` prior
+    /// (false: as observed, the reference and a result written before it). A monocular point
+    /// map is metric only up to a per-frame scale; at 9 m a 0.5 % drift moves an object 4.5 cm
+    /// along the line of sight, which contacts with the people and the masks' size can correct
+    /// and a fixed scale cannot (docs/objective.md, "Observation scale").
+    #[serde(default)]
+    pub observation_scale: bool,
     /// Weight ramp.
     pub ramp: WeightRamp,
     /// Rotation smoothness of non-rotating objects.
@@ -206,6 +214,7 @@ impl Default for ObjectiveSettings {
             mask_tolerance_px: 1.0,
             two_sided_masks: true,
             line_of_sight: true,
+            observation_scale: true,
             ramp: WeightRamp::EndInclusive,
             rotation_velocity: RotationVelocity::Geodesic,
             sdf_outside: Outside::Extend,
@@ -310,6 +319,7 @@ impl ObjectiveSettings {
             mask_tolerance_px: 0.0,
             two_sided_masks: false,
             line_of_sight: false,
+            observation_scale: false,
             ramp: WeightRamp::Reference,
             rotation_velocity: RotationVelocity::RotationVector,
             sdf_outside: Outside::Clamp,

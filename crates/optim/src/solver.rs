@@ -9,7 +9,7 @@ use crate::adam::{Adam, AdamSettings};
 use crate::objective::{ContactReuse, Evaluation, Objective};
 use crate::problem::Problem;
 use crate::so3::{Pose, exp};
-use crate::state::{PoseGradient, Poses};
+use crate::state::{ObservationScales, PoseGradient, Poses};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -297,6 +297,9 @@ pub struct RestartResult {
     pub steps_done: usize,
     /// Stopped by the screening (successive halving) after its steps: never chosen.
     pub screened_out: bool,
+    /// The final observation scales (log, `[object][frame]`) when the objective fits them
+    /// ([`crate::ObjectiveSettings::observation_scale`]); the final evaluation is at these.
+    pub observation_scales: Option<ObservationScales>,
 }
 
 /// Where restart `k` starts: rotations per object.
@@ -451,6 +454,8 @@ pub fn optimize(
 /// One restart's Adam run, resumable: what successive halving pauses between its stretches.
 struct Run {
     poses: Poses,
+    /// The observation scales fitted with the poses, when the objective has them.
+    scales: Option<ObservationScales>,
     layout: ParameterLayout,
     adam: Adam,
     grad: PoseGradient,
@@ -468,8 +473,12 @@ impl Run {
         initial: Poses,
         settings: &SolverSettings,
     ) -> Run {
-        let layout = ParameterLayout::new(problem, objective, settings, &initial);
+        let scales = objective
+            .fits_observation_scales()
+            .then(|| initial.iter().map(|p| vec![0.0; p.len()]).collect());
+        let layout = ParameterLayout::new(problem, objective, settings, &initial, scales.is_some());
         Run {
+            scales,
             adam: Adam::new(layout.len, settings.adam),
             grad: PoseGradient::zeros_like(&initial),
             flat: vec![0.0; layout.len],
@@ -515,6 +524,7 @@ impl Run {
                 switches,
                 problem,
                 &self.poses,
+                self.scales.as_deref(),
                 step,
                 settings.steps,
                 &mut self.grad,
@@ -533,6 +543,9 @@ impl Run {
                         self.flat[r + k] += self.grad.rotation[o][t][k];
                         self.flat[tr + k] += self.grad.translation[o][t][k];
                     }
+                    if let Some(slot) = self.layout.scale_slot(o, t) {
+                        self.flat[slot] += self.grad.observation_scale[o][t];
+                    }
                 }
             }
             self.adam.set_learning_rate(
@@ -548,6 +561,15 @@ impl Run {
                     );
                 }
             }
+            if let Some(scales) = self.scales.as_mut() {
+                for (o, frames) in scales.iter_mut().enumerate() {
+                    for (t, sigma) in frames.iter_mut().enumerate() {
+                        if let Some(slot) = self.layout.scale_slot(o, t) {
+                            *sigma += self.step_vec[slot];
+                        }
+                    }
+                }
+            }
             self.done = step + 1;
         }
     }
@@ -559,6 +581,10 @@ impl Run {
 struct ParameterLayout {
     /// Per object: offset of its rotation block and whether it is shared; same for translation.
     objects: Vec<(usize, bool, usize, bool)>,
+    /// Per object, the offset of its observation scales (one per frame), when they are fitted:
+    /// for objects a continuous contact ties to a person.
+    scales: Vec<Option<usize>>,
+    frames: usize,
     len: usize,
 }
 
@@ -568,6 +594,7 @@ impl ParameterLayout {
         objective: &Objective,
         settings: &SolverSettings,
         poses: &Poses,
+        with_scales: bool,
     ) -> ParameterLayout {
         let mut len = 0;
         let objects = problem
@@ -584,7 +611,28 @@ impl ParameterLayout {
                 (r, tie_r, t, tie_t)
             })
             .collect();
-        ParameterLayout { objects, len }
+        let frames = problem.frame_count;
+        let scales = (0..poses.len())
+            .map(|o| {
+                (with_scales && problem.has_continuous_body_contact(o)).then(|| {
+                    len += frames;
+                    len - frames
+                })
+            })
+            .collect();
+        ParameterLayout {
+            objects,
+            scales,
+            frames,
+            len,
+        }
+    }
+
+    /// Offset of object `o`'s observation scale in frame `t`, when it is fitted.
+    #[inline]
+    fn scale_slot(&self, o: usize, t: usize) -> Option<usize> {
+        let offset = (*self.scales.get(o)?)?;
+        (t < self.frames).then_some(offset + t)
     }
 
     /// Offsets of frame `t`'s rotation and translation steps of object `o`.
@@ -700,8 +748,16 @@ pub fn optimize_starts(
         .map(|(k, run)| {
             let mut grad = PoseGradient::zeros_like(&run.poses);
             let last = settings.steps.saturating_sub(1);
-            let final_evaluation =
-                objective.evaluate(problem, &run.poses, last, settings.steps, &mut grad);
+            let final_evaluation = objective.evaluate_reusing(
+                &objective.settings,
+                problem,
+                &run.poses,
+                run.scales.as_deref(),
+                last,
+                settings.steps,
+                &mut grad,
+                &mut ContactReuse::default(),
+            );
             RestartResult {
                 index: k,
                 poses: run.poses,
@@ -709,6 +765,7 @@ pub fn optimize_starts(
                 history: run.history,
                 steps_done: run.done,
                 screened_out: !going[k],
+                observation_scales: run.scales,
             }
         })
         .collect()
@@ -731,7 +788,12 @@ fn screened(
             .enumerate()
             .map(|(k, run)| {
                 let (loss, _) = crate::components::restricted_loss(
-                    problem, objective, &objects, &run.poses, steps,
+                    problem,
+                    objective,
+                    &objects,
+                    &run.poses,
+                    run.scales.as_ref(),
+                    steps,
                 );
                 (
                     k,
@@ -917,6 +979,173 @@ mod tests {
         assert!((r * DVec3::Y - world.up).length() < 1e-12);
     }
 
+    /// A box held by a hand 6 m from the camera, whose observed points each frame are scaled
+    /// about the camera by up to ±2 % (12 cm along the line of sight): with the observation
+    /// scales fitted, the hand's contact pins the box and the scales take the drift; with the
+    /// points at their observed scale, the 3D fit drags the box along the drift.
+    #[test]
+    fn fitted_observation_scales_take_a_point_map_drift_that_a_contact_contradicts() {
+        use crate::problem::{ContactEdge, ContactOther, HumanTrack, ObjectFrame, ObjectModel};
+        use geom::{DistanceGrid, MeshSdf, PinholeCamera};
+        use glam::{DVec2, Vec3};
+        let half = DVec3::new(0.2, 0.15, 0.1);
+        let mesh = geom::shapes::box_mesh(Vec3::ZERO, half.as_vec3(), 4);
+        let (grid, _) = DistanceGrid::signed_from_mesh(
+            &MeshSdf::new(&mesh),
+            DVec3::splat(-0.35),
+            DVec3::splat(0.35),
+            [32, 32, 32],
+        )
+        .expect("grid");
+        // Model points on every face; part 1 is the top face (the handle).
+        let mut model = Vec::new();
+        let n = 12;
+        for axis in 0..3 {
+            for sign in [-1.0, 1.0] {
+                for i in 0..=n {
+                    for j in 0..=n {
+                        let (a, b) = (
+                            i as f64 / n as f64 * 2.0 - 1.0,
+                            j as f64 / n as f64 * 2.0 - 1.0,
+                        );
+                        let mut p = DVec3::ZERO;
+                        p[axis] = sign;
+                        p[(axis + 1) % 3] = a;
+                        p[(axis + 2) % 3] = b;
+                        model.push(p * half);
+                    }
+                }
+            }
+        }
+        let labels: Vec<i32> = model.iter().map(|p| i32::from(p.y < -0.149)).collect();
+        let camera = PinholeCamera {
+            fx: 600.0,
+            fy: 600.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let drift = [0.02, -0.015, 0.01, -0.02, 0.015, 0.0];
+        let truth: Vec<Pose> = (0..drift.len())
+            .map(|t| Pose {
+                rotation: exp(DVec3::new(0.1, 0.5 + 0.05 * t as f64, 0.0)),
+                translation: DVec3::new(-0.3 + 0.1 * t as f64, 0.2, 6.0),
+            })
+            .collect();
+        let mut frames = Vec::new();
+        let mut hand = Vec::new();
+        for (pose, d) in truth.iter().zip(drift) {
+            // The faces towards the camera, their points scaled about it by 1 + d.
+            let seen: Vec<(DVec3, i32)> = model
+                .iter()
+                .zip(&labels)
+                .filter(|(p, _)| {
+                    let normal = pose.rotation * (**p / half).round().normalize_or_zero();
+                    normal.dot(-pose.apply(**p)) > 0.0
+                })
+                .map(|(p, &l)| (pose.apply(*p), l))
+                .collect();
+            let points: Vec<DVec3> = seen.iter().map(|(y, _)| *y * (1.0 + d)).collect();
+            let parts: Vec<i32> = seen.iter().map(|(_, l)| *l).collect();
+            let pixels: Vec<DVec2> = seen
+                .iter()
+                .map(|(y, _)| camera.project(*y).expect("in front").round())
+                .collect();
+            frames.push(ObjectFrame::from_labelled(
+                2, &points, &parts, &pixels, &parts,
+            ));
+            // The hand: a patch of vertices 5 mm above the top face's centre.
+            for i in 0..16 {
+                let (a, b) = ((i % 4) as f64 * 0.02 - 0.03, (i / 4) as f64 * 0.02 - 0.03);
+                hand.push(pose.apply(DVec3::new(a, -half.y - 0.005, b)));
+            }
+        }
+        let object = ObjectModel::new(
+            "box".into(),
+            vec!["body".into(), "handle".into()],
+            model.clone(),
+            labels,
+            grid,
+            true,
+            true,
+            frames,
+            IndexSettings::default(),
+        )
+        .expect("object");
+        let person = HumanTrack::new(
+            "person 1".into(),
+            hand,
+            16,
+            vec![pag::BodyPart::RightHand.code(); 16],
+        )
+        .expect("person");
+        let problem = Problem {
+            frame_count: drift.len(),
+            cameras: vec![camera; drift.len()],
+            alignment: vec![crate::problem::Similarity::IDENTITY; drift.len()],
+            objects: vec![object],
+            humans: vec![person],
+            edges: vec![ContactEdge {
+                object: 0,
+                part: 1,
+                other: ContactOther::Body {
+                    human: 0,
+                    part: pag::BodyPart::RightHand,
+                },
+                is_continuous: true,
+                is_rel_static: true,
+            }],
+            image_size: None,
+            silhouettes: Default::default(),
+        };
+        problem.validate().expect("valid");
+        assert!(problem.has_continuous_body_contact(0));
+        let settings = SolverSettings {
+            steps: 200,
+            screening: Screening::NONE,
+            ..Default::default()
+        };
+        let fit = |objective: &Objective| {
+            let cancel = AtomicBool::new(false);
+            optimize_starts(
+                &problem,
+                objective,
+                vec![vec![truth.clone()]],
+                &settings,
+                &cancel,
+                &|_, _, _| {},
+            )
+            .remove(0)
+        };
+        let error = |r: &RestartResult| {
+            r.poses[0]
+                .iter()
+                .zip(&truth)
+                .map(|(p, q)| (p.translation - q.translation).length())
+                .fold(0.0, f64::max)
+        };
+        let scaled = Objective::standard(ObjectiveSettings::default());
+        assert!(scaled.fits_observation_scales());
+        let mut fixed = Objective::standard(ObjectiveSettings::default());
+        assert!(fixed.remove("observation_scale"));
+        assert!(!fixed.fits_observation_scales());
+        let (with, without) = (fit(&scaled), fit(&fixed));
+        assert!(without.observation_scales.is_none());
+        let scales = with.observation_scales.as_ref().expect("fitted");
+        for (sigma, d) in scales[0].iter().zip(drift) {
+            let undone = sigma.exp() * (1.0 + d);
+            assert!(
+                (undone - 1.0).abs() < 4e-3,
+                "scale {} for a drift {d}",
+                sigma.exp()
+            );
+        }
+        let (e_with, e_without) = (error(&with), error(&without));
+        assert!(
+            e_with < 0.02 && e_with < 0.3 * e_without,
+            "{e_with} vs {e_without}"
+        );
+    }
+
     #[test]
     fn reusing_pose_independent_contact_groups_changes_nothing() {
         // Named sides do not depend on the poses: any refresh gives the same bits.
@@ -1053,7 +1282,7 @@ mod tests {
         assert_eq!(full[0].poses, screened[0].poses);
         assert_eq!(full[0].history.total, screened[0].history.total);
         // Per component the screened-out restarts are never chosen.
-        let (_, choices) =
+        let crate::components::Combination { choices, .. } =
             crate::components::choose_per_component(&problem, &objective, &screened, 120).unwrap();
         assert!(choices.iter().all(|c| c.restart == 0), "{choices:?}");
     }
@@ -1166,7 +1395,16 @@ mod tests {
         // Step 2 of 4 is past the coarse half: the full objective.
         let mut later = Run::new(&problem, &objective, truth.clone(), &settings);
         advance(&mut later, 2);
-        let at_step2 = objective.evaluate(&problem, &later.poses, 2, 4, &mut g);
+        let at_step2 = objective.evaluate_reusing(
+            &objective.settings,
+            &problem,
+            &later.poses,
+            later.scales.as_deref(),
+            2,
+            4,
+            &mut g,
+            &mut ContactReuse::default(),
+        );
         advance(&mut later, 3);
         assert_eq!(later.history.total[2], at_step2.total);
     }

@@ -13,7 +13,15 @@ pub struct PoseGradient {
     pub rotation: Vec<Vec<DVec3>>,
     /// ∂L/∂t per object per frame.
     pub translation: Vec<Vec<DVec3>>,
+    /// ∂L/∂σ per object per frame: the log of the scale that frame's observed 3D points of the
+    /// object are taken at ([`ObservationScales`]).
+    pub observation_scale: Vec<Vec<f64>>,
 }
+
+/// Per object per frame, the log σ of the scale `e^σ` about the camera centre at which the
+/// object's observed 3D points are taken: a monocular point map's depth is right only up to a
+/// per-frame scale (docs/objective.md, "Observation scale"). All zeros: the points as observed.
+pub type ObservationScales = Vec<Vec<f64>>;
 
 impl PoseGradient {
     /// Zeros shaped like `poses`.
@@ -21,6 +29,7 @@ impl PoseGradient {
         PoseGradient {
             rotation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
             translation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
+            observation_scale: poses.iter().map(|p| vec![0.0; p.len()]).collect(),
         }
     }
 
@@ -28,6 +37,9 @@ impl PoseGradient {
     pub fn clear(&mut self) {
         for v in self.rotation.iter_mut().chain(self.translation.iter_mut()) {
             v.fill(DVec3::ZERO);
+        }
+        for v in &mut self.observation_scale {
+            v.fill(0.0);
         }
     }
 
@@ -43,6 +55,15 @@ impl PoseGradient {
                 *x += *y * scale;
             }
         }
+        for (a, b) in self
+            .observation_scale
+            .iter_mut()
+            .zip(&other.observation_scale)
+        {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += *y * scale;
+            }
+        }
     }
 
     /// Euclidean norm over all entries.
@@ -52,6 +73,7 @@ impl PoseGradient {
             .chain(&self.translation)
             .flatten()
             .map(|v| v.length_squared())
+            .chain(self.observation_scale.iter().flatten().map(|s| s * s))
             .sum::<f64>()
             .sqrt()
     }

@@ -80,6 +80,9 @@ pub struct OptimizeOptions {
     /// The object-level 3D term measures observed points to the nearest model point too (the
     /// reference's), not along their lines of sight.
     pub nearest_points: bool,
+    /// Weight of the observation scales' prior; 0 fits the points at their observed scale
+    /// [default: the objective's, 100].
+    pub scale_prior: Option<f64>,
     /// What translation smoothness is measured against [default: the objective's, the world].
     pub smooth_frame: Option<SmoothFrame>,
     /// One of the paper's ablations.
@@ -115,6 +118,7 @@ impl Default for OptimizeOptions {
             mask_tolerance: None,
             one_sided_masks: false,
             nearest_points: false,
+            scale_prior: None,
             smooth_frame: None,
             ablation: None,
             without: Vec::new(),
@@ -232,10 +236,22 @@ impl OptimizeOptions {
         if self.nearest_points {
             settings.line_of_sight = false;
         }
+        match self.scale_prior {
+            Some(w) if !(w.is_finite() && w >= 0.0) => {
+                return Err(PipelineError::Options(format!(
+                    "--scale-prior is {w}; expected a weight ≥ 0"
+                )));
+            }
+            Some(0.0) => settings.observation_scale = false,
+            _ => {}
+        }
         settings
             .validate()
             .map_err(|e| PipelineError::Options(format!("objective: {e}")))?;
         let mut objective = Objective::standard(settings);
+        if let Some(w) = self.scale_prior.filter(|&w| w > 0.0) {
+            objective.set_weight("observation_scale", optim::TermWeight { start: w, end: w });
+        }
         if let Some(a) = self.ablation {
             objective = objective.ablate(a);
         }
@@ -393,14 +409,13 @@ pub fn optimize(
     let chosen = best_restart(&results)
         .ok_or_else(|| PipelineError::Failed("every restart diverged (non-finite loss)".into()))?;
     // Objects the objective does not couple choose their restart apart (docs/search.md).
-    let (combined, components) =
-        optim::choose_per_component(&problem, &fit.objective, &results, opts.steps).ok_or_else(
-            || {
-                PipelineError::Failed(
-                    "every restart diverged on some object (non-finite loss)".into(),
-                )
-            },
-        )?;
+    let optim::Combination {
+        poses: combined,
+        observation_scales,
+        choices: components,
+    } = optim::choose_per_component(&problem, &fit.objective, &results, opts.steps).ok_or_else(
+        || PipelineError::Failed("every restart diverged on some object (non-finite loss)".into()),
+    )?;
     let name = |o: usize| bundle.objects[o].name.clone();
     let component_entries: Vec<bundle::ComponentEntry> = components
         .iter()
@@ -418,6 +433,7 @@ pub fn optimize(
                 &fit.objective,
                 &[o],
                 &combined,
+                observation_scales.as_ref(),
                 opts.steps,
             );
             (name(o), terms_map(&terms))
@@ -440,6 +456,14 @@ pub fn optimize(
         combined: combines.then(|| combined.clone()),
         components: component_entries,
         object_terms,
+        observation_scales: match &observation_scales {
+            Some(scales) => scales
+                .iter()
+                .enumerate()
+                .map(|(o, s)| problem.has_continuous_body_contact(o).then(|| s.clone()))
+                .collect(),
+            None => Vec::new(),
+        },
     };
     let records: Vec<bundle::RestartRecord> = results
         .iter()

@@ -51,6 +51,21 @@ fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
     assert!(o.best().final_evaluation.total.is_finite());
     assert!(!o.interrupted);
     assert!(o.timings["total_s"] >= o.timings["optimize_s"]);
+    // The suitcase hangs from a continuous grip: its per-frame observation scales are fitted
+    // and reported, one per frame, near 1.
+    assert!(o.best().observation_scales.is_some());
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(result.join("result.json")).expect("result.json"),
+    )
+    .expect("json");
+    let scales = json["observation_scales"]["suitcase"]
+        .as_array()
+        .expect("the suitcase's scales");
+    assert_eq!(scales.len(), 49);
+    for s in scales {
+        let s = s.as_f64().expect("a number");
+        assert!((s - 1.0).abs() < 0.05, "{s}");
+    }
 
     let (evaluated, problem) = pipeline::evaluate_result(&result, None).expect("evaluates");
     assert_eq!(problem.objects.len(), 1);
@@ -161,4 +176,51 @@ fn the_screening_and_the_contact_refresh_follow_the_options() {
     });
     assert_eq!(reference.screening, optim::Screening::NONE);
     assert_eq!(reference.contact_refresh, 1);
+}
+
+#[test]
+fn the_observation_scales_follow_the_options() {
+    let objective = |options: OptimizeOptions| options.fit_settings().map(|f| f.objective);
+    let default = objective(OptimizeOptions::default()).expect("valid");
+    assert!(default.fits_observation_scales());
+    let weight = |o: &optim::Objective| {
+        o.terms
+            .iter()
+            .find(|(t, _)| t.name() == "observation_scale")
+            .map(|(_, w)| (w.start, w.end))
+    };
+    assert_eq!(weight(&default), Some((1e2, 1e2)));
+    let set = objective(OptimizeOptions {
+        scale_prior: Some(3e3),
+        ..OptimizeOptions::default()
+    })
+    .expect("valid");
+    assert_eq!(weight(&set), Some((3e3, 3e3)));
+    // 0 and the reference fit the points at their observed scale.
+    for options in [
+        OptimizeOptions {
+            scale_prior: Some(0.0),
+            ..OptimizeOptions::default()
+        },
+        OptimizeOptions {
+            reference: true,
+            ..OptimizeOptions::default()
+        },
+    ] {
+        let o = objective(options).expect("valid");
+        assert!(!o.fits_observation_scales());
+        assert_eq!(weight(&o), None);
+    }
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let err = objective(OptimizeOptions {
+            scale_prior: Some(bad),
+            ..OptimizeOptions::default()
+        })
+        .err()
+        .expect("rejected");
+        assert!(
+            matches!(&err, PipelineError::Options(m) if m.contains("--scale-prior")),
+            "{err}"
+        );
+    }
 }

@@ -245,10 +245,23 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         let setup_s = t0.elapsed().as_secs_f64();
         let objective = Objective::standard(settings);
         let mut grad = PoseGradient::zeros_like(&poses);
+        // The solver's evaluation: at the observation scales when the objective fits them.
+        let scales: Option<optim::ObservationScales> = objective
+            .fits_observation_scales()
+            .then(|| poses.iter().map(|p| vec![0.0; p.len()]).collect());
         let mut i = 0;
         let ms = one_thread.install(|| {
             time_ms(evaluations, || {
-                objective.evaluate(&problem, &poses, i, 600, &mut grad);
+                objective.evaluate_reusing(
+                    &objective.settings,
+                    &problem,
+                    &poses,
+                    scales.as_deref(),
+                    i,
+                    600,
+                    &mut grad,
+                    &mut optim::ContactReuse::default(),
+                );
                 i += 1;
             })
         });
@@ -499,8 +512,9 @@ fn default_fit(
     let t = Instant::now();
     let results =
         optim::optimize_starts(problem, objective, starts, &solver, &cancel, &|_, _, _| {});
-    let (poses, _) = optim::choose_per_component(problem, objective, &results, steps)
-        .context("every restart diverged")?;
+    let optim::Combination { poses, .. } =
+        optim::choose_per_component(problem, objective, &results, steps)
+            .context("every restart diverged")?;
     let refine_s = t.elapsed().as_secs_f64();
     let mut grad = PoseGradient::zeros_like(&poses);
     let final_loss = objective

@@ -116,17 +116,24 @@ impl Term for Fit3d {
                 let mut n = 0usize;
                 // Gradient sums of the points measured along their line of sight, in the world.
                 let (mut sight_t, mut sight_r) = (DVec3::ZERO, DVec3::ZERO);
+                // The points are taken at the scale e^σ about the camera centre; the gradient
+                // with respect to σ gathers Σ g·q (nearest points) and the lines' share.
+                let scaled = ctx.observation_scales.is_some();
+                let point_scale = ctx.observation_log_scale(o, t).exp();
+                let (mut sum_g_dot_q, mut sight_s) = (0.0, 0.0);
                 for y in ordered.chain(natural).step_by(stride) {
                     n += 1;
-                    let q = pose.apply_inverse(*y);
+                    let y = *y * point_scale;
+                    let q = pose.apply_inverse(y);
                     if let Some(seen) = sight.and_then(|max| {
-                        line_of_sight(&problem.objects[o].sdf, ctx.settings, pose, *y, q, max)
+                        line_of_sight(&problem.objects[o].sdf, ctx.settings, pose, y, q, max)
                     }) {
                         let (value, slope) = point_kernel(seen.distance * seen.distance, pointwise);
                         r += value;
                         let k = 2.0 * seen.distance * slope;
                         sight_t += seen.d_translation * k;
                         sight_r += seen.d_rotation * k;
+                        sight_s += seen.d_scale * k;
                         continue;
                     }
                     let (d, g) =
@@ -136,6 +143,9 @@ impl Term for Fit3d {
                     r += value;
                     sum_g += g * slope;
                     sum_gq += g.cross(q) * slope;
+                    if scaled {
+                        sum_g_dot_q += g.dot(q) * slope;
+                    }
                 }
                 let n = n as f64;
                 let (value, slope) = match pointwise {
@@ -147,6 +157,11 @@ impl Term for Fit3d {
                 grad.add_canonical_sums(o, t, pose, sum_g, sum_gq, k);
                 grad.translation[o][t] += sight_t * k;
                 grad.rotation[o][t] += sight_r * k;
+                if scaled {
+                    // ∂q/∂σ = Rᵀ·y_scaled = q + Rᵀt for every nearest point.
+                    let rt = pose.rotation.transpose() * pose.translation;
+                    grad.observation_scale[o][t] += (sum_g_dot_q + sum_g.dot(rt) + sight_s) * k;
+                }
             }
         }
         total
@@ -196,6 +211,9 @@ struct SightDistance {
     distance: f64,
     d_translation: DVec3,
     d_rotation: DVec3,
+    /// With respect to the log of the point's scale about the camera: the point moves along its
+    /// own line, whose exit stays put.
+    d_scale: f64,
 }
 
 /// `Some` when the model surface nearest to the observed world point `y` (canonical `q`) faces
@@ -230,6 +248,7 @@ fn line_of_sight(
                 distance: max,
                 d_translation: DVec3::ZERO,
                 d_rotation: DVec3::ZERO,
+                d_scale: 0.0,
             });
         }
         // Beside the model (a point off its silhouette next to a far side): the nearest point.
@@ -244,6 +263,7 @@ fn line_of_sight(
         distance: exit.distance,
         d_translation: n / facing,
         d_rotation: offset.cross(n) / facing,
+        d_scale: y.length(),
     })
 }
 

@@ -5,6 +5,7 @@
 mod contact;
 mod fit2d;
 mod fit3d;
+mod observation_scale;
 mod penetration;
 mod smooth;
 
@@ -14,6 +15,7 @@ pub use contact::{
 pub(crate) use contact::{body_reduction, contact_tolerance, tolerated};
 pub use fit2d::Fit2d;
 pub use fit3d::Fit3d;
+pub use observation_scale::ObservationScalePrior;
 pub use penetration::Penetration;
 pub use smooth::{SmoothRotation, SmoothTranslation};
 
@@ -43,6 +45,19 @@ pub struct Context<'a> {
     pub settings: &'a ObjectiveSettings,
     /// Contact groups computed once per evaluation and shared by the contact terms.
     pub contact_cache: Option<&'a std::sync::OnceLock<Vec<ContactGroup>>>,
+    /// The scales the observed 3D points are taken at, `[object][frame]` (log); `None`: the
+    /// points as observed.
+    pub observation_scales: Option<&'a [Vec<f64>]>,
+}
+
+impl Context<'_> {
+    /// The log scale of object `o`'s observed 3D points in frame `t` (0 without scales).
+    #[inline]
+    pub fn observation_log_scale(&self, o: usize, t: usize) -> f64 {
+        self.observation_scales
+            .and_then(|s| s.get(o)?.get(t).copied())
+            .unwrap_or(0.0)
+    }
 }
 
 /// One term of the objective.

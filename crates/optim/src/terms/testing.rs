@@ -6,7 +6,7 @@ use crate::problem::{
 };
 use crate::settings::ObjectiveSettings;
 use crate::so3::{Pose, exp};
-use crate::state::{PoseGradient, Poses};
+use crate::state::{ObservationScales, PoseGradient, Poses};
 use crate::terms::{Context, Term};
 use geom::shapes::box_mesh;
 use geom::{DistanceGrid, MeshSdf, PinholeCamera, Rng};
@@ -206,21 +206,35 @@ pub fn random_problem(
     (problem, poses)
 }
 
-/// A term's value at `poses` (its gradient discarded).
+/// A term's value at `poses` and the points as observed (its gradient discarded).
 pub fn term_value(
     term: &dyn Term,
     problem: &Problem,
     poses: &Poses,
     settings: &ObjectiveSettings,
 ) -> f64 {
-    term_value_and_gradient(term, problem, poses, settings).0
+    term_value_and_gradient(term, problem, poses, None, settings).0
 }
 
-/// A term's value and gradient at `poses`, without a contact cache.
+/// Observation scales for the checks: a few per cent, different for every object and frame.
+pub fn test_scales(poses: &Poses) -> ObservationScales {
+    poses
+        .iter()
+        .enumerate()
+        .map(|(o, p)| {
+            (0..p.len())
+                .map(|t| 0.03 * (1.3 * o as f64 + 0.7 * t as f64 + 0.2).sin())
+                .collect()
+        })
+        .collect()
+}
+
+/// A term's value and gradient at `poses` and `scales`, without a contact cache.
 fn term_value_and_gradient(
     term: &dyn Term,
     problem: &Problem,
     poses: &Poses,
+    scales: Option<&ObservationScales>,
     settings: &ObjectiveSettings,
 ) -> (f64, PoseGradient) {
     let ctx = Context {
@@ -228,14 +242,17 @@ fn term_value_and_gradient(
         poses,
         settings,
         contact_cache: None,
+        observation_scales: scales.map(|s| s.as_slice()),
     };
     let mut grad = PoseGradient::zeros_like(poses);
     let value = term.evaluate(&ctx, 1.0, &mut grad);
     (value, grad)
 }
 
-/// Compares a term's analytic gradient with central differences in every pose coordinate;
-/// returns the worst relative error (relative to the gradient's largest entry).
+/// Compares a term's analytic gradient with central differences in every pose coordinate (the
+/// points as observed) and every observation scale (at [`test_scales`]); returns the term's
+/// value at those scales and the worst relative error (relative to the gradient's largest
+/// entry).
 pub fn finite_difference_error(
     term: &dyn Term,
     problem: &Problem,
@@ -243,16 +260,28 @@ pub fn finite_difference_error(
     settings: &ObjectiveSettings,
     h: f64,
 ) -> (f64, f64) {
-    let (value, grad) = term_value_and_gradient(term, problem, poses, settings);
+    let scales = test_scales(poses);
+    let (_, grad) = term_value_and_gradient(term, problem, poses, None, settings);
+    let (value, scaled_grad) =
+        term_value_and_gradient(term, problem, poses, Some(&scales), settings);
     let scale = grad
         .rotation
         .iter()
         .chain(&grad.translation)
         .flatten()
         .map(|v| v.abs().max_element())
+        .chain(
+            scaled_grad
+                .observation_scale
+                .iter()
+                .flatten()
+                .map(|s| s.abs()),
+        )
         .fold(0.0, f64::max)
         .max(1e-12);
-    let eval = |p: &Poses| term_value(term, problem, p, settings);
+    let eval = |p: &Poses, s: Option<&ObservationScales>| {
+        term_value_and_gradient(term, problem, p, s, settings).0
+    };
     let mut worst = 0.0f64;
     for o in 0..poses.len() {
         for t in 0..poses[o].len() {
@@ -268,7 +297,7 @@ pub fn finite_difference_error(
                     };
                     p
                 };
-                let fd = (eval(&step(1.0)) - eval(&step(-1.0))) / (2.0 * h);
+                let fd = (eval(&step(1.0), None) - eval(&step(-1.0), None)) / (2.0 * h);
                 let an = if k < 3 {
                     grad.rotation[o][t][k]
                 } else {
@@ -276,6 +305,18 @@ pub fn finite_difference_error(
                 };
                 worst = worst.max((fd - an).abs() / scale);
             }
+            // A step in σ moves a point 2 m away by 2h, ten times what a rotation step moves
+            // these 15 cm boxes' points: a tenth of the step keeps both as far from a kink of
+            // the interpolated grids.
+            let hs = h / 10.0;
+            let moved = |sign: f64| {
+                let mut s = scales.clone();
+                s[o][t] += sign * hs;
+                s
+            };
+            let fd =
+                (eval(poses, Some(&moved(1.0))) - eval(poses, Some(&moved(-1.0)))) / (2.0 * hs);
+            worst = worst.max((fd - scaled_grad.observation_scale[o][t]).abs() / scale);
         }
     }
     (value, worst)

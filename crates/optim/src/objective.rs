@@ -84,8 +84,8 @@ pub enum Ablation {
     /// "w/o PF": no part-level fitting (`object_part_cd3d`, `object_part_cd2d`).
     NoPartFitting,
     /// "w/o PC": no part-level contact, neither its continuity (`nocontact`) nor its dynamics
-    /// (`contact_drift`), HOI-PAGE §3.4 "Part-Level Contact" (the pipeline also leaves the
-    /// contacts out of the pose search's scores).
+    /// (`contact_drift`), HOI-PAGE §3.4 "Part-Level Contact", nor the observation scales that
+    /// the contacts pin (the pipeline also leaves the contacts out of the pose search's scores).
     NoPartContact,
     /// "w/o OMS": motion flags ignored by the smoothness terms.
     NoMotionStates,
@@ -141,7 +141,13 @@ impl Objective {
                 .retain(|(t, _)| !matches!(t.name(), "object_part_cd3d" | "object_part_cd2d")),
             Ablation::NoPartContact => self
                 .terms
-                .retain(|(t, _)| !matches!(t.name(), "nocontact" | "contact_drift")),
+                // The observation scales exist for the contacts too (docs/objective.md).
+                .retain(|(t, _)| {
+                    !matches!(
+                        t.name(),
+                        "nocontact" | "contact_drift" | "observation_scale"
+                    )
+                }),
             Ablation::NoMotionStates => self.settings.ignore_motion_flags = true,
         }
         self

@@ -22,13 +22,12 @@ impl Term for ObservationScalePrior {
         if ctx.observation_scales.is_none() {
             return 0.0;
         }
-        let observed: Vec<Vec<usize>> = ctx
-            .problem
-            .objects
-            .iter()
-            .map(|object| {
-                (0..ctx.problem.frame_count)
-                    .filter(|&t| !object.frames[t].points.is_empty())
+        // The frames the object-level fitting terms average over: those with observed points.
+        let observed: Vec<Vec<usize>> = (0..ctx.problem.objects.len())
+            .map(|o| {
+                super::fit3d::fit_groups(ctx.problem, o, super::Level::Object, false)
+                    .into_iter()
+                    .map(|(t, _)| t)
                     .collect()
             })
             .collect();

@@ -115,9 +115,9 @@ fn every_scene_s_ground_truth_holds_its_contacts_without_passing_through_people(
         let m = eval_json(&dir);
         let nc = m["non_collision"].as_f64().unwrap();
         let acc3 = m["part_contact_accuracy"][1].as_f64().unwrap();
-        // Hands close around the handles they hold, so no body passes through an object, but
-        // for box-lift's knees for a few frames (0.9996).
-        assert!(nc >= 0.998, "{s}: ground truth non-collision {nc}");
+        // Hands close around the handles they hold, so hardly a body vertex is inside an
+        // object (the least: ironing, 0.9998, a few vertices in the iron's handle).
+        assert!(nc >= 0.9995, "{s}: ground truth non-collision {nc}");
         assert!(acc3 >= 0.99, "{s}: ground truth part contact @3 cm {acc3}");
         let manifest: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("scene.json")).unwrap())

@@ -229,12 +229,15 @@ fn lift(u: f64) -> Pose {
     p.fold_legs(100.0 * down, 125.0 * down, 27.5 * down);
     p.lean(55.0 * down);
     // arms reach down and forward while squatting, then hold the object in front
-    let reach_l = rx(-60.0 * down) * rz(-80.0);
-    let reach_r = rx(-60.0 * down) * rz(80.0);
+    // (nearly straight down, so that the hands take the handles as far apart as they hold them)
+    let reach_l = rx(-60.0 * down) * rz(-88.0);
+    let reach_r = rx(-60.0 * down) * rz(88.0);
     let mut hold = Pose::new();
     hold.arms_hold();
-    p.joints[16] = slerp(reach_l, hold.joints[16], holding);
-    p.joints[17] = slerp(reach_r, hold.joints[17], holding);
+    // rising, the arms hold the box further forward, clear of the knees
+    let clear = rx(-30.0 * down);
+    p.joints[16] = slerp(reach_l, clear * hold.joints[16], holding);
+    p.joints[17] = slerp(reach_r, clear * hold.joints[17], holding);
     p.joints[18] = slerp(ry(-10.0), hold.joints[18], holding);
     p.joints[19] = slerp(ry(10.0), hold.joints[19], holding);
     p.joints[15] = rx(-25.0 * down);

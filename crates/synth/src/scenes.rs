@@ -733,13 +733,26 @@ fn close_gripping_hands(
             }
             _ => None,
         };
+        // Which way along the handle the hole then points, the same in every frame: which of
+        // the two turns is the smaller swaps where the clip's hole crosses perpendicular to the
+        // handle, and a per-frame choice would flip the wrist there.
+        let along_handle = |h: &FistHole, axis: DVec3| h.axis.dot(axis) >= 0.0;
+        let (forward, counted) = holes
+            .iter()
+            .zip(&g.axes)
+            .filter_map(|(h, axis)| h.map(|h| along_handle(&h, *axis) != larger))
+            .fold((0, 0), |(f, n), forward| (f + usize::from(forward), n + 1));
+        let forward = 2 * forward >= counted;
         for (t, (hole, axis)) in holes.iter().zip(&g.axes).enumerate() {
             if let Some(h) = hole {
                 match held {
                     Some(in_object) => {
                         grip::orient_wrist(&mut p.motion, t, side, h, g.rotations[t] * in_object)
                     }
-                    None => grip::turn_wrist(&mut p.motion, t, side, h, *axis, larger),
+                    None => {
+                        let larger = along_handle(h, *axis) != forward;
+                        grip::turn_wrist(&mut p.motion, t, side, h, *axis, larger)
+                    }
                 }
             }
         }
@@ -1150,10 +1163,10 @@ mod tests {
     use super::*;
     use body::Body;
     use geom::query::sdf::MeshSdf;
+    use glam::DQuat;
 
     /// Every suite scene's truth keeps the people out of the objects: a closed hand around its
-    /// handle and every other part outside, in every frame. The one exception: the Lift clip's
-    /// knees pass through the back of box-lift's box for a few frames as it rises.
+    /// handle and every other part outside, in every frame.
     #[test]
     fn the_truth_keeps_closed_hands_around_handles_and_people_outside_objects() {
         let body = Body::shipped();
@@ -1165,9 +1178,7 @@ mod tests {
             let posed = pose_scene(&spec, &body.model, &body.part_labels);
             for o in &posed.objects {
                 let sdf = MeshSdf::new(&o.kind.mesh());
-                let mut legs_frames = 0;
                 for (t, &(r, x)) in o.poses.iter().enumerate() {
-                    let mut legs_inside = false;
                     for p in &posed.people {
                         for (v, &l) in p.vertices[t].iter().zip(&body.part_labels) {
                             let d = sdf.signed_distance_exact(r.transpose() * (v.as_dvec3() - x));
@@ -1175,25 +1186,45 @@ mod tests {
                                 // a rigid handle swaying against a fist, or box-lift's
                                 // handles as the fists come down on them, press the skin
                                 assert!(d > -0.008, "{name} {}: frame {t} hand {d}", o.name);
-                            } else if name == "box-lift"
-                                && (l == code::LEFT_LEG || l == code::RIGHT_LEG)
-                            {
-                                assert!(d > -0.05, "{name}: frame {t} knee {d}");
-                                legs_inside |= d < 0.0;
                             } else {
                                 // (a foot on the floor beside a box on the floor touches it)
                                 assert!(d > -0.002, "{name} {}: frame {t} part {l} {d}", o.name);
                             }
                         }
                     }
-                    legs_frames += usize::from(legs_inside);
                 }
-                assert!(
-                    legs_frames <= 4,
-                    "{name}: knees inside in {legs_frames} frames"
-                );
             }
         }
+    }
+
+    /// A gripping fist never flips between two frames: a flip turns its orientation (the hole's
+    /// frame) by about 180°, an arm's swing by far less (the most: box-lift's right fist, 55°
+    /// between frames 23 and 24, as the arms swing the box up).
+    #[test]
+    fn gripping_fists_turn_smoothly_from_frame_to_frame() {
+        let body = Body::shipped();
+        let mut checked = 0;
+        for name in SUITE {
+            let spec = scene(name).unwrap();
+            let posed = pose_scene(&spec, &body.model, &body.part_labels);
+            for p in &posed.people {
+                for holes in &p.fist_holes {
+                    for (t, pair) in holes.windows(2).enumerate() {
+                        let (Some(a), Some(b)) = (pair[0], pair[1]) else {
+                            continue;
+                        };
+                        let turn = DQuat::from_mat3(&(a.frame().transpose() * b.frame()))
+                            .normalize()
+                            .to_axis_angle()
+                            .1
+                            .to_degrees();
+                        assert!(turn < 90.0, "{name}: frames {t}–{} turn {turn}°", t + 1);
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 500, "{checked} frame pairs");
     }
 
     /// A hand holding a handle is a fist around it, within 1 cm of it in every frame; every

@@ -451,6 +451,10 @@ pub fn optimize(
     (run.poses, run.history, run.done)
 }
 
+/// The nearest observed depth (m) at which an observation scale's step is taken in metres
+/// ([`Run::advance`]): nearer, a step would scale the points by more than a learning rate.
+const MIN_SCALE_DEPTH: f64 = 0.5;
+
 /// One restart's Adam run, resumable: what successive halving pauses between its stretches.
 struct Run {
     poses: Poses,
@@ -563,9 +567,14 @@ impl Run {
             }
             if let Some(scales) = self.scales.as_mut() {
                 for (o, frames) in scales.iter_mut().enumerate() {
+                    let depths = &problem.objects[o].index.observed_depth;
                     for (t, sigma) in frames.iter_mut().enumerate() {
                         if let Some(slot) = self.layout.scale_slot(o, t) {
-                            *sigma += self.step_vec[slot];
+                            // Adam's step is a learning rate whatever the gradient's size; a
+                            // scale's moves the points by the depth times it, so it is taken in
+                            // metres at the frame's observed depth, as a translation's is.
+                            let depth = depths.get(t).copied().unwrap_or(1.0).max(MIN_SCALE_DEPTH);
+                            *sigma += self.step_vec[slot] / depth;
                         }
                     }
                 }
@@ -979,12 +988,14 @@ mod tests {
         assert!((r * DVec3::Y - world.up).length() < 1e-12);
     }
 
+    /// The drift of [`drifted_held_box`]'s point map per frame: its points are scaled about the
+    /// camera by 1 + this.
+    const DRIFT: [f64; 6] = [0.02, -0.015, 0.01, -0.02, 0.015, 0.0];
+
     /// A box held by a hand 6 m from the camera, whose observed points each frame are scaled
-    /// about the camera by up to ±2 % (12 cm along the line of sight): with the observation
-    /// scales fitted, the hand's contact pins the box and the scales take the drift; with the
-    /// points at their observed scale, the 3D fit drags the box along the drift.
-    #[test]
-    fn fitted_observation_scales_take_a_point_map_drift_that_a_contact_contradicts() {
+    /// about the camera by [`DRIFT`] (up to ±2 %, 12 cm along the line of sight), the hand's
+    /// contact continuous; and the true poses.
+    fn drifted_held_box() -> (Problem, Vec<Pose>) {
         use crate::problem::{ContactEdge, ContactOther, HumanTrack, ObjectFrame, ObjectModel};
         use geom::{DistanceGrid, MeshSdf, PinholeCamera};
         use glam::{DVec2, Vec3};
@@ -1024,7 +1035,7 @@ mod tests {
             cx: 320.0,
             cy: 240.0,
         };
-        let drift = [0.02, -0.015, 0.01, -0.02, 0.015, 0.0];
+        let drift = DRIFT;
         let truth: Vec<Pose> = (0..drift.len())
             .map(|t| Pose {
                 rotation: exp(DVec3::new(0.1, 0.5 + 0.05 * t as f64, 0.0)),
@@ -1098,6 +1109,56 @@ mod tests {
             silhouettes: Default::default(),
         };
         problem.validate().expect("valid");
+        (problem, truth)
+    }
+
+    /// Adam's first step is the learning rate whatever the gradient's size; an observation
+    /// scale's is taken in metres at the frame's observed depth, so it changes σ by the rate
+    /// over that depth (6 m here: 1/600 instead of 1/100), and the points move as far as a
+    /// translation's step moves them.
+    #[test]
+    fn an_observation_scale_steps_in_metres_at_the_observed_depth() {
+        let (problem, truth) = drifted_held_box();
+        let settings = SolverSettings {
+            steps: 1,
+            screening: Screening::NONE,
+            ..Default::default()
+        };
+        let cancel = AtomicBool::new(false);
+        let result = optimize_starts(
+            &problem,
+            &Objective::standard(ObjectiveSettings::default()),
+            vec![vec![truth]],
+            &settings,
+            &cancel,
+            &|_, _, _| {},
+        )
+        .remove(0);
+        let scales = result.observation_scales.expect("fitted");
+        let rate = settings.adam.learning_rate;
+        for (t, (sigma, d)) in scales[0].iter().zip(DRIFT).enumerate() {
+            let depth = problem.objects[0].index.observed_depth[t];
+            assert!((5.7..6.3).contains(&depth), "frame {t}: depth {depth}");
+            if d != 0.0 {
+                // a drifted frame has a gradient: a full step, undoing the drift
+                assert!(
+                    (sigma.abs() * depth - rate).abs() < 1e-6 && sigma * d < 0.0,
+                    "frame {t}: σ {sigma} at {depth} m for a drift {d}"
+                );
+            } else {
+                assert!(sigma.abs() * depth <= rate + 1e-9, "frame {t}: σ {sigma}");
+            }
+        }
+    }
+
+    /// A box held by a hand 6 m from the camera, whose observed points each frame are scaled
+    /// about the camera by up to ±2 % (12 cm along the line of sight): with the observation
+    /// scales fitted, the hand's contact pins the box and the scales take the drift; with the
+    /// points at their observed scale, the 3D fit drags the box along the drift.
+    #[test]
+    fn fitted_observation_scales_take_a_point_map_drift_that_a_contact_contradicts() {
+        let (problem, truth) = drifted_held_box();
+        let drift = DRIFT;
         assert!(problem.has_continuous_body_contact(0));
         let settings = SolverSettings {
             steps: 200,

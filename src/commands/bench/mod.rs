@@ -512,13 +512,26 @@ fn default_fit(
     let t = Instant::now();
     let results =
         optim::optimize_starts(problem, objective, starts, &solver, &cancel, &|_, _, _| {});
-    let optim::Combination { poses, .. } =
-        optim::choose_per_component(problem, objective, &results, steps)
-            .context("every restart diverged")?;
+    let optim::Combination {
+        poses,
+        observation_scales,
+        ..
+    } = optim::choose_per_component(problem, objective, &results, steps)
+        .context("every restart diverged")?;
     let refine_s = t.elapsed().as_secs_f64();
     let mut grad = PoseGradient::zeros_like(&poses);
+    // at the fitted observation scales, as the solver's own final evaluation is
     let final_loss = objective
-        .evaluate(problem, &poses, steps.saturating_sub(1), steps, &mut grad)
+        .evaluate_reusing(
+            &objective.settings,
+            problem,
+            &poses,
+            observation_scales.as_deref(),
+            steps.saturating_sub(1),
+            steps,
+            &mut grad,
+            &mut optim::ContactReuse::default(),
+        )
         .total;
     let seconds = search_s + refine_s;
     Ok(DefaultFitTiming {

@@ -734,6 +734,18 @@ impl Problem {
         })
     }
 
+    /// Whether the solver fits object `o`'s per-frame observation scales: a continuous contact
+    /// with a metric body pins them ([`Problem::has_continuous_body_contact`]), or one
+    /// translation for the whole clip (`translation_tied`: the PAG says the object does not move)
+    /// pins every frame's scale against the others, since a still object cannot explain a frame's
+    /// depth shift; the prior then holds their mean at the observed scale.
+    pub fn fits_observation_scale(&self, o: usize, translation_tied: bool) -> bool {
+        let observed_frames = self.objects.get(o).map_or(0, |obj| {
+            obj.frames.iter().filter(|f| !f.points.is_empty()).count()
+        });
+        self.has_continuous_body_contact(o) || (translation_tied && observed_frames > 1)
+    }
+
     /// Checks that every per-frame array has `frame_count` entries and edges are in range.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let t = self.frame_count;

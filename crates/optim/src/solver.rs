@@ -208,6 +208,24 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
+    /// Whether the solver fits object `o`'s per-frame observation scales with the poses, given
+    /// the objective's settings ([`Problem::fits_observation_scale`]; a tied translation pins
+    /// them too).
+    pub fn fits_observation_scale(
+        &self,
+        problem: &Problem,
+        objective: &crate::settings::ObjectiveSettings,
+        o: usize,
+    ) -> bool {
+        let tied = self.tie_static_motion
+            && !objective.ignore_motion_flags
+            && problem
+                .objects
+                .get(o)
+                .is_some_and(|obj| !obj.is_translational);
+        problem.fits_observation_scale(o, tied)
+    }
+
     /// Checks the step count, Adam's constants and the schedule.
     pub fn validate(&self) -> Result<(), crate::settings::SettingsError> {
         use crate::settings::check;
@@ -623,10 +641,11 @@ impl ParameterLayout {
         let frames = problem.frame_count;
         let scales = (0..poses.len())
             .map(|o| {
-                (with_scales && problem.has_continuous_body_contact(o)).then(|| {
-                    len += frames;
-                    len - frames
-                })
+                (with_scales && settings.fits_observation_scale(problem, &objective.settings, o))
+                    .then(|| {
+                        len += frames;
+                        len - frames
+                    })
             })
             .collect();
         ParameterLayout {
@@ -996,6 +1015,12 @@ mod tests {
     /// about the camera by [`DRIFT`] (up to ±2 %, 12 cm along the line of sight), the hand's
     /// contact continuous; and the true poses.
     fn drifted_held_box() -> (Problem, Vec<Pose>) {
+        drifted_box(false)
+    }
+
+    /// [`drifted_held_box`], or with `still` the same box standing at one pose for the whole
+    /// clip (the PAG says it neither moves nor turns) with no contact at all.
+    fn drifted_box(still: bool) -> (Problem, Vec<Pose>) {
         use crate::problem::{ContactEdge, ContactOther, HumanTrack, ObjectFrame, ObjectModel};
         use geom::{DistanceGrid, MeshSdf, PinholeCamera};
         use glam::{DVec2, Vec3};
@@ -1037,6 +1062,7 @@ mod tests {
         };
         let drift = DRIFT;
         let truth: Vec<Pose> = (0..drift.len())
+            .map(|t| if still { 0 } else { t })
             .map(|t| Pose {
                 rotation: exp(DVec3::new(0.1, 0.5 + 0.05 * t as f64, 0.0)),
                 translation: DVec3::new(-0.3 + 0.1 * t as f64, 0.2, 6.0),
@@ -1076,8 +1102,8 @@ mod tests {
             model.clone(),
             labels,
             grid,
-            true,
-            true,
+            !still,
+            !still,
             frames,
             IndexSettings::default(),
         )
@@ -1095,16 +1121,19 @@ mod tests {
             alignment: vec![crate::problem::Similarity::IDENTITY; drift.len()],
             objects: vec![object],
             humans: vec![person],
-            edges: vec![ContactEdge {
-                object: 0,
-                part: 1,
-                other: ContactOther::Body {
-                    human: 0,
-                    part: pag::BodyPart::RightHand,
-                },
-                is_continuous: true,
-                is_rel_static: true,
-            }],
+            edges: match still {
+                true => Vec::new(),
+                false => vec![ContactEdge {
+                    object: 0,
+                    part: 1,
+                    other: ContactOther::Body {
+                        human: 0,
+                        part: pag::BodyPart::RightHand,
+                    },
+                    is_continuous: true,
+                    is_rel_static: true,
+                }],
+            },
             image_size: None,
             silhouettes: Default::default(),
         };
@@ -1205,6 +1234,71 @@ mod tests {
             e_with < 0.02 && e_with < 0.3 * e_without,
             "{e_with} vs {e_without}"
         );
+    }
+
+    /// A box that stands still for the whole clip cannot explain a frame's depth shift: its
+    /// per-frame scales are fitted too, and take out the drift from frame to frame (their mean,
+    /// which only the prior decides, stays near the observed scale). With them the box's one
+    /// pose fits every frame's points: its 3D fit is under a fifth of the fixed scales' (0.11
+    /// measured).
+    #[test]
+    fn a_still_object_fits_its_scales_against_each_other() {
+        let (problem, truth) = drifted_box(true);
+        assert!(!problem.has_continuous_body_contact(0));
+        let settings = SolverSettings {
+            steps: 200,
+            screening: Screening::NONE,
+            ..Default::default()
+        };
+        let objective = Objective::standard(ObjectiveSettings::default());
+        assert!(settings.fits_observation_scale(&problem, &objective.settings, 0));
+        let untied = SolverSettings {
+            tie_static_motion: false,
+            ..settings
+        };
+        assert!(!untied.fits_observation_scale(&problem, &objective.settings, 0));
+        let fit = |objective: &Objective| {
+            let cancel = AtomicBool::new(false);
+            optimize_starts(
+                &problem,
+                objective,
+                vec![vec![truth.clone()]],
+                &settings,
+                &cancel,
+                &|_, _, _| {},
+            )
+            .remove(0)
+        };
+        let mut fixed = Objective::standard(ObjectiveSettings::default());
+        assert!(fixed.remove("observation_scale"));
+        let (with, without) = (fit(&objective), fit(&fixed));
+        let scales = with.observation_scales.as_ref().expect("fitted");
+        // σ_t + ln(1 + d_t) is the scale left after undoing the drift: the same in every frame.
+        let left: Vec<f64> = scales[0]
+            .iter()
+            .zip(DRIFT)
+            .map(|(sigma, d)| sigma + (1.0 + d).ln())
+            .collect();
+        let mean = left.iter().sum::<f64>() / left.len() as f64;
+        for (t, l) in left.iter().enumerate() {
+            assert!((l - mean).abs() < 2e-3, "frame {t}: {l} against {mean}");
+        }
+        assert!(mean.abs() < 5e-3, "{mean}");
+        let fit3d = |r: &RestartResult| {
+            r.final_evaluation
+                .terms
+                .iter()
+                .find(|(name, _, _)| *name == "object_cd3d")
+                .map(|(_, value, _)| *value)
+                .expect("term")
+        };
+        assert!(
+            fit3d(&with) < 0.2 * fit3d(&without),
+            "{} vs {}",
+            fit3d(&with),
+            fit3d(&without)
+        );
+        assert!(with.poses[0].windows(2).all(|w| w[0] == w[1]), "one pose");
     }
 
     #[test]

@@ -460,7 +460,11 @@ pub fn optimize(
             Some(scales) => scales
                 .iter()
                 .enumerate()
-                .map(|(o, s)| problem.has_continuous_body_contact(o).then(|| s.clone()))
+                .map(|(o, s)| {
+                    fit.solver
+                        .fits_observation_scale(&problem, &fit.objective.settings, o)
+                        .then(|| s.clone())
+                })
                 .collect(),
             None => Vec::new(),
         },

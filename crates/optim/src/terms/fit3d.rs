@@ -86,13 +86,8 @@ impl Term for Fit3d {
                     FitKernel::PointwiseGemanMcClure { rho } => Some(rho * rho),
                     FitKernel::ReferenceMeanGemanMcClure => None,
                 };
-                // How far along its line of sight a point is followed through the model: at
-                // object level only (the part level, a tenth of its weight, keeps the nearest
-                // points and half the cost).
-                let sight = match self.level {
-                    Level::Object => sight_range(ctx.settings),
-                    Level::Part => None,
-                };
+                // How far along its line of sight a point is followed through the object.
+                let sight = sight_range(ctx.settings);
                 // Exact searches go along the frame's space-filling curve, so that each starts
                 // near its answer (in the stored order when the frames were changed after the
                 // build); grid lookups gain nothing from it.
@@ -125,9 +120,15 @@ impl Term for Fit3d {
                     n += 1;
                     let y = *y * point_scale;
                     let q = pose.apply_inverse(y);
-                    if let Some(seen) = sight.and_then(|max| {
+                    let seen = sight.and_then(|max| {
                         line_of_sight(&problem.objects[o].sdf, ctx.settings, pose, y, q, max)
-                    }) {
+                    });
+                    let (d, g) =
+                        squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
+                            .expect("groups have points");
+                    // Never nearer than the nearest model (or part) point: a point labelled
+                    // with one part but inside another keeps its distance to its own part.
+                    if let Some(seen) = seen.filter(|s| s.distance * s.distance > d) {
                         let (value, slope) = point_kernel(seen.distance * seen.distance, pointwise);
                         r += value;
                         let k = 2.0 * seen.distance * slope;
@@ -136,9 +137,6 @@ impl Term for Fit3d {
                         sight_s += seen.d_scale * k;
                         continue;
                     }
-                    let (d, g) =
-                        squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
-                            .expect("groups have points");
                     let (value, slope) = point_kernel(d, pointwise);
                     r += value;
                     sum_g += g * slope;
@@ -187,9 +185,6 @@ fn point_kernel(d: f64, p2: Option<f64>) -> (f64, f64) {
 /// away; nearer to perpendicular (a side seen at a grazing angle) the nearest point stands.
 const FACING_AWAY_COS: f64 = 0.3;
 
-/// Exits at a grazing angle: the distance's derivative grows as 1/cos, bounded here.
-const GRAZING_COS: f64 = 0.05;
-
 /// How far the line of sight is followed through a model (metres), when the setting is on and
 /// the world is the camera's frame (the camera at the origin).
 fn sight_range(settings: &ObjectiveSettings) -> Option<f64> {
@@ -204,9 +199,10 @@ fn sight_range(settings: &ObjectiveSettings) -> Option<f64> {
     })
 }
 
-/// An observed point measured along its line of sight: the distance from it towards the camera
-/// to where the line leaves the posed model, and that distance's derivatives with respect to
-/// the pose's translation and left rotation step (world frame).
+/// An observed point measured against the surface its line of sight leaves the posed model
+/// through: the distance from the point to that surface's tangent plane at the exit, and that
+/// distance's derivatives with respect to the pose's translation and left rotation step (world
+/// frame).
 struct SightDistance {
     distance: f64,
     d_translation: DVec3,
@@ -216,10 +212,11 @@ struct SightDistance {
     d_scale: f64,
 }
 
-/// `Some` when the model surface nearest to the observed world point `y` (canonical `q`) faces
-/// away from the camera at the origin and the point's line of sight passes through the model. A
-/// point with more than `max` of model along its line has the distance `max` and no gradient:
-/// the model would hide it.
+/// `Some` when the observed world point `y` (canonical `q`) is inside the model, or the model
+/// surface nearest to it faces away from the camera at the origin, and its line of sight towards
+/// the camera passes through the model: then the point is measured against the surface the
+/// camera sees along that line. A point with more than `max` of model along its line has the
+/// distance `max` and no gradient: the model would hide it.
 fn line_of_sight(
     sdf: &DistanceGrid,
     settings: &ObjectiveSettings,
@@ -236,7 +233,7 @@ fn line_of_sight(
     let facing_away = along > 0.0
         && along * along
             > FACING_AWAY_COS * FACING_AWAY_COS * normal.length_squared() * y.length_squared();
-    if !facing_away || value.abs() > max {
+    if !(facing_away || value < 0.0) || value.abs() > max {
         return None;
     }
     let toward = -y.try_normalize()?; // world: from the point to the camera
@@ -254,16 +251,16 @@ fn line_of_sight(
         // Beside the model (a point off its silhouette next to a far side): the nearest point.
         RayPass::Missed => return None,
     };
-    // The exit e = y + s·toward satisfies φ(Rᵀ(e − t)) = 0; with n the field's gradient there
-    // in the world, ds = (n·dt + δ·((e − t) × n)) / (n·toward).
-    let n = pose.rotation * exit.gradient;
-    let facing = n.dot(toward).max(GRAZING_COS * n.length());
-    let offset = y + toward * exit.distance - pose.translation;
+    // The distance is the exit's tangent plane's, p = n̂·(e − y) with e = y + s·toward. Its
+    // gradient is the plane's, held to the object as it moves: that of the distance to the
+    // surface the camera sees along the line, whose nearest point to y the exit stands for (as
+    // the nearest point's movement drops out of a distance's derivative).
+    let unit = (pose.rotation * exit.gradient).try_normalize()?;
     Some(SightDistance {
-        distance: exit.distance,
-        d_translation: n / facing,
-        d_rotation: offset.cross(n) / facing,
-        d_scale: y.length(),
+        distance: unit.dot(toward) * exit.distance,
+        d_translation: unit,
+        d_rotation: (y - pose.translation).cross(unit),
+        d_scale: -unit.dot(y),
     })
 }
 
@@ -276,19 +273,20 @@ mod tests {
     use geom::{MeshSdf, PinholeCamera};
     use glam::{DVec2, Vec3};
 
-    /// The distance along the line of sight and its pose derivatives agree with central
+    /// The distance to the exit's tangent plane and its pose derivatives agree with central
     /// differences, point by point, on random boxes whose observations fill their volume (so that
-    /// many points face a far wall).
+    /// many points are inside or face a far wall), wherever the exit is on a flat stretch of the
+    /// interpolated field (the same normal after the step: the derivative holds the plane).
     #[test]
-    fn line_of_sight_distances_match_finite_differences() {
+    fn line_of_sight_distances_match_finite_differences_on_flat_faces() {
         let settings = ObjectiveSettings::default();
         let max = sight_range(&settings).expect("on by default");
-        let mut checked = 0;
+        let (mut checked, mut curved) = (0, 0);
         for seed in 0..4 {
             let (problem, poses) = random_problem(seed, 2, 5, IndexSettings::default());
             for (o, object) in problem.objects.iter().enumerate() {
                 for (t, pose) in poses[o].iter().enumerate() {
-                    for y in &object.frames[t].points {
+                    'points: for y in &object.frames[t].points {
                         let at = |p: &Pose| {
                             line_of_sight(&object.sdf, &settings, p, *y, p.apply_inverse(*y), max)
                         };
@@ -296,8 +294,8 @@ mod tests {
                         if seen.distance >= max {
                             continue;
                         }
-                        checked += 1;
                         let h = 1e-6;
+                        let mut errors = Vec::new();
                         for k in 0..6 {
                             let mut e = DVec3::ZERO;
                             e[k % 3] = h;
@@ -309,26 +307,40 @@ mod tests {
                             let (Some(a), Some(b)) = (a, b) else {
                                 panic!("seed {seed}: the point changed sides within {h}")
                             };
+                            // The world normal turns with a rotation step; compared in the
+                            // object's frame, it stays on a flat stretch.
+                            let normal = |s: &SightDistance, p: &Pose| {
+                                p.rotation.transpose() * s.d_translation
+                            };
+                            if (normal(&a, &step(1.0)) - normal(&b, &step(-1.0))).length() > 1e-9 {
+                                curved += 1;
+                                continue 'points;
+                            }
                             let fd = (a.distance - b.distance) / (2.0 * h);
                             let an = match k < 3 {
                                 true => seen.d_rotation[k],
                                 false => seen.d_translation[k - 3],
                             };
+                            errors.push((fd, an));
+                        }
+                        checked += 1;
+                        for (fd, an) in errors {
                             assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "{fd} vs {an}");
                         }
                     }
                 }
             }
         }
-        assert!(checked > 20, "only {checked} points took the line of sight");
+        assert!(
+            checked > 20,
+            "only {checked} points took the line of sight ({curved} curved)"
+        );
     }
 
-    /// A 5 cm plate facing the camera, observed on its front face only: slid towards the camera
-    /// by its thickness, its back face fits those points as well as the true pose's front face
-    /// does under the nearest-point distance; measured along the lines of sight, the slid pose
-    /// costs what a 5 cm miss costs.
-    #[test]
-    fn a_plate_slid_by_its_thickness_no_longer_fits_its_front_face() {
+    /// A 40 × 40 × 5 cm plate at 3 m facing the camera: its model points on the whole surface,
+    /// its observed points on the face towards the camera (within `seen_half` of its centre),
+    /// with a 48³ signed grid; returns the problem and the true pose.
+    fn plate_problem(seen_half: f64) -> (Problem, Pose) {
         let half = Vec3::new(0.2, 0.2, 0.025);
         let sdf = MeshSdf::new(&box_mesh(Vec3::ZERO, half, 8));
         let (grid, _) = DistanceGrid::signed_from_mesh(
@@ -338,7 +350,6 @@ mod tests {
             [48, 48, 48],
         )
         .expect("grid");
-        // Model points on the whole surface, observed points on the face towards the camera.
         let mut model = Vec::new();
         let steps = 20;
         for i in 0..=steps {
@@ -357,7 +368,7 @@ mod tests {
         };
         let seen: Vec<DVec3> = model
             .iter()
-            .filter(|p| p.z < 0.0)
+            .filter(|p| p.z < 0.0 && p.x.abs() <= seen_half && p.y.abs() <= seen_half)
             .map(|p| truth.apply(*p))
             .collect();
         let labels = vec![0; seen.len()];
@@ -390,6 +401,176 @@ mod tests {
             image_size: None,
             silhouettes: Default::default(),
         };
+        (problem, truth)
+    }
+
+    /// The whole term, object and part level, against central differences (pose and
+    /// observation scale) where every point is measured along its line of sight through a flat
+    /// face: the plate slid 4 cm towards the camera and turned a little, so that the observed
+    /// front-face points lie behind its back face, and the lines leave through its front face
+    /// away from the edges.
+    #[test]
+    fn the_term_with_lines_of_sight_matches_finite_differences_on_a_flat_face() {
+        let (problem, truth) = plate_problem(0.1);
+        let slid = Pose {
+            translation: truth.translation - DVec3::new(0.003, -0.002, 0.04),
+            ..truth
+        }
+        .retract(DVec3::new(0.01, -0.02, 0.015), DVec3::ZERO);
+        let settings = ObjectiveSettings::default();
+        let max = sight_range(&settings).expect("on by default");
+        let object = &problem.objects[0];
+        let along = object.frames[0]
+            .points
+            .iter()
+            .filter(|y| {
+                line_of_sight(
+                    &object.sdf,
+                    &settings,
+                    &slid,
+                    **y,
+                    slid.apply_inverse(**y),
+                    max,
+                )
+                .is_some_and(|s| s.distance > 0.02 && s.distance < max)
+            })
+            .count();
+        assert_eq!(
+            along,
+            object.frames[0].points.len(),
+            "every point along its line"
+        );
+        for level in [Level::Object, Level::Part] {
+            let term = Fit3d { level };
+            let (value, error) = crate::terms::testing::finite_difference_error(
+                &term,
+                &problem,
+                &vec![vec![slid]],
+                &settings,
+                1e-6,
+            );
+            assert!(value > 1e-4, "{level:?}: {value}");
+            assert!(error < 1e-4, "{level:?}: relative error {error:.2e}");
+        }
+    }
+
+    /// A 4 cm bar across the line of sight, observed on the middle 2.4 cm of its face towards
+    /// the camera with depth noise of ±1.2 cm (each point once in front of the face, once behind
+    /// it). A point behind the face is inside the bar, and its nearest model point is on a side:
+    /// the nearest-point distance under-reports it, so the bar's best depth moves towards the
+    /// camera. Measured against the face its line of sight leaves through, the best depth is the
+    /// truth's.
+    #[test]
+    fn depth_noise_no_longer_pulls_a_thin_bar_towards_the_camera() {
+        let half = Vec3::new(0.2, 0.02, 0.02);
+        let sdf = MeshSdf::new(&box_mesh(Vec3::ZERO, half, 8));
+        let (grid, _) = DistanceGrid::signed_from_mesh(
+            &sdf,
+            DVec3::splat(-0.25),
+            DVec3::splat(0.25),
+            [64, 64, 64],
+        )
+        .expect("grid");
+        let half = half.as_dvec3();
+        let spacing = 0.004;
+        let mut model = Vec::new();
+        let steps = |extent: f64| (2.0 * extent / spacing).round() as usize;
+        for axis in 0..3 {
+            let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+            for sign in [-1.0, 1.0] {
+                for i in 0..=steps(half[a]) {
+                    for j in 0..=steps(half[b]) {
+                        let mut p = DVec3::ZERO;
+                        p[axis] = sign * half[axis];
+                        p[a] = -half[a] + 2.0 * half[a] * i as f64 / steps(half[a]) as f64;
+                        p[b] = -half[b] + 2.0 * half[b] * j as f64 / steps(half[b]) as f64;
+                        model.push(p);
+                    }
+                }
+            }
+        }
+        let truth = Pose {
+            rotation: glam::DMat3::IDENTITY,
+            translation: DVec3::new(0.0, 0.0, 3.0),
+        };
+        let noise = 0.012;
+        let seen: Vec<DVec3> = model
+            .iter()
+            .filter(|p| p.z < -0.0199 && p.x.abs() < 0.15 && p.y.abs() < 0.0121)
+            .flat_map(|p| {
+                let y = truth.apply(*p);
+                [
+                    y * (1.0 + noise / y.length()),
+                    y * (1.0 - noise / y.length()),
+                ]
+            })
+            .collect();
+        let labels = vec![0; seen.len()];
+        let frame = ObjectFrame::from_labelled(1, &seen, &labels, &[DVec2::ZERO], &[0]);
+        let object = ObjectModel::new(
+            "bar".into(),
+            vec!["bar".into()],
+            model.clone(),
+            vec![0; model.len()],
+            grid,
+            true,
+            true,
+            vec![frame],
+            IndexSettings::default(),
+        )
+        .expect("object");
+        let problem = Problem {
+            frame_count: 1,
+            cameras: vec![PinholeCamera {
+                fx: 500.0,
+                fy: 500.0,
+                cx: 320.0,
+                cy: 240.0,
+            }],
+            alignment: vec![crate::problem::Similarity::IDENTITY],
+            objects: vec![object],
+            humans: Vec::new(),
+            edges: Vec::new(),
+            image_size: None,
+            silhouettes: Default::default(),
+        };
+        // The best depth offset, to the millimetre, within ±1 cm.
+        let best = |line_of_sight: bool| {
+            let settings = ObjectiveSettings {
+                line_of_sight,
+                distance: crate::settings::DistanceBackend::Exact,
+                ..ObjectiveSettings::default()
+            };
+            let term = Fit3d {
+                level: Level::Object,
+            };
+            (-10i32..=10)
+                .map(|mm| {
+                    let pose = Pose {
+                        translation: truth.translation + DVec3::new(0.0, 0.0, mm as f64 * 1e-3),
+                        ..truth
+                    };
+                    (
+                        mm,
+                        term_value(&term, &problem, &vec![vec![pose]], &settings),
+                    )
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(mm, _)| mm)
+                .expect("offsets")
+        };
+        let (nearest, along) = (best(false), best(true));
+        assert!(nearest <= -2, "nearest points: {nearest} mm");
+        assert!(along.abs() <= 1, "lines of sight: {along} mm");
+    }
+
+    /// A 5 cm plate facing the camera, observed on its front face only: slid towards the camera
+    /// by its thickness, its back face fits those points as well as the true pose's front face
+    /// does under the nearest-point distance; measured along the lines of sight, the slid pose
+    /// costs what a 5 cm miss costs.
+    #[test]
+    fn a_plate_slid_by_its_thickness_no_longer_fits_its_front_face() {
+        let (problem, truth) = plate_problem(0.2);
         let slid = Pose {
             translation: truth.translation - DVec3::new(0.0, 0.0, 0.05),
             ..truth

@@ -169,7 +169,15 @@ mod tests {
     use crate::problem::IndexSettings;
     use crate::settings::ObjectiveSettings;
 
+    /// Every term of the objective against central differences on random boxes. The 3D fit's
+    /// line-of-sight distance holds the exit's tangent plane in its derivative, which the
+    /// interpolated field of these coarse boxes bends near every edge: it is checked where it is
+    /// exact, on flat faces, in `fit3d`'s tests (point by point and the whole term).
     fn check(settings: ObjectiveSettings, index: IndexSettings) {
+        let settings = ObjectiveSettings {
+            line_of_sight: false,
+            ..settings
+        };
         let objective = Objective::standard(settings);
         let mut failures = Vec::new();
         let mut nonzero = std::collections::BTreeMap::new();

@@ -1011,6 +1011,25 @@ mod tests {
     /// camera by 1 + this.
     const DRIFT: [f64; 6] = [0.02, -0.015, 0.01, -0.02, 0.015, 0.0];
 
+    /// One restart of `settings` from the poses `start` of the single object.
+    fn fit_from(
+        problem: &Problem,
+        start: &[Pose],
+        objective: &Objective,
+        settings: &SolverSettings,
+    ) -> RestartResult {
+        let cancel = AtomicBool::new(false);
+        optimize_starts(
+            problem,
+            objective,
+            vec![vec![start.to_vec()]],
+            settings,
+            &cancel,
+            &|_, _, _| {},
+        )
+        .remove(0)
+    }
+
     /// A box held by a hand 6 m from the camera, whose observed points each frame are scaled
     /// about the camera by [`DRIFT`] (up to ±2 %, 12 cm along the line of sight), the hand's
     /// contact continuous; and the true poses.
@@ -1194,18 +1213,7 @@ mod tests {
             screening: Screening::NONE,
             ..Default::default()
         };
-        let fit = |objective: &Objective| {
-            let cancel = AtomicBool::new(false);
-            optimize_starts(
-                &problem,
-                objective,
-                vec![vec![truth.clone()]],
-                &settings,
-                &cancel,
-                &|_, _, _| {},
-            )
-            .remove(0)
-        };
+        let fit = |objective: &Objective| fit_from(&problem, &truth, objective, &settings);
         let error = |r: &RestartResult| {
             r.poses[0]
                 .iter()
@@ -1257,18 +1265,7 @@ mod tests {
             ..settings
         };
         assert!(!untied.fits_observation_scale(&problem, &objective.settings, 0));
-        let fit = |objective: &Objective| {
-            let cancel = AtomicBool::new(false);
-            optimize_starts(
-                &problem,
-                objective,
-                vec![vec![truth.clone()]],
-                &settings,
-                &cancel,
-                &|_, _, _| {},
-            )
-            .remove(0)
-        };
+        let fit = |objective: &Objective| fit_from(&problem, &truth, objective, &settings);
         let mut fixed = Objective::standard(ObjectiveSettings::default());
         assert!(fixed.remove("observation_scale"));
         let (with, without) = (fit(&objective), fit(&fixed));

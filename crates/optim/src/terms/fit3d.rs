@@ -337,19 +337,74 @@ mod tests {
         );
     }
 
+    /// The signed distance grid of a box of half-extents `half` about the origin, `n` nodes a
+    /// side over ±`extent`.
+    fn signed_box_grid(half: Vec3, extent: f64, n: usize) -> DistanceGrid {
+        let sdf = MeshSdf::new(&box_mesh(Vec3::ZERO, half, 8));
+        DistanceGrid::signed_from_mesh(&sdf, DVec3::splat(-extent), DVec3::splat(extent), [n, n, n])
+            .expect("grid")
+            .0
+    }
+
+    /// The object-level term of a one-frame problem at `pose` (exact nearest points), with or
+    /// without the lines of sight.
+    fn object_fit(problem: &Problem, pose: Pose, line_of_sight: bool) -> f64 {
+        let settings = ObjectiveSettings {
+            line_of_sight,
+            distance: crate::settings::DistanceBackend::Exact,
+            ..ObjectiveSettings::default()
+        };
+        let term = Fit3d {
+            level: Level::Object,
+        };
+        term_value(&term, problem, &vec![vec![pose]], &settings)
+    }
+
+    /// A one-frame, one-part problem: an object with `model` points and the signed `grid`,
+    /// observed at the world points `seen`, the camera at the origin.
+    fn one_frame_problem(
+        name: &str,
+        model: Vec<DVec3>,
+        grid: DistanceGrid,
+        seen: &[DVec3],
+    ) -> Problem {
+        let labels = vec![0; seen.len()];
+        let frame = ObjectFrame::from_labelled(1, seen, &labels, &[DVec2::ZERO], &[0]);
+        let object = ObjectModel::new(
+            name.into(),
+            vec![name.into()],
+            model.clone(),
+            vec![0; model.len()],
+            grid,
+            true,
+            true,
+            vec![frame],
+            IndexSettings::default(),
+        )
+        .expect("object");
+        Problem {
+            frame_count: 1,
+            cameras: vec![PinholeCamera {
+                fx: 500.0,
+                fy: 500.0,
+                cx: 320.0,
+                cy: 240.0,
+            }],
+            alignment: vec![crate::problem::Similarity::IDENTITY],
+            objects: vec![object],
+            humans: Vec::new(),
+            edges: Vec::new(),
+            image_size: None,
+            silhouettes: Default::default(),
+        }
+    }
+
     /// A 40 × 40 × 5 cm plate at 3 m facing the camera: its model points on the whole surface,
     /// its observed points on the face towards the camera (within `seen_half` of its centre),
     /// with a 48³ signed grid; returns the problem and the true pose.
     fn plate_problem(seen_half: f64) -> (Problem, Pose) {
         let half = Vec3::new(0.2, 0.2, 0.025);
-        let sdf = MeshSdf::new(&box_mesh(Vec3::ZERO, half, 8));
-        let (grid, _) = DistanceGrid::signed_from_mesh(
-            &sdf,
-            DVec3::splat(-0.3),
-            DVec3::splat(0.3),
-            [48, 48, 48],
-        )
-        .expect("grid");
+        let grid = signed_box_grid(half, 0.3, 48);
         let mut model = Vec::new();
         let steps = 20;
         for i in 0..=steps {
@@ -371,37 +426,7 @@ mod tests {
             .filter(|p| p.z < 0.0 && p.x.abs() <= seen_half && p.y.abs() <= seen_half)
             .map(|p| truth.apply(*p))
             .collect();
-        let labels = vec![0; seen.len()];
-        let frame = ObjectFrame::from_labelled(1, &seen, &labels, &[DVec2::ZERO], &[0]);
-        let object = ObjectModel::new(
-            "plate".into(),
-            vec!["plate".into()],
-            model.clone(),
-            vec![0; model.len()],
-            grid,
-            true,
-            true,
-            vec![frame],
-            IndexSettings::default(),
-        )
-        .expect("object");
-        let camera = PinholeCamera {
-            fx: 500.0,
-            fy: 500.0,
-            cx: 320.0,
-            cy: 240.0,
-        };
-        let problem = Problem {
-            frame_count: 1,
-            cameras: vec![camera],
-            alignment: vec![crate::problem::Similarity::IDENTITY],
-            objects: vec![object],
-            humans: Vec::new(),
-            edges: Vec::new(),
-            image_size: None,
-            silhouettes: Default::default(),
-        };
-        (problem, truth)
+        (one_frame_problem("plate", model, grid, &seen), truth)
     }
 
     /// The whole term, object and part level, against central differences (pose and
@@ -463,14 +488,7 @@ mod tests {
     #[test]
     fn depth_noise_no_longer_pulls_a_thin_bar_towards_the_camera() {
         let half = Vec3::new(0.2, 0.02, 0.02);
-        let sdf = MeshSdf::new(&box_mesh(Vec3::ZERO, half, 8));
-        let (grid, _) = DistanceGrid::signed_from_mesh(
-            &sdf,
-            DVec3::splat(-0.25),
-            DVec3::splat(0.25),
-            [64, 64, 64],
-        )
-        .expect("grid");
+        let grid = signed_box_grid(half, 0.25, 64);
         let half = half.as_dvec3();
         let spacing = 0.004;
         let mut model = Vec::new();
@@ -505,55 +523,16 @@ mod tests {
                 ]
             })
             .collect();
-        let labels = vec![0; seen.len()];
-        let frame = ObjectFrame::from_labelled(1, &seen, &labels, &[DVec2::ZERO], &[0]);
-        let object = ObjectModel::new(
-            "bar".into(),
-            vec!["bar".into()],
-            model.clone(),
-            vec![0; model.len()],
-            grid,
-            true,
-            true,
-            vec![frame],
-            IndexSettings::default(),
-        )
-        .expect("object");
-        let problem = Problem {
-            frame_count: 1,
-            cameras: vec![PinholeCamera {
-                fx: 500.0,
-                fy: 500.0,
-                cx: 320.0,
-                cy: 240.0,
-            }],
-            alignment: vec![crate::problem::Similarity::IDENTITY],
-            objects: vec![object],
-            humans: Vec::new(),
-            edges: Vec::new(),
-            image_size: None,
-            silhouettes: Default::default(),
-        };
+        let problem = one_frame_problem("bar", model, grid, &seen);
         // The best depth offset, to the millimetre, within ±1 cm.
         let best = |line_of_sight: bool| {
-            let settings = ObjectiveSettings {
-                line_of_sight,
-                distance: crate::settings::DistanceBackend::Exact,
-                ..ObjectiveSettings::default()
-            };
-            let term = Fit3d {
-                level: Level::Object,
-            };
             (-10i32..=10)
                 .map(|mm| {
                     let pose = Pose {
                         translation: truth.translation + DVec3::new(0.0, 0.0, mm as f64 * 1e-3),
                         ..truth
                     };
-                    (
-                        mm,
-                        term_value(&term, &problem, &vec![vec![pose]], &settings),
-                    )
+                    (mm, object_fit(&problem, pose, line_of_sight))
                 })
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .map(|(mm, _)| mm)
@@ -575,17 +554,7 @@ mod tests {
             translation: truth.translation - DVec3::new(0.0, 0.0, 0.05),
             ..truth
         };
-        let cost = |pose: Pose, line_of_sight: bool| {
-            let settings = ObjectiveSettings {
-                line_of_sight,
-                distance: crate::settings::DistanceBackend::Exact,
-                ..ObjectiveSettings::default()
-            };
-            let term = Fit3d {
-                level: Level::Object,
-            };
-            term_value(&term, &problem, &vec![vec![pose]], &settings)
-        };
+        let cost = |pose: Pose, line_of_sight: bool| object_fit(&problem, pose, line_of_sight);
         // Nearest points: the slid plate fits as well as the true one (both exact).
         assert!(cost(truth, false) < 1e-12 && cost(slid, false) < 1e-12);
         // Along the lines of sight the slid one misses by 5 cm: ρ²s²/(s² + ρ²) = ρ²/2 at ρ = s.

@@ -240,9 +240,17 @@ fn without_part_contact_the_contacts_are_lost_where_observations_are_poor() {
     assert!(acc(&full) >= 0.95, "full: {}", acc(&full));
     // Without any part-contact knowledge (neither term, nor the search's contact scores) the
     // suitcase leaves the hand wherever it is not observed: a third of the frames on 2026-12-17
-    // (0.67 @3 cm; 0.49 against the full fit's 0.88 @1 cm).
-    assert!(acc(&no_pc) <= 0.8, "w/o PC: {}", acc(&no_pc));
-    // The mean part distance grows several-fold (7× on 2026-12-17: 2.7 cm against 0.36 cm).
+    // (0.67 @3 cm; 0.49 against the full fit's 0.88 @1 cm); since the 3D fit's lines of sight
+    // for points inside the model (2026-12-24), which fit this scene's 2 % depth noise better,
+    // 8 of the 49 frames (0.84 @3 cm, 0.76 @1 cm, against 1.00 and 1.00).
+    assert!(
+        acc(&no_pc) <= 0.9 && acc(&no_pc) <= acc(&full) - 0.1,
+        "w/o PC: {} (full: {})",
+        acc(&no_pc),
+        acc(&full)
+    );
+    // The mean part distance grows several-fold (7× on 2026-12-17: 2.7 cm against 0.36 cm;
+    // 16× on 2026-12-24: 1.18 cm against 0.07 cm).
     assert!(
         dist(&no_pc) > 3.0 * dist(&full),
         "{} vs {}",

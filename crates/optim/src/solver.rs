@@ -217,13 +217,18 @@ impl SolverSettings {
         objective: &crate::settings::ObjectiveSettings,
         o: usize,
     ) -> bool {
-        let tied = self.tie_static_motion
-            && !objective.ignore_motion_flags
+        let tied = self.ties_motion(objective)
             && problem
                 .objects
                 .get(o)
                 .is_some_and(|obj| !obj.is_translational);
         problem.fits_observation_scale(o, tied)
+    }
+
+    /// Whether an object the PAG says does not rotate (translate) gets one rotation
+    /// (translation) for all frames: the setting is on and the objective reads the motion flags.
+    pub fn ties_motion(&self, objective: &crate::settings::ObjectiveSettings) -> bool {
+        self.tie_static_motion && !objective.ignore_motion_flags
     }
 
     /// Checks the step count, Adam's constants and the schedule.
@@ -629,7 +634,7 @@ impl ParameterLayout {
             .iter()
             .zip(poses)
             .map(|(o, p)| {
-                let tie = settings.tie_static_motion && !objective.settings.ignore_motion_flags;
+                let tie = settings.ties_motion(&objective.settings);
                 let (tie_r, tie_t) = (tie && !o.is_rotational, tie && !o.is_translational);
                 let r = len;
                 len += if tie_r { 3 } else { 3 * p.len() };
@@ -683,7 +688,7 @@ fn tie_initial_translations(
     settings: &SolverSettings,
     poses: &mut Poses,
 ) {
-    if !settings.tie_static_motion || objective.settings.ignore_motion_flags {
+    if !settings.ties_motion(&objective.settings) {
         return;
     }
     for (o, p) in problem.objects.iter().zip(poses.iter_mut()) {
@@ -891,7 +896,7 @@ fn tie_initial_rotations(
     settings: &SolverSettings,
     poses: &mut Poses,
 ) {
-    if !settings.tie_static_motion || objective.settings.ignore_motion_flags {
+    if !settings.ties_motion(&objective.settings) {
         return;
     }
     for (o, p) in problem.objects.iter().zip(poses.iter_mut()) {

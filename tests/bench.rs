@@ -42,11 +42,12 @@ fn bench_json_reports_every_term_of_every_configuration_as_a_ratio_to_the_baseli
             .collect()
     };
     let exact = &configurations[0];
-    // The default's terms are the reference's and the observation scales' prior.
-    let mut with_scales = names(exact);
-    with_scales.push("observation_scale".to_string());
+    // The default's terms are the reference's and the observation corrections' priors.
+    let mut with_corrections = names(exact);
+    with_corrections.push("observation_scale".to_string());
+    with_corrections.push("observation_offset".to_string());
     for c in &configurations[1..] {
-        assert_eq!(names(c), with_scales);
+        assert_eq!(names(c), with_corrections);
     }
     // The contact edges' resolution is timed on its own line, before the terms.
     assert_eq!(names(exact)[0], "(contact groups)");

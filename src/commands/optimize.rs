@@ -106,6 +106,13 @@ pub struct OptimizeArgs {
     /// (docs/objective.md, "Observation scale") [default: 100]
     #[arg(long, value_name = "WEIGHT")]
     pub scale_prior: Option<f64>,
+    /// Weight of the prior that holds each such object's per-frame observation offset (a shift,
+    /// in metres, of its observed 3D points after the scale) at 0: lower lets contacts and
+    /// masks correct more of a point map's per-frame misalignment; 0 fits the points without an
+    /// offset (the reference) (docs/objective.md, "Observation offset")
+    /// [default: 100]
+    #[arg(long, value_name = "WEIGHT")]
+    pub offset_prior: Option<f64>,
     /// What a held object's translation smoothness is measured against: the hands that hold it
     /// (default), so that a carried object may swing with them, or the world (the reference)
     /// (docs/objective.md).
@@ -218,6 +225,7 @@ impl OptimizeArgs {
             one_sided_masks: self.one_sided_masks,
             nearest_points: self.nearest_points,
             scale_prior: self.scale_prior,
+            offset_prior: self.offset_prior,
             smooth_frame: self.smooth_frame.map(|f| match f {
                 SmoothFrameArg::World => SmoothFrame::World,
                 SmoothFrameArg::Holder => SmoothFrame::Holder,

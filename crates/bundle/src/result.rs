@@ -53,6 +53,11 @@ pub struct ResultManifest {
     /// scales were not fitted.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub observation_scales: BTreeMap<String, Vec<f64>>,
+    /// Per object, the offset (metres, the bundle's axes) added after the scale to each frame's
+    /// observed 3D points as fitted (0: as observed; docs/objective.md, "Observation scale and
+    /// offset"); absent when the offsets were not fitted.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub observation_offsets: BTreeMap<String, Vec<[f64; 3]>>,
 }
 
 /// One interaction component in `result.json`.
@@ -157,6 +162,9 @@ pub struct ResultInfo {
     /// The written poses' observation scales, log, per object and frame: `None` for an object
     /// whose scales were not fitted (empty when none were).
     pub observation_scales: Vec<Option<Vec<f64>>>,
+    /// The written poses' observation offsets (internal frame), per object and frame: `None` for
+    /// an object whose offsets were not fitted (empty when none were).
+    pub observation_offsets: Vec<Option<Vec<glam::DVec3>>>,
 }
 
 /// Poses (internal frame) as the (O, T, 4, 4) row-major array of the bundle's declared axes,
@@ -258,6 +266,20 @@ pub fn write_result(
                 Some((
                     o.name.clone(),
                     s.as_ref()?.iter().map(|x| x.exp()).collect(),
+                ))
+            })
+            .collect(),
+        observation_offsets: info
+            .observation_offsets
+            .iter()
+            .zip(&bundle.objects)
+            .filter_map(|(s, o)| {
+                Some((
+                    o.name.clone(),
+                    s.as_ref()?
+                        .iter()
+                        .map(|v| bundle.axes.point_out(*v).to_array())
+                        .collect(),
                 ))
             })
             .collect(),

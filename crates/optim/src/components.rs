@@ -13,7 +13,7 @@
 use crate::objective::{ContactReuse, Objective};
 use crate::problem::{ContactOther, Problem};
 use crate::solver::RestartResult;
-use crate::state::{ObservationScales, PoseGradient, Poses};
+use crate::state::{ObservationCorrections, PoseGradient, Poses};
 
 /// Objects grouped by object–object edges, each group ascending, groups by their first object.
 pub fn interaction_components(problem: &Problem) -> Vec<Vec<usize>> {
@@ -99,25 +99,25 @@ pub struct ComponentChoice {
 }
 
 /// The objective of `objects` alone at `poses` (full-problem poses) and, when given, the
-/// observation scales, with the last step's weights: its total and unweighted terms.
+/// observation corrections, with the last step's weights: its total and unweighted terms.
 pub fn restricted_loss(
     problem: &Problem,
     objective: &Objective,
     objects: &[usize],
     poses: &Poses,
-    scales: Option<&ObservationScales>,
+    corrections: Option<&ObservationCorrections>,
     steps: usize,
 ) -> (f64, Vec<(&'static str, f64)>) {
     let sub = problem.restricted_to(objects);
     let sub_poses: Poses = objects.iter().map(|&o| poses[o].clone()).collect();
-    let sub_scales: Option<ObservationScales> =
-        scales.map(|s| objects.iter().map(|&o| s[o].clone()).collect());
+    let sub_corrections: Option<ObservationCorrections> =
+        corrections.map(|s| objects.iter().map(|&o| s[o].clone()).collect());
     let mut grad = PoseGradient::zeros_like(&sub_poses);
     let e = objective.evaluate_reusing(
         &objective.settings,
         &sub,
         &sub_poses,
-        sub_scales.as_deref(),
+        sub_corrections.as_deref(),
         steps.saturating_sub(1),
         steps.max(1),
         &mut grad,
@@ -131,14 +131,14 @@ pub fn restricted_loss(
 pub struct Combination {
     /// Every object's poses, from its component's chosen restart.
     pub poses: Poses,
-    /// Every object's observation scales, from the same restart, when they were fitted.
-    pub observation_scales: Option<ObservationScales>,
+    /// Every object's observation corrections, from the same restart, when they were fitted.
+    pub observation_corrections: Option<ObservationCorrections>,
     /// Each component's choice.
     pub choices: Vec<ComponentChoice>,
 }
 
 /// Per component, the restart with the lowest loss on that component alone, and the poses (and
-/// observation scales) that combine those choices. `None` when every restart diverged on some
+/// observation corrections) that combine those choices. `None` when every restart diverged on some
 /// component.
 pub fn choose_per_component(
     problem: &Problem,
@@ -148,14 +148,14 @@ pub fn choose_per_component(
 ) -> Option<Combination> {
     let first = results.first()?;
     let mut poses = first.poses.clone();
-    let mut scales = first.observation_scales.clone();
+    let mut corrections = first.observation_corrections.clone();
     let mut choices = Vec::new();
     for objects in interaction_components(problem) {
         let scored: Vec<(f64, Vec<(&'static str, f64)>)> = results
             .iter()
             .map(|r| {
-                let scales = r.observation_scales.as_ref();
-                restricted_loss(problem, objective, &objects, &r.poses, scales, steps)
+                let corrections = r.observation_corrections.as_ref();
+                restricted_loss(problem, objective, &objects, &r.poses, corrections, steps)
             })
             .collect();
         let best = scored
@@ -166,7 +166,8 @@ pub fn choose_per_component(
             .map(|(i, _)| i)?;
         for &o in &objects {
             poses[o] = results[best].poses[o].clone();
-            if let (Some(all), Some(chosen)) = (scales.as_mut(), &results[best].observation_scales)
+            if let (Some(all), Some(chosen)) =
+                (corrections.as_mut(), &results[best].observation_corrections)
             {
                 all[o] = chosen[o].clone();
             }
@@ -180,7 +181,7 @@ pub fn choose_per_component(
     }
     Some(Combination {
         poses,
-        observation_scales: scales,
+        observation_corrections: corrections,
         choices,
     })
 }
@@ -243,7 +244,7 @@ mod tests {
             history: Default::default(),
             steps_done: 600,
             screened_out: false,
-            observation_scales: None,
+            observation_corrections: None,
         };
         let results = vec![make(0, a, &mut grad), make(1, b, &mut grad)];
         let Combination { poses, choices, .. } =

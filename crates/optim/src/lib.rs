@@ -59,8 +59,8 @@ pub use search::{SearchOutcome, SearchSettings, search_poses};
 pub use settings::{ObjectiveSettings, SettingsError};
 pub use so3::{Pose, exp, hat, log};
 pub use solver::{
-    CoarseBudgets, InitialRotations, LossHistory, RestartResult, Screening, SolverSettings,
-    UprightFrame, best_restart, initial_poses, optimize, optimize_restarts, optimize_starts,
-    upright,
+    CoarseBudgets, InitialRotations, LossHistory, MAX_OBSERVATION_OFFSET, RestartResult, Screening,
+    SolverSettings, UprightFrame, best_restart, initial_poses, optimize, optimize_restarts,
+    optimize_starts, upright,
 };
-pub use state::{ObservationScales, PoseGradient, Poses};
+pub use state::{ObservationCorrection, ObservationCorrections, PoseGradient, Poses};

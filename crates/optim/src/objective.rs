@@ -3,12 +3,16 @@
 
 use crate::problem::Problem;
 use crate::settings::{ObjectiveSettings, PixelUnit, WeightRamp};
-use crate::state::{PoseGradient, Poses};
+use crate::state::{ObservationCorrection, PoseGradient, Poses};
 use crate::terms::{
-    ContactDrift, ContactGroup, Context, Fit2d, Fit3d, Level, NoContact, ObservationScalePrior,
-    Penetration, SmoothRotation, SmoothTranslation, Term,
+    ContactDrift, ContactGroup, Context, Fit2d, Fit3d, Level, NoContact, ObservationOffsetPrior,
+    ObservationScalePrior, Penetration, SmoothRotation, SmoothTranslation, Term,
 };
 use rayon::prelude::*;
+
+/// The `observation_offset` prior's weight (on the mean squared offset in m²; docs/objective.md,
+/// "Observation offset").
+pub const OBSERVATION_OFFSET_WEIGHT: f64 = 1e2;
 
 /// A term's weight at the first and the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,6 +134,10 @@ impl Objective {
         if settings.observation_scale {
             terms.push((Box::new(ObservationScalePrior), w(1e2, 1e2)));
         }
+        if settings.observation_offset {
+            let o = OBSERVATION_OFFSET_WEIGHT;
+            terms.push((Box::new(ObservationOffsetPrior), w(o, o)));
+        }
         Objective { terms, settings }
     }
 
@@ -145,7 +153,7 @@ impl Objective {
                 .retain(|(t, _)| {
                     !matches!(
                         t.name(),
-                        "nocontact" | "contact_drift" | "observation_scale"
+                        "nocontact" | "contact_drift" | "observation_scale" | "observation_offset"
                     )
                 }),
             Ablation::NoMotionStates => self.settings.ignore_motion_flags = true,
@@ -193,6 +201,23 @@ impl Objective {
                 .any(|(t, _)| t.name() == "observation_scale")
     }
 
+    /// Whether the solver fits the observation offsets with the poses: as
+    /// [`Objective::fits_observation_scales`], for the setting and the prior of the offsets.
+    pub fn fits_observation_offsets(&self) -> bool {
+        self.settings.observation_offset
+            && self.settings.projection == crate::settings::Projection::Direct
+            && self
+                .terms
+                .iter()
+                .any(|(t, _)| t.name() == "observation_offset")
+    }
+
+    /// Whether the solver fits any per-frame correction of the observed points (a scale, an
+    /// offset or both).
+    pub fn fits_observation_corrections(&self) -> bool {
+        self.fits_observation_scales() || self.fits_observation_offsets()
+    }
+
     /// Evaluates the objective at `poses` for `step` of `steps`, writing the gradient of the
     /// weighted total into `grad` (cleared first).
     pub fn evaluate(
@@ -229,8 +254,8 @@ impl Objective {
         )
     }
 
-    /// [`Objective::evaluate_with`] at the observation scales `scales` (`None`: the points as
-    /// observed, and no gradient for them), taking the contact groups from `reuse` while they
+    /// [`Objective::evaluate_with`] at the observation corrections `corrections` (`None`: the
+    /// points as observed, and no gradient for them), taking the contact groups from `reuse` while they
     /// are fresh enough and leaving this evaluation's there (resolved anew when they were not).
     #[allow(clippy::too_many_arguments)]
     pub fn evaluate_reusing(
@@ -238,7 +263,7 @@ impl Objective {
         settings: &ObjectiveSettings,
         problem: &Problem,
         poses: &Poses,
-        scales: Option<&[Vec<f64>]>,
+        corrections: Option<&[Vec<ObservationCorrection>]>,
         step: usize,
         steps: usize,
         grad: &mut PoseGradient,
@@ -254,7 +279,7 @@ impl Objective {
             poses,
             settings,
             contact_cache: Some(&cache),
-            observation_scales: scales,
+            observation: corrections,
         };
         // The contact groups first, so that the terms sharing them never wait on each other.
         crate::terms::contact_groups(&ctx);
@@ -301,7 +326,7 @@ impl Objective {
             poses,
             settings: &self.settings,
             contact_cache: None,
-            observation_scales: None,
+            observation: None,
         };
         crate::terms::contact_groups(&ctx)
     }
@@ -326,7 +351,7 @@ impl Objective {
             poses,
             settings: &self.settings,
             contact_cache: Some(&cache),
-            observation_scales: None,
+            observation: None,
         };
         let mut grad = PoseGradient::zeros_like(poses);
         let value = term.evaluate(&ctx, 1.0, &mut grad);

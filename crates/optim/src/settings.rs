@@ -160,6 +160,14 @@ pub struct ObjectiveSettings {
     /// and a fixed scale cannot (docs/objective.md, "Observation scale").
     #[serde(default)]
     pub observation_scale: bool,
+    /// Whether the observed 3D points of the objects whose scales are fitted are also taken at a
+    /// per-frame offset `o` (camera frame, metres) that the solver fits under the
+    /// `observation_offset` prior (false: as observed, the reference). The alignment of a point
+    /// map to the people leaves a per-frame shift of a few millimetres; where a contact pins the
+    /// object, the points and the contact otherwise disagree about where it is, and the pose takes
+    /// the difference in whatever direction the points constrain least (a turn about an
+    /// umbrella's shaft).
+    pub observation_offset: bool,
     /// Weight ramp.
     pub ramp: WeightRamp,
     /// Rotation smoothness of non-rotating objects.
@@ -215,6 +223,7 @@ impl Default for ObjectiveSettings {
             two_sided_masks: true,
             line_of_sight: true,
             observation_scale: true,
+            observation_offset: true,
             ramp: WeightRamp::EndInclusive,
             rotation_velocity: RotationVelocity::Geodesic,
             sdf_outside: Outside::Extend,
@@ -320,6 +329,7 @@ impl ObjectiveSettings {
             two_sided_masks: false,
             line_of_sight: false,
             observation_scale: false,
+            observation_offset: false,
             ramp: WeightRamp::Reference,
             rotation_velocity: RotationVelocity::RotationVector,
             sdf_outside: Outside::Clamp,

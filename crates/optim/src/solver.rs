@@ -9,7 +9,7 @@ use crate::adam::{Adam, AdamSettings};
 use crate::objective::{ContactReuse, Evaluation, Objective};
 use crate::problem::Problem;
 use crate::so3::{Pose, exp};
-use crate::state::{ObservationScales, PoseGradient, Poses};
+use crate::state::{ObservationCorrection, ObservationCorrections, PoseGradient, Poses};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -225,6 +225,15 @@ impl SolverSettings {
         problem.fits_observation_scale(o, tied)
     }
 
+    /// Whether the solver fits object `o`'s per-frame observation offsets with the poses: where a
+    /// continuous contact ties it to a person ([`Problem::has_continuous_body_contact`]), which
+    /// with the masks pins where the object is while its points shift. A still object's offsets
+    /// would leave its one translation to the masks and contacts alone: nothing but the point map
+    /// measures its depth, so it keeps its points' observed position.
+    pub fn fits_observation_offset(&self, problem: &Problem, o: usize) -> bool {
+        problem.has_continuous_body_contact(o)
+    }
+
     /// Whether an object the PAG says does not rotate (translate) gets one rotation
     /// (translation) for all frames: the setting is on and the objective reads the motion flags.
     pub fn ties_motion(&self, objective: &crate::settings::ObjectiveSettings) -> bool {
@@ -320,9 +329,10 @@ pub struct RestartResult {
     pub steps_done: usize,
     /// Stopped by the screening (successive halving) after its steps: never chosen.
     pub screened_out: bool,
-    /// The final observation scales (log, `[object][frame]`) when the objective fits them
-    /// ([`crate::ObjectiveSettings::observation_scale`]); the final evaluation is at these.
-    pub observation_scales: Option<ObservationScales>,
+    /// The final observation corrections (scales and offsets, `[object][frame]`) when the
+    /// objective fits any ([`crate::ObjectiveSettings::observation_scale`],
+    /// [`crate::ObjectiveSettings::observation_offset`]); the final evaluation is at these.
+    pub observation_corrections: Option<ObservationCorrections>,
 }
 
 /// Where restart `k` starts: rotations per object.
@@ -478,11 +488,17 @@ pub fn optimize(
 /// ([`Run::advance`]): nearer, a step would scale the points by more than a learning rate.
 const MIN_SCALE_DEPTH: f64 = 0.5;
 
+/// The largest observation offset the solver fits (metres): an alignment to the people leaves
+/// millimetres; a larger disagreement between the points and the contacts is the pose's to
+/// resolve, and early in a fit, while the pose is still far off, an unbounded offset would take
+/// it instead.
+pub const MAX_OBSERVATION_OFFSET: f64 = 0.02;
+
 /// One restart's Adam run, resumable: what successive halving pauses between its stretches.
 struct Run {
     poses: Poses,
-    /// The observation scales fitted with the poses, when the objective has them.
-    scales: Option<ObservationScales>,
+    /// The observation corrections fitted with the poses, when the objective has them.
+    corrections: Option<ObservationCorrections>,
     layout: ParameterLayout,
     adam: Adam,
     grad: PoseGradient,
@@ -500,12 +516,15 @@ impl Run {
         initial: Poses,
         settings: &SolverSettings,
     ) -> Run {
-        let scales = objective
-            .fits_observation_scales()
-            .then(|| initial.iter().map(|p| vec![0.0; p.len()]).collect());
-        let layout = ParameterLayout::new(problem, objective, settings, &initial, scales.is_some());
+        let corrections = objective.fits_observation_corrections().then(|| {
+            initial
+                .iter()
+                .map(|p| vec![ObservationCorrection::default(); p.len()])
+                .collect()
+        });
+        let layout = ParameterLayout::new(problem, objective, settings, &initial);
         Run {
-            scales,
+            corrections,
             adam: Adam::new(layout.len, settings.adam),
             grad: PoseGradient::zeros_like(&initial),
             flat: vec![0.0; layout.len],
@@ -551,7 +570,7 @@ impl Run {
                 switches,
                 problem,
                 &self.poses,
-                self.scales.as_deref(),
+                self.corrections.as_deref(),
                 step,
                 settings.steps,
                 &mut self.grad,
@@ -570,8 +589,14 @@ impl Run {
                         self.flat[r + k] += self.grad.rotation[o][t][k];
                         self.flat[tr + k] += self.grad.translation[o][t][k];
                     }
+                    let c = &self.grad.observation[o][t];
                     if let Some(slot) = self.layout.scale_slot(o, t) {
-                        self.flat[slot] += self.grad.observation_scale[o][t];
+                        self.flat[slot] += c.log_scale;
+                    }
+                    if let Some(slot) = self.layout.offset_slot(o, t) {
+                        for k in 0..3 {
+                            self.flat[slot + k] += c.offset[k];
+                        }
                     }
                 }
             }
@@ -588,16 +613,20 @@ impl Run {
                     );
                 }
             }
-            if let Some(scales) = self.scales.as_mut() {
-                for (o, frames) in scales.iter_mut().enumerate() {
+            if let Some(corrections) = self.corrections.as_mut() {
+                for (o, frames) in corrections.iter_mut().enumerate() {
                     let depths = &problem.objects[o].index.observed_depth;
-                    for (t, sigma) in frames.iter_mut().enumerate() {
+                    for (t, c) in frames.iter_mut().enumerate() {
                         if let Some(slot) = self.layout.scale_slot(o, t) {
                             // Adam's step is a learning rate whatever the gradient's size; a
                             // scale's moves the points by the depth times it, so it is taken in
                             // metres at the frame's observed depth, as a translation's is.
                             let depth = depths.get(t).copied().unwrap_or(1.0).max(MIN_SCALE_DEPTH);
-                            *sigma += self.step_vec[slot] / depth;
+                            c.log_scale += self.step_vec[slot] / depth;
+                        }
+                        if let Some(slot) = self.layout.offset_slot(o, t) {
+                            c.offset += DVec3::from_slice(&self.step_vec[slot..slot + 3]);
+                            c.offset = c.offset.clamp_length_max(MAX_OBSERVATION_OFFSET);
                         }
                     }
                 }
@@ -613,9 +642,12 @@ impl Run {
 struct ParameterLayout {
     /// Per object: offset of its rotation block and whether it is shared; same for translation.
     objects: Vec<(usize, bool, usize, bool)>,
-    /// Per object, the offset of its observation scales (one per frame), when they are fitted:
-    /// for objects a continuous contact ties to a person.
+    /// Per object, the offset of its observation scales (one per frame), when they are fitted
+    /// ([`SolverSettings::fits_observation_scale`]).
     scales: Vec<Option<usize>>,
+    /// Per object, the offset of its observation offsets (three per frame), when they are
+    /// fitted ([`SolverSettings::fits_observation_offset`]).
+    offsets: Vec<Option<usize>>,
     frames: usize,
     len: usize,
 }
@@ -626,7 +658,6 @@ impl ParameterLayout {
         objective: &Objective,
         settings: &SolverSettings,
         poses: &Poses,
-        with_scales: bool,
     ) -> ParameterLayout {
         let mut len = 0;
         let objects = problem
@@ -644,18 +675,30 @@ impl ParameterLayout {
             })
             .collect();
         let frames = problem.frame_count;
+        let mut block = |fitted: bool, width: usize| {
+            fitted.then(|| {
+                len += width * frames;
+                len - width * frames
+            })
+        };
         let scales = (0..poses.len())
             .map(|o| {
-                (with_scales && settings.fits_observation_scale(problem, &objective.settings, o))
-                    .then(|| {
-                        len += frames;
-                        len - frames
-                    })
+                let fitted = objective.fits_observation_scales()
+                    && settings.fits_observation_scale(problem, &objective.settings, o);
+                block(fitted, 1)
+            })
+            .collect();
+        let offsets = (0..poses.len())
+            .map(|o| {
+                let fitted = objective.fits_observation_offsets()
+                    && settings.fits_observation_offset(problem, o);
+                block(fitted, 3)
             })
             .collect();
         ParameterLayout {
             objects,
             scales,
+            offsets,
             frames,
             len,
         }
@@ -666,6 +709,13 @@ impl ParameterLayout {
     fn scale_slot(&self, o: usize, t: usize) -> Option<usize> {
         let offset = (*self.scales.get(o)?)?;
         (t < self.frames).then_some(offset + t)
+    }
+
+    /// Offset of object `o`'s observation offset in frame `t` (three slots), when it is fitted.
+    #[inline]
+    fn offset_slot(&self, o: usize, t: usize) -> Option<usize> {
+        let offset = (*self.offsets.get(o)?)?;
+        (t < self.frames).then_some(offset + 3 * t)
     }
 
     /// Offsets of frame `t`'s rotation and translation steps of object `o`.
@@ -785,7 +835,7 @@ pub fn optimize_starts(
                 &objective.settings,
                 problem,
                 &run.poses,
-                run.scales.as_deref(),
+                run.corrections.as_deref(),
                 last,
                 settings.steps,
                 &mut grad,
@@ -798,7 +848,7 @@ pub fn optimize_starts(
                 history: run.history,
                 steps_done: run.done,
                 screened_out: !going[k],
-                observation_scales: run.scales,
+                observation_corrections: run.corrections,
             }
         })
         .collect()
@@ -825,7 +875,7 @@ fn screened(
                     objective,
                     &objects,
                     &run.poses,
-                    run.scales.as_ref(),
+                    run.corrections.as_ref(),
                     steps,
                 );
                 (
@@ -1039,12 +1089,25 @@ mod tests {
     /// about the camera by [`DRIFT`] (up to ±2 %, 12 cm along the line of sight), the hand's
     /// contact continuous; and the true poses.
     fn drifted_held_box() -> (Problem, Vec<Pose>) {
-        drifted_box(false)
+        drifted_box(false, DRIFT, [DVec3::ZERO; 6])
     }
 
-    /// [`drifted_held_box`], or with `still` the same box standing at one pose for the whole
-    /// clip (the PAG says it neither moves nor turns) with no contact at all.
-    fn drifted_box(still: bool) -> (Problem, Vec<Pose>) {
+    /// Lateral shifts of the point map (camera frame, metres), up to 1 cm: what an alignment to
+    /// the people leaves, and what the masks see.
+    const SHIFT: [DVec3; 6] = [
+        DVec3::new(0.01, 0.0, 0.0),
+        DVec3::new(-0.006, 0.008, 0.0),
+        DVec3::new(0.0, -0.01, 0.0),
+        DVec3::new(0.008, 0.006, 0.0),
+        DVec3::new(-0.01, -0.004, 0.0),
+        DVec3::new(0.0, 0.0, 0.0),
+    ];
+
+    /// A box 6 m from the camera whose observed points each frame are scaled about the camera by
+    /// `1 + scales[t]` and then shifted by `shifts[t]`: held by a hand (a continuous contact), or
+    /// with `still` standing at one pose for the whole clip (the PAG says it neither moves nor
+    /// turns) with no contact at all; and the true poses.
+    fn drifted_box(still: bool, scales: [f64; 6], shifts: [DVec3; 6]) -> (Problem, Vec<Pose>) {
         use crate::problem::{ContactEdge, ContactOther, HumanTrack, ObjectFrame, ObjectModel};
         use geom::{DistanceGrid, MeshSdf, PinholeCamera};
         use glam::{DVec2, Vec3};
@@ -1084,7 +1147,7 @@ mod tests {
             cx: 320.0,
             cy: 240.0,
         };
-        let drift = DRIFT;
+        let drift = scales;
         let truth: Vec<Pose> = (0..drift.len())
             .map(|t| if still { 0 } else { t })
             .map(|t| Pose {
@@ -1094,8 +1157,8 @@ mod tests {
             .collect();
         let mut frames = Vec::new();
         let mut hand = Vec::new();
-        for (pose, d) in truth.iter().zip(drift) {
-            // The faces towards the camera, their points scaled about it by 1 + d.
+        for ((pose, d), shift) in truth.iter().zip(drift).zip(shifts) {
+            // The faces towards the camera, their points scaled about it by 1 + d, then shifted.
             let seen: Vec<(DVec3, i32)> = model
                 .iter()
                 .zip(&labels)
@@ -1105,7 +1168,7 @@ mod tests {
                 })
                 .map(|(p, &l)| (pose.apply(*p), l))
                 .collect();
-            let points: Vec<DVec3> = seen.iter().map(|(y, _)| *y * (1.0 + d)).collect();
+            let points: Vec<DVec3> = seen.iter().map(|(y, _)| *y * (1.0 + d) + shift).collect();
             let parts: Vec<i32> = seen.iter().map(|(_, l)| *l).collect();
             let pixels: Vec<DVec2> = seen
                 .iter()
@@ -1187,9 +1250,10 @@ mod tests {
             &|_, _, _| {},
         )
         .remove(0);
-        let scales = result.observation_scales.expect("fitted");
+        let corrections = result.observation_corrections.expect("fitted");
         let rate = settings.adam.learning_rate;
-        for (t, (sigma, d)) in scales[0].iter().zip(DRIFT).enumerate() {
+        let scales = corrections[0].iter().map(|c| c.log_scale);
+        for (t, (sigma, d)) in scales.zip(DRIFT).enumerate() {
             let depth = problem.objects[0].index.observed_depth[t];
             assert!((5.7..6.3).contains(&depth), "frame {t}: depth {depth}");
             if d != 0.0 {
@@ -1229,12 +1293,12 @@ mod tests {
         let scaled = Objective::standard(ObjectiveSettings::default());
         assert!(scaled.fits_observation_scales());
         let mut fixed = Objective::standard(ObjectiveSettings::default());
-        assert!(fixed.remove("observation_scale"));
-        assert!(!fixed.fits_observation_scales());
+        assert!(fixed.remove("observation_scale") && fixed.remove("observation_offset"));
+        assert!(!fixed.fits_observation_corrections());
         let (with, without) = (fit(&scaled), fit(&fixed));
-        assert!(without.observation_scales.is_none());
-        let scales = with.observation_scales.as_ref().expect("fitted");
-        for (sigma, d) in scales[0].iter().zip(drift) {
+        assert!(without.observation_corrections.is_none());
+        let corrections = with.observation_corrections.as_ref().expect("fitted");
+        for (sigma, d) in corrections[0].iter().map(|c| c.log_scale).zip(drift) {
             let undone = sigma.exp() * (1.0 + d);
             assert!(
                 (undone - 1.0).abs() < 4e-3,
@@ -1249,6 +1313,53 @@ mod tests {
         );
     }
 
+    /// A held box whose point map is shifted sideways by up to 1 cm from frame to frame: with the
+    /// observation offsets fitted, the masks and the hand keep the box where it is and the offsets
+    /// take the shift (within 3 mm); with the points as observed, the 3D fit drags the box along
+    /// (measured: 1.0 mm sideways at worst against 7.2 mm).
+    #[test]
+    fn fitted_observation_offsets_take_a_point_map_shift_that_masks_and_contact_contradict() {
+        let (problem, truth) = drifted_box(false, [0.0; 6], SHIFT);
+        let settings = SolverSettings {
+            steps: 200,
+            screening: Screening::NONE,
+            ..Default::default()
+        };
+        let fit = |objective: &Objective| fit_from(&problem, &truth, objective, &settings);
+        let error = |r: &RestartResult| {
+            r.poses[0]
+                .iter()
+                .zip(&truth)
+                .map(|(p, q)| (p.translation - q.translation).truncate().length())
+                .fold(0.0, f64::max)
+        };
+        let shifted = Objective::standard(ObjectiveSettings::default());
+        assert!(shifted.fits_observation_offsets());
+        let mut fixed = Objective::standard(ObjectiveSettings::default());
+        assert!(fixed.remove("observation_offset"));
+        assert!(!fixed.fits_observation_offsets() && fixed.fits_observation_scales());
+        let (with, without) = (fit(&shifted), fit(&fixed));
+        let corrections = with.observation_corrections.as_ref().expect("fitted");
+        for (t, (c, shift)) in corrections[0].iter().zip(SHIFT).enumerate() {
+            let left = (c.offset + shift).truncate().length();
+            assert!(
+                left < 3e-3,
+                "frame {t}: offset {} for a shift {shift}",
+                c.offset
+            );
+        }
+        assert!(
+            without.observation_corrections.as_ref().expect("scales")[0]
+                .iter()
+                .all(|c| c.offset == DVec3::ZERO)
+        );
+        let (e_with, e_without) = (error(&with), error(&without));
+        assert!(
+            e_with < 0.25 * e_without && e_without > 2e-3,
+            "sideways {e_with} with offsets vs {e_without} without"
+        );
+    }
+
     /// A box that stands still for the whole clip cannot explain a frame's depth shift: its
     /// per-frame scales are fitted too, and take out the drift from frame to frame (their mean,
     /// which only the prior decides, stays near the observed scale). With them the box's one
@@ -1256,7 +1367,7 @@ mod tests {
     /// measured).
     #[test]
     fn a_still_object_fits_its_scales_against_each_other() {
-        let (problem, truth) = drifted_box(true);
+        let (problem, truth) = drifted_box(true, DRIFT, [DVec3::ZERO; 6]);
         assert!(!problem.has_continuous_body_contact(0));
         let settings = SolverSettings {
             steps: 200,
@@ -1274,10 +1385,14 @@ mod tests {
         let mut fixed = Objective::standard(ObjectiveSettings::default());
         assert!(fixed.remove("observation_scale"));
         let (with, without) = (fit(&objective), fit(&fixed));
-        let scales = with.observation_scales.as_ref().expect("fitted");
+        let corrections = with.observation_corrections.as_ref().expect("fitted");
+        // Its offsets are not fitted: only the point map measures where it stands.
+        assert!(!settings.fits_observation_offset(&problem, 0));
+        assert!(corrections[0].iter().all(|c| c.offset == DVec3::ZERO));
         // σ_t + ln(1 + d_t) is the scale left after undoing the drift: the same in every frame.
-        let left: Vec<f64> = scales[0]
+        let left: Vec<f64> = corrections[0]
             .iter()
+            .map(|c| c.log_scale)
             .zip(DRIFT)
             .map(|(sigma, d)| sigma + (1.0 + d).ln())
             .collect();
@@ -1556,7 +1671,7 @@ mod tests {
             &objective.settings,
             &problem,
             &later.poses,
-            later.scales.as_deref(),
+            later.corrections.as_deref(),
             2,
             4,
             &mut g,

@@ -13,15 +13,34 @@ pub struct PoseGradient {
     pub rotation: Vec<Vec<DVec3>>,
     /// ∂L/∂t per object per frame.
     pub translation: Vec<Vec<DVec3>>,
-    /// ∂L/∂σ per object per frame: the log of the scale that frame's observed 3D points of the
-    /// object are taken at ([`ObservationScales`]).
-    pub observation_scale: Vec<Vec<f64>>,
+    /// ∂L/∂σ and ∂L/∂o per object per frame: the correction that frame's observed 3D points of
+    /// the object are taken with ([`ObservationCorrections`]).
+    pub observation: Vec<Vec<ObservationCorrection>>,
 }
 
-/// Per object per frame, the log σ of the scale `e^σ` about the camera centre at which the
-/// object's observed 3D points are taken: a monocular point map's depth is right only up to a
-/// per-frame scale (docs/objective.md, "Observation scale"). All zeros: the points as observed.
-pub type ObservationScales = Vec<Vec<f64>>;
+/// How one frame's observed 3D points of one object are taken: `e^σ·y + o`, scaled by `e^σ`
+/// about the camera centre and then shifted by `o` (metres, camera frame). A monocular point map
+/// is right only up to a per-frame scale, and its alignment to the people leaves a per-frame
+/// offset (docs/objective.md, "Observation offset"). Zero: the points as observed.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ObservationCorrection {
+    /// σ, the log of the scale.
+    pub log_scale: f64,
+    /// o, the shift after the scale.
+    pub offset: DVec3,
+}
+
+impl ObservationCorrection {
+    /// The observed point `y` as corrected.
+    #[inline]
+    pub fn apply(&self, y: DVec3) -> DVec3 {
+        y * self.log_scale.exp() + self.offset
+    }
+}
+
+/// Per object per frame, the correction its observed 3D points are taken with (all zero: as
+/// observed).
+pub type ObservationCorrections = Vec<Vec<ObservationCorrection>>;
 
 impl PoseGradient {
     /// Zeros shaped like `poses`.
@@ -29,7 +48,10 @@ impl PoseGradient {
         PoseGradient {
             rotation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
             translation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
-            observation_scale: poses.iter().map(|p| vec![0.0; p.len()]).collect(),
+            observation: poses
+                .iter()
+                .map(|p| vec![ObservationCorrection::default(); p.len()])
+                .collect(),
         }
     }
 
@@ -38,8 +60,8 @@ impl PoseGradient {
         for v in self.rotation.iter_mut().chain(self.translation.iter_mut()) {
             v.fill(DVec3::ZERO);
         }
-        for v in &mut self.observation_scale {
-            v.fill(0.0);
+        for v in &mut self.observation {
+            v.fill(ObservationCorrection::default());
         }
     }
 
@@ -55,13 +77,10 @@ impl PoseGradient {
                 *x += *y * scale;
             }
         }
-        for (a, b) in self
-            .observation_scale
-            .iter_mut()
-            .zip(&other.observation_scale)
-        {
+        for (a, b) in self.observation.iter_mut().zip(&other.observation) {
             for (x, y) in a.iter_mut().zip(b) {
-                *x += *y * scale;
+                x.log_scale += y.log_scale * scale;
+                x.offset += y.offset * scale;
             }
         }
     }
@@ -73,7 +92,12 @@ impl PoseGradient {
             .chain(&self.translation)
             .flatten()
             .map(|v| v.length_squared())
-            .chain(self.observation_scale.iter().flatten().map(|s| s * s))
+            .chain(
+                self.observation
+                    .iter()
+                    .flatten()
+                    .map(|c| c.log_scale * c.log_scale + c.offset.length_squared()),
+            )
             .sum::<f64>()
             .sqrt()
     }

@@ -83,6 +83,9 @@ pub struct OptimizeOptions {
     /// Weight of the observation scales' prior; 0 fits the points at their observed scale
     /// [default: the objective's, 100].
     pub scale_prior: Option<f64>,
+    /// Weight of the observation offsets' prior; 0 fits the points without an offset
+    /// [default: the objective's, 100].
+    pub offset_prior: Option<f64>,
     /// What translation smoothness is measured against [default: the objective's, the world].
     pub smooth_frame: Option<SmoothFrame>,
     /// One of the paper's ablations.
@@ -119,6 +122,7 @@ impl Default for OptimizeOptions {
             one_sided_masks: false,
             nearest_points: false,
             scale_prior: None,
+            offset_prior: None,
             smooth_frame: None,
             ablation: None,
             without: Vec::new(),
@@ -236,21 +240,39 @@ impl OptimizeOptions {
         if self.nearest_points {
             settings.line_of_sight = false;
         }
-        match self.scale_prior {
-            Some(w) if !(w.is_finite() && w >= 0.0) => {
-                return Err(PipelineError::Options(format!(
-                    "--scale-prior is {w}; expected a weight ≥ 0"
-                )));
+        for (flag, weight, fitted) in [
+            (
+                "--scale-prior",
+                self.scale_prior,
+                &mut settings.observation_scale,
+            ),
+            (
+                "--offset-prior",
+                self.offset_prior,
+                &mut settings.observation_offset,
+            ),
+        ] {
+            match weight {
+                Some(w) if !(w.is_finite() && w >= 0.0) => {
+                    return Err(PipelineError::Options(format!(
+                        "{flag} is {w}; expected a weight ≥ 0"
+                    )));
+                }
+                Some(0.0) => *fitted = false,
+                _ => {}
             }
-            Some(0.0) => settings.observation_scale = false,
-            _ => {}
         }
         settings
             .validate()
             .map_err(|e| PipelineError::Options(format!("objective: {e}")))?;
         let mut objective = Objective::standard(settings);
-        if let Some(w) = self.scale_prior.filter(|&w| w > 0.0) {
-            objective.set_weight("observation_scale", optim::TermWeight { start: w, end: w });
+        for (term, weight) in [
+            ("observation_scale", self.scale_prior),
+            ("observation_offset", self.offset_prior),
+        ] {
+            if let Some(w) = weight.filter(|&w| w > 0.0) {
+                objective.set_weight(term, optim::TermWeight { start: w, end: w });
+            }
         }
         if let Some(a) = self.ablation {
             objective = objective.ablate(a);
@@ -411,7 +433,7 @@ pub fn optimize(
     // Objects the objective does not couple choose their restart apart (docs/search.md).
     let optim::Combination {
         poses: combined,
-        observation_scales,
+        observation_corrections,
         choices: components,
     } = optim::choose_per_component(&problem, &fit.objective, &results, opts.steps).ok_or_else(
         || PipelineError::Failed("every restart diverged on some object (non-finite loss)".into()),
@@ -433,7 +455,7 @@ pub fn optimize(
                 &fit.objective,
                 &[o],
                 &combined,
-                observation_scales.as_ref(),
+                observation_corrections.as_ref(),
                 opts.steps,
             );
             (name(o), terms_map(&terms))
@@ -456,18 +478,24 @@ pub fn optimize(
         combined: combines.then(|| combined.clone()),
         components: component_entries,
         object_terms,
-        observation_scales: match &observation_scales {
-            Some(scales) => scales
-                .iter()
-                .enumerate()
-                .map(|(o, s)| {
-                    fit.solver
+        observation_scales: fitted_corrections(
+            observation_corrections.as_ref(),
+            |o| {
+                fit.objective.fits_observation_scales()
+                    && fit
+                        .solver
                         .fits_observation_scale(&problem, &fit.objective.settings, o)
-                        .then(|| s.clone())
-                })
-                .collect(),
-            None => Vec::new(),
-        },
+            },
+            |c| c.log_scale,
+        ),
+        observation_offsets: fitted_corrections(
+            observation_corrections.as_ref(),
+            |o| {
+                fit.objective.fits_observation_offsets()
+                    && fit.solver.fits_observation_offset(&problem, o)
+            },
+            |c| c.offset,
+        ),
     };
     let records: Vec<bundle::RestartRecord> = results
         .iter()
@@ -645,6 +673,27 @@ fn restart_yaws(
             v.extend(l);
             v
         })
+}
+
+/// One part of the fitted observation corrections, per object for which the solver fitted it
+/// (`fitted(o)`; `None` elsewhere); empty when it was fitted for none.
+fn fitted_corrections<T>(
+    corrections: Option<&optim::ObservationCorrections>,
+    fitted: impl Fn(usize) -> bool,
+    part: impl Fn(&optim::ObservationCorrection) -> T,
+) -> Vec<Option<Vec<T>>> {
+    let Some(all) = corrections else {
+        return Vec::new();
+    };
+    let parts: Vec<Option<Vec<T>>> = all
+        .iter()
+        .enumerate()
+        .map(|(o, c)| fitted(o).then(|| c.iter().map(&part).collect()))
+        .collect();
+    match parts.iter().any(Option::is_some) {
+        true => parts,
+        false => Vec::new(),
+    }
 }
 
 fn terms_map(terms: &[(&'static str, f64)]) -> BTreeMap<String, f64> {

@@ -51,9 +51,9 @@ fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
     assert!(o.best().final_evaluation.total.is_finite());
     assert!(!o.interrupted);
     assert!(o.timings["total_s"] >= o.timings["optimize_s"]);
-    // The suitcase hangs from a continuous grip: its per-frame observation scales are fitted
-    // and reported, one per frame, near 1.
-    assert!(o.best().observation_scales.is_some());
+    // The suitcase hangs from a continuous grip: its per-frame observation scales and offsets
+    // are fitted and reported, one per frame, near 1 and within the offsets' bound.
+    assert!(o.best().observation_corrections.is_some());
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(result.join("result.json")).expect("result.json"),
     )
@@ -65,6 +65,23 @@ fn a_synthetic_scene_is_fitted_and_evaluated_through_the_library() {
     for s in scales {
         let s = s.as_f64().expect("a number");
         assert!((s - 1.0).abs() < 0.05, "{s}");
+    }
+    let offsets = json["observation_offsets"]["suitcase"]
+        .as_array()
+        .expect("the suitcase's offsets");
+    assert_eq!(offsets.len(), 49);
+    for o in offsets {
+        let o: Vec<f64> = o
+            .as_array()
+            .expect("[x, y, z]")
+            .iter()
+            .filter_map(|v| v.as_f64())
+            .collect();
+        let length = o.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(
+            o.len() == 3 && length <= optim::MAX_OBSERVATION_OFFSET + 1e-12,
+            "{o:?}"
+        );
     }
 
     let (evaluated, problem) = pipeline::evaluate_result(&result, None).expect("evaluates");
@@ -179,48 +196,56 @@ fn the_screening_and_the_contact_refresh_follow_the_options() {
 }
 
 #[test]
-fn the_observation_scales_follow_the_options() {
+fn the_observation_corrections_follow_the_options() {
     let objective = |options: OptimizeOptions| options.fit_settings().map(|f| f.objective);
     let default = objective(OptimizeOptions::default()).expect("valid");
-    assert!(default.fits_observation_scales());
-    let weight = |o: &optim::Objective| {
+    let weight = |o: &optim::Objective, term: &str| {
         o.terms
             .iter()
-            .find(|(t, _)| t.name() == "observation_scale")
+            .find(|(t, _)| t.name() == term)
             .map(|(_, w)| (w.start, w.end))
     };
-    assert_eq!(weight(&default), Some((1e2, 1e2)));
-    let set = objective(OptimizeOptions {
-        scale_prior: Some(3e3),
+    type Set = fn(f64) -> OptimizeOptions;
+    let scale: Set = |w| OptimizeOptions {
+        scale_prior: Some(w),
         ..OptimizeOptions::default()
-    })
-    .expect("valid");
-    assert_eq!(weight(&set), Some((3e3, 3e3)));
-    // 0 and the reference fit the points at their observed scale.
-    for options in [
-        OptimizeOptions {
-            scale_prior: Some(0.0),
-            ..OptimizeOptions::default()
-        },
-        OptimizeOptions {
+    };
+    let offset: Set = |w| OptimizeOptions {
+        offset_prior: Some(w),
+        ..OptimizeOptions::default()
+    };
+    type Fits = fn(&optim::Objective) -> bool;
+    let cases: [(&str, &str, Set, Fits); 2] = [
+        ("observation_scale", "--scale-prior", scale, |o| {
+            o.fits_observation_scales()
+        }),
+        ("observation_offset", "--offset-prior", offset, |o| {
+            o.fits_observation_offsets()
+        }),
+    ];
+    for (term, flag, set, fits) in cases {
+        assert!(fits(&default), "{term}");
+        assert_eq!(weight(&default, term), Some((1e2, 1e2)), "{term}");
+        let o = objective(set(3e3)).expect("valid");
+        assert_eq!(weight(&o, term), Some((3e3, 3e3)), "{term}");
+        // 0 and the reference fit the points as observed; 0 leaves the other correction alone.
+        let zero = objective(set(0.0)).expect("valid");
+        let reference = objective(OptimizeOptions {
             reference: true,
             ..OptimizeOptions::default()
-        },
-    ] {
-        let o = objective(options).expect("valid");
-        assert!(!o.fits_observation_scales());
-        assert_eq!(weight(&o), None);
-    }
-    for bad in [-1.0, f64::NAN, f64::INFINITY] {
-        let err = objective(OptimizeOptions {
-            scale_prior: Some(bad),
-            ..OptimizeOptions::default()
         })
-        .err()
-        .expect("rejected");
-        assert!(
-            matches!(&err, PipelineError::Options(m) if m.contains("--scale-prior")),
-            "{err}"
-        );
+        .expect("valid");
+        for o in [&zero, &reference] {
+            assert!(!fits(o), "{term}");
+            assert_eq!(weight(o, term), None, "{term}");
+        }
+        assert!(zero.fits_observation_corrections(), "{term}");
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let err = objective(set(bad)).err().expect("rejected");
+            assert!(
+                matches!(&err, PipelineError::Options(m) if m.contains(flag)),
+                "{err}"
+            );
+        }
     }
 }

@@ -245,10 +245,14 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         let setup_s = t0.elapsed().as_secs_f64();
         let objective = Objective::standard(settings);
         let mut grad = PoseGradient::zeros_like(&poses);
-        // The solver's evaluation: at the observation scales when the objective fits them.
-        let scales: Option<optim::ObservationScales> = objective
-            .fits_observation_scales()
-            .then(|| poses.iter().map(|p| vec![0.0; p.len()]).collect());
+        // The solver's evaluation: at the observation corrections when the objective fits them.
+        let corrections: Option<optim::ObservationCorrections> =
+            objective.fits_observation_corrections().then(|| {
+                poses
+                    .iter()
+                    .map(|p| vec![optim::ObservationCorrection::default(); p.len()])
+                    .collect()
+            });
         let mut i = 0;
         let ms = one_thread.install(|| {
             time_ms(evaluations, || {
@@ -256,7 +260,7 @@ pub fn run(args: BenchArgs) -> Result<u8> {
                     &objective.settings,
                     &problem,
                     &poses,
-                    scales.as_deref(),
+                    corrections.as_deref(),
                     i,
                     600,
                     &mut grad,
@@ -514,19 +518,19 @@ fn default_fit(
         optim::optimize_starts(problem, objective, starts, &solver, &cancel, &|_, _, _| {});
     let optim::Combination {
         poses,
-        observation_scales,
+        observation_corrections,
         ..
     } = optim::choose_per_component(problem, objective, &results, steps)
         .context("every restart diverged")?;
     let refine_s = t.elapsed().as_secs_f64();
     let mut grad = PoseGradient::zeros_like(&poses);
-    // at the fitted observation scales, as the solver's own final evaluation is
+    // at the fitted observation corrections, as the solver's own final evaluation is
     let final_loss = objective
         .evaluate_reusing(
             &objective.settings,
             problem,
             &poses,
-            observation_scales.as_deref(),
+            observation_corrections.as_deref(),
             steps.saturating_sub(1),
             steps,
             &mut grad,

@@ -111,14 +111,17 @@ impl Term for Fit3d {
                 let mut n = 0usize;
                 // Gradient sums of the points measured along their line of sight, in the world.
                 let (mut sight_t, mut sight_r) = (DVec3::ZERO, DVec3::ZERO);
-                // The points are taken at the scale e^σ about the camera centre; the gradient
-                // with respect to σ gathers Σ g·q (nearest points) and the lines' share.
-                let scaled = ctx.observation_scales.is_some();
-                let point_scale = ctx.observation_log_scale(o, t).exp();
+                // The points are taken as e^σ·y + o (scaled about the camera centre, then
+                // shifted); the gradient with respect to σ gathers Σ g·Rᵀe^σy (nearest points)
+                // and the lines' share, that with respect to o is minus the translation's.
+                let corrected = ctx.observation.is_some();
+                let correction = ctx.observation_correction(o, t);
+                let point_scale = correction.log_scale.exp();
                 let (mut sum_g_dot_q, mut sight_s) = (0.0, 0.0);
                 for y in ordered.chain(natural).step_by(stride) {
                     n += 1;
-                    let y = *y * point_scale;
+                    let scaled = *y * point_scale;
+                    let y = scaled + correction.offset;
                     let q = pose.apply_inverse(y);
                     let seen = sight.and_then(|max| {
                         line_of_sight(&problem.objects[o].sdf, ctx.settings, pose, y, q, max)
@@ -134,14 +137,17 @@ impl Term for Fit3d {
                         let k = 2.0 * seen.distance * slope;
                         sight_t += seen.d_translation * k;
                         sight_r += seen.d_rotation * k;
-                        sight_s += seen.d_scale * k;
+                        if corrected {
+                            // The point moves along its own line, whose exit stays put.
+                            sight_s -= seen.d_translation.dot(scaled) * k;
+                        }
                         continue;
                     }
                     let (value, slope) = point_kernel(d, pointwise);
                     r += value;
                     sum_g += g * slope;
                     sum_gq += g.cross(q) * slope;
-                    if scaled {
+                    if corrected {
                         sum_g_dot_q += g.dot(q) * slope;
                     }
                 }
@@ -155,10 +161,12 @@ impl Term for Fit3d {
                 grad.add_canonical_sums(o, t, pose, sum_g, sum_gq, k);
                 grad.translation[o][t] += sight_t * k;
                 grad.rotation[o][t] += sight_r * k;
-                if scaled {
-                    // ∂q/∂σ = Rᵀ·y_scaled = q + Rᵀt for every nearest point.
-                    let rt = pose.rotation.transpose() * pose.translation;
-                    grad.observation_scale[o][t] += (sum_g_dot_q + sum_g.dot(rt) + sight_s) * k;
+                if corrected {
+                    // ∂q/∂σ = Rᵀ·e^σy = q + Rᵀ(t − o) for every nearest point; ∂q/∂o = Rᵀ.
+                    let back = pose.rotation.transpose() * (pose.translation - correction.offset);
+                    let c = &mut grad.observation[o][t];
+                    c.log_scale += (sum_g_dot_q + sum_g.dot(back) + sight_s) * k;
+                    c.offset += (pose.rotation * sum_g - sight_t) * k;
                 }
             }
         }
@@ -207,9 +215,6 @@ struct SightDistance {
     distance: f64,
     d_translation: DVec3,
     d_rotation: DVec3,
-    /// With respect to the log of the point's scale about the camera: the point moves along its
-    /// own line, whose exit stays put.
-    d_scale: f64,
 }
 
 /// `Some` when the observed world point `y` (canonical `q`) is inside the model, or the model
@@ -245,7 +250,6 @@ fn line_of_sight(
                 distance: max,
                 d_translation: DVec3::ZERO,
                 d_rotation: DVec3::ZERO,
-                d_scale: 0.0,
             });
         }
         // Beside the model (a point off its silhouette next to a far side): the nearest point.
@@ -260,7 +264,6 @@ fn line_of_sight(
         distance: unit.dot(toward) * exit.distance,
         d_translation: unit,
         d_rotation: (y - pose.translation).cross(unit),
-        d_scale: -unit.dot(y),
     })
 }
 

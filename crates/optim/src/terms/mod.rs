@@ -5,7 +5,7 @@
 mod contact;
 mod fit2d;
 mod fit3d;
-mod observation_scale;
+mod observation;
 mod penetration;
 mod smooth;
 
@@ -15,13 +15,13 @@ pub use contact::{
 pub(crate) use contact::{body_reduction, contact_tolerance, tolerated};
 pub use fit2d::Fit2d;
 pub use fit3d::Fit3d;
-pub use observation_scale::ObservationScalePrior;
+pub use observation::{ObservationOffsetPrior, ObservationScalePrior};
 pub use penetration::Penetration;
 pub use smooth::{SmoothRotation, SmoothTranslation};
 
 use crate::problem::Problem;
 use crate::settings::{DistanceBackend, ObjectiveSettings};
-use crate::state::{PoseGradient, Poses};
+use crate::state::{ObservationCorrection, PoseGradient, Poses};
 use geom::query::NearestHit;
 use glam::DVec3;
 
@@ -45,18 +45,18 @@ pub struct Context<'a> {
     pub settings: &'a ObjectiveSettings,
     /// Contact groups computed once per evaluation and shared by the contact terms.
     pub contact_cache: Option<&'a std::sync::OnceLock<Vec<ContactGroup>>>,
-    /// The scales the observed 3D points are taken at, `[object][frame]` (log); `None`: the
+    /// The corrections the observed 3D points are taken with, `[object][frame]`; `None`: the
     /// points as observed.
-    pub observation_scales: Option<&'a [Vec<f64>]>,
+    pub observation: Option<&'a [Vec<ObservationCorrection>]>,
 }
 
 impl Context<'_> {
-    /// The log scale of object `o`'s observed 3D points in frame `t` (0 without scales).
+    /// The correction of object `o`'s observed 3D points in frame `t` (zero without any).
     #[inline]
-    pub fn observation_log_scale(&self, o: usize, t: usize) -> f64 {
-        self.observation_scales
+    pub fn observation_correction(&self, o: usize, t: usize) -> ObservationCorrection {
+        self.observation
             .and_then(|s| s.get(o)?.get(t).copied())
-            .unwrap_or(0.0)
+            .unwrap_or_default()
     }
 }
 

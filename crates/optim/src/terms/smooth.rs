@@ -230,7 +230,7 @@ mod tests {
             poses: &poses,
             settings: &holder_settings,
             contact_cache: None,
-            observation_scales: None,
+            observation: None,
         };
         let centres = holder_centres(&ctx, 0).expect("object 0 has a continuous static hand edge");
         for (p, c) in poses[0].iter_mut().zip(&centres) {

@@ -6,7 +6,7 @@ use crate::problem::{
 };
 use crate::settings::ObjectiveSettings;
 use crate::so3::{Pose, exp};
-use crate::state::{ObservationScales, PoseGradient, Poses};
+use crate::state::{ObservationCorrection, ObservationCorrections, PoseGradient, Poses};
 use crate::terms::{Context, Term};
 use geom::shapes::box_mesh;
 use geom::{DistanceGrid, MeshSdf, PinholeCamera, Rng};
@@ -216,14 +216,25 @@ pub fn term_value(
     term_value_and_gradient(term, problem, poses, None, settings).0
 }
 
-/// Observation scales for the checks: a few per cent, different for every object and frame.
-pub fn test_scales(poses: &Poses) -> ObservationScales {
+/// Observation corrections for the checks: scales of a few per cent and offsets of a few
+/// millimetres, different for every object and frame.
+pub fn test_corrections(poses: &Poses) -> ObservationCorrections {
     poses
         .iter()
         .enumerate()
         .map(|(o, p)| {
             (0..p.len())
-                .map(|t| 0.03 * (1.3 * o as f64 + 0.7 * t as f64 + 0.2).sin())
+                .map(|t| {
+                    let phase = 1.3 * o as f64 + 0.7 * t as f64;
+                    ObservationCorrection {
+                        log_scale: 0.03 * (phase + 0.2).sin(),
+                        offset: DVec3::new(
+                            (phase + 0.5).sin(),
+                            (1.7 * phase).cos(),
+                            (0.6 * phase - 0.4).sin(),
+                        ) * 0.004,
+                    }
+                })
                 .collect()
         })
         .collect()
@@ -234,7 +245,7 @@ fn term_value_and_gradient(
     term: &dyn Term,
     problem: &Problem,
     poses: &Poses,
-    scales: Option<&ObservationScales>,
+    corrections: Option<&ObservationCorrections>,
     settings: &ObjectiveSettings,
 ) -> (f64, PoseGradient) {
     let ctx = Context {
@@ -242,7 +253,7 @@ fn term_value_and_gradient(
         poses,
         settings,
         contact_cache: None,
-        observation_scales: scales.map(|s| s.as_slice()),
+        observation: corrections.map(|s| s.as_slice()),
     };
     let mut grad = PoseGradient::zeros_like(poses);
     let value = term.evaluate(&ctx, 1.0, &mut grad);
@@ -250,9 +261,9 @@ fn term_value_and_gradient(
 }
 
 /// Compares a term's analytic gradient with central differences in every pose coordinate (the
-/// points as observed) and every observation scale (at [`test_scales`]); returns the term's
-/// value at those scales and the worst relative error (relative to the gradient's largest
-/// entry).
+/// points as observed) and every observation scale and offset (at [`test_corrections`]);
+/// returns the term's value at those corrections and the worst relative error (relative to the
+/// gradient's largest entry).
 pub fn finite_difference_error(
     term: &dyn Term,
     problem: &Problem,
@@ -260,10 +271,10 @@ pub fn finite_difference_error(
     settings: &ObjectiveSettings,
     h: f64,
 ) -> (f64, f64) {
-    let scales = test_scales(poses);
+    let corrections = test_corrections(poses);
     let (_, grad) = term_value_and_gradient(term, problem, poses, None, settings);
-    let (value, scaled_grad) =
-        term_value_and_gradient(term, problem, poses, Some(&scales), settings);
+    let (value, corrected_grad) =
+        term_value_and_gradient(term, problem, poses, Some(&corrections), settings);
     let scale = grad
         .rotation
         .iter()
@@ -271,15 +282,15 @@ pub fn finite_difference_error(
         .flatten()
         .map(|v| v.abs().max_element())
         .chain(
-            scaled_grad
-                .observation_scale
+            corrected_grad
+                .observation
                 .iter()
                 .flatten()
-                .map(|s| s.abs()),
+                .map(|c| c.log_scale.abs().max(c.offset.abs().max_element())),
         )
         .fold(0.0, f64::max)
         .max(1e-12);
-    let eval = |p: &Poses, s: Option<&ObservationScales>| {
+    let eval = |p: &Poses, s: Option<&ObservationCorrections>| {
         term_value_and_gradient(term, problem, p, s, settings).0
     };
     let mut worst = 0.0f64;
@@ -308,15 +319,27 @@ pub fn finite_difference_error(
             // A step in σ moves a point 2 m away by 2h, ten times what a rotation step moves
             // these 15 cm boxes' points: a tenth of the step keeps both as far from a kink of
             // the interpolated grids.
+            // The offsets take the same tenth: a millimetre-scale offset moves every point, and
+            // the smaller step keeps clear of the grids' cell faces (checked: h itself meets one
+            // in some frames).
             let hs = h / 10.0;
-            let moved = |sign: f64| {
-                let mut s = scales.clone();
-                s[o][t] += sign * hs;
-                s
-            };
-            let fd =
-                (eval(poses, Some(&moved(1.0))) - eval(poses, Some(&moved(-1.0)))) / (2.0 * hs);
-            worst = worst.max((fd - scaled_grad.observation_scale[o][t]).abs() / scale);
+            for k in 0..4 {
+                let moved = |sign: f64| {
+                    let mut c = corrections.clone();
+                    match k {
+                        0 => c[o][t].log_scale += sign * hs,
+                        _ => c[o][t].offset[k - 1] += sign * hs,
+                    }
+                    c
+                };
+                let fd =
+                    (eval(poses, Some(&moved(1.0))) - eval(poses, Some(&moved(-1.0)))) / (2.0 * hs);
+                let an = match k {
+                    0 => corrected_grad.observation[o][t].log_scale,
+                    _ => corrected_grad.observation[o][t].offset[k - 1],
+                };
+                worst = worst.max((fd - an).abs() / scale);
+            }
         }
     }
     (value, worst)

@@ -183,6 +183,20 @@ pub fn pose_array(bundle: &LoadedBundle, poses: &Poses) -> (Vec<usize>, Vec<f64>
     (vec![poses.len(), t, 4, 4], out)
 }
 
+/// Per-object, per-frame values keyed by the objects' names, each value through `out`; objects
+/// without values (`None`) are left out.
+fn by_object_name<T, U>(
+    bundle: &LoadedBundle,
+    values: &[Option<Vec<T>>],
+    out: impl Fn(&T) -> U,
+) -> BTreeMap<String, Vec<U>> {
+    values
+        .iter()
+        .zip(&bundle.objects)
+        .filter_map(|(v, o)| Some((o.name.clone(), v.as_ref()?.iter().map(&out).collect())))
+        .collect()
+}
+
 /// Writes a result folder into `dir` (opened with [`crate::OutputKind::Result`] before the
 /// optimisation, so that a forbidden or unwritable location fails before the work) and moves
 /// it into place.
@@ -258,31 +272,10 @@ pub fn write_result(
         interrupted: info.interrupted,
         components: info.components.clone(),
         object_terms: info.object_terms.clone(),
-        observation_scales: info
-            .observation_scales
-            .iter()
-            .zip(&bundle.objects)
-            .filter_map(|(s, o)| {
-                Some((
-                    o.name.clone(),
-                    s.as_ref()?.iter().map(|x| x.exp()).collect(),
-                ))
-            })
-            .collect(),
-        observation_offsets: info
-            .observation_offsets
-            .iter()
-            .zip(&bundle.objects)
-            .filter_map(|(s, o)| {
-                Some((
-                    o.name.clone(),
-                    s.as_ref()?
-                        .iter()
-                        .map(|v| bundle.axes.point_out(*v).to_array())
-                        .collect(),
-                ))
-            })
-            .collect(),
+        observation_scales: by_object_name(bundle, &info.observation_scales, |x| x.exp()),
+        observation_offsets: by_object_name(bundle, &info.observation_offsets, |v| {
+            bundle.axes.point_out(*v).to_array()
+        }),
     };
     dir.write_json("result.json", &manifest)?;
     dir.commit()

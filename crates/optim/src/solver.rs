@@ -1085,6 +1085,28 @@ mod tests {
         .remove(0)
     }
 
+    /// The 200 steps, one restart, that the drifted boxes' fits take.
+    fn drifted_box_settings() -> SolverSettings {
+        SolverSettings {
+            steps: 200,
+            screening: Screening::NONE,
+            ..Default::default()
+        }
+    }
+
+    /// The worst frame's distance of a fit's translations from the truth, as `measure` takes it.
+    fn worst_translation_error(
+        r: &RestartResult,
+        truth: &[Pose],
+        measure: impl Fn(DVec3) -> f64,
+    ) -> f64 {
+        r.poses[0]
+            .iter()
+            .zip(truth)
+            .map(|(p, q)| measure(p.translation - q.translation))
+            .fold(0.0, f64::max)
+    }
+
     /// A box held by a hand 6 m from the camera, whose observed points each frame are scaled
     /// about the camera by [`DRIFT`] (up to ±2 %, 12 cm along the line of sight), the hand's
     /// contact continuous; and the true poses.
@@ -1277,19 +1299,9 @@ mod tests {
         let (problem, truth) = drifted_held_box();
         let drift = DRIFT;
         assert!(problem.has_continuous_body_contact(0));
-        let settings = SolverSettings {
-            steps: 200,
-            screening: Screening::NONE,
-            ..Default::default()
-        };
+        let settings = drifted_box_settings();
         let fit = |objective: &Objective| fit_from(&problem, &truth, objective, &settings);
-        let error = |r: &RestartResult| {
-            r.poses[0]
-                .iter()
-                .zip(&truth)
-                .map(|(p, q)| (p.translation - q.translation).length())
-                .fold(0.0, f64::max)
-        };
+        let error = |r: &RestartResult| worst_translation_error(r, &truth, |d| d.length());
         let scaled = Objective::standard(ObjectiveSettings::default());
         assert!(scaled.fits_observation_scales());
         let mut fixed = Objective::standard(ObjectiveSettings::default());
@@ -1320,19 +1332,11 @@ mod tests {
     #[test]
     fn fitted_observation_offsets_take_a_point_map_shift_that_masks_and_contact_contradict() {
         let (problem, truth) = drifted_box(false, [0.0; 6], SHIFT);
-        let settings = SolverSettings {
-            steps: 200,
-            screening: Screening::NONE,
-            ..Default::default()
-        };
+        let settings = drifted_box_settings();
         let fit = |objective: &Objective| fit_from(&problem, &truth, objective, &settings);
-        let error = |r: &RestartResult| {
-            r.poses[0]
-                .iter()
-                .zip(&truth)
-                .map(|(p, q)| (p.translation - q.translation).truncate().length())
-                .fold(0.0, f64::max)
-        };
+        // Sideways: in the image plane, where the masks measure.
+        let error =
+            |r: &RestartResult| worst_translation_error(r, &truth, |d| d.truncate().length());
         let shifted = Objective::standard(ObjectiveSettings::default());
         assert!(shifted.fits_observation_offsets());
         let mut fixed = Objective::standard(ObjectiveSettings::default());
@@ -1369,11 +1373,7 @@ mod tests {
     fn a_still_object_fits_its_scales_against_each_other() {
         let (problem, truth) = drifted_box(true, DRIFT, [DVec3::ZERO; 6]);
         assert!(!problem.has_continuous_body_contact(0));
-        let settings = SolverSettings {
-            steps: 200,
-            screening: Screening::NONE,
-            ..Default::default()
-        };
+        let settings = drifted_box_settings();
         let objective = Objective::standard(ObjectiveSettings::default());
         assert!(settings.fits_observation_scale(&problem, &objective.settings, 0));
         let untied = SolverSettings {

@@ -54,8 +54,8 @@ pub struct ResultManifest {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub observation_scales: BTreeMap<String, Vec<f64>>,
     /// Per object, the offset (metres, the bundle's axes) added after the scale to each frame's
-    /// observed 3D points as fitted (0: as observed; docs/objective.md, "Observation scale and
-    /// offset"); absent when the offsets were not fitted.
+    /// observed 3D points as fitted (0: as observed; docs/objective.md,
+    /// "Observation offset"); absent when the offsets were not fitted.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub observation_offsets: BTreeMap<String, Vec<[f64; 3]>>,
 }

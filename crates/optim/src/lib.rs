@@ -63,4 +63,6 @@ pub use solver::{
     SolverSettings, UprightFrame, best_restart, initial_poses, optimize, optimize_restarts,
     optimize_starts, upright,
 };
-pub use state::{ObservationCorrection, ObservationCorrections, PoseGradient, Poses};
+pub use state::{
+    ObservationCorrection, ObservationCorrections, PoseGradient, Poses, zero_corrections,
+};

@@ -10,10 +10,6 @@ use crate::terms::{
 };
 use rayon::prelude::*;
 
-/// The `observation_offset` prior's weight (on the mean squared offset in m²; docs/objective.md,
-/// "Observation offset").
-pub const OBSERVATION_OFFSET_WEIGHT: f64 = 1e2;
-
 /// A term's weight at the first and the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TermWeight {
@@ -135,8 +131,7 @@ impl Objective {
             terms.push((Box::new(ObservationScalePrior), w(1e2, 1e2)));
         }
         if settings.observation_offset {
-            let o = OBSERVATION_OFFSET_WEIGHT;
-            terms.push((Box::new(ObservationOffsetPrior), w(o, o)));
+            terms.push((Box::new(ObservationOffsetPrior), w(1e2, 1e2)));
         }
         Objective { terms, settings }
     }
@@ -193,23 +188,20 @@ impl Objective {
     /// world is the camera's frame (the scales are about the camera centre), and the prior that
     /// holds them is among the terms.
     pub fn fits_observation_scales(&self) -> bool {
-        self.settings.observation_scale
-            && self.settings.projection == crate::settings::Projection::Direct
-            && self
-                .terms
-                .iter()
-                .any(|(t, _)| t.name() == "observation_scale")
+        self.fits_with_prior(self.settings.observation_scale, "observation_scale")
     }
 
     /// Whether the solver fits the observation offsets with the poses: as
     /// [`Objective::fits_observation_scales`], for the setting and the prior of the offsets.
     pub fn fits_observation_offsets(&self) -> bool {
-        self.settings.observation_offset
-            && self.settings.projection == crate::settings::Projection::Direct
-            && self
-                .terms
-                .iter()
-                .any(|(t, _)| t.name() == "observation_offset")
+        self.fits_with_prior(self.settings.observation_offset, "observation_offset")
+    }
+
+    /// A correction's setting is `on`, the world is the camera's frame and its prior `prior` is
+    /// among the terms.
+    fn fits_with_prior(&self, on: bool, prior: &str) -> bool {
+        on && self.settings.projection == crate::settings::Projection::Direct
+            && self.terms.iter().any(|(t, _)| t.name() == prior)
     }
 
     /// Whether the solver fits any per-frame correction of the observed points (a scale, an
@@ -255,8 +247,9 @@ impl Objective {
     }
 
     /// [`Objective::evaluate_with`] at the observation corrections `corrections` (`None`: the
-    /// points as observed, and no gradient for them), taking the contact groups from `reuse` while they
-    /// are fresh enough and leaving this evaluation's there (resolved anew when they were not).
+    /// points as observed, and no gradient for them), taking the contact groups from `reuse`
+    /// while they are fresh enough and leaving this evaluation's there (resolved anew when they
+    /// were not).
     #[allow(clippy::too_many_arguments)]
     pub fn evaluate_reusing(
         &self,

@@ -160,8 +160,8 @@ pub struct ObjectiveSettings {
     /// and a fixed scale cannot (docs/objective.md, "Observation scale").
     #[serde(default)]
     pub observation_scale: bool,
-    /// Whether the observed 3D points of the objects whose scales are fitted are also taken at a
-    /// per-frame offset `o` (camera frame, metres) that the solver fits under the
+    /// Whether the observed 3D points of the objects a continuous contact ties to a person are
+    /// also taken at a per-frame offset `o` (camera frame, metres) that the solver fits under the
     /// `observation_offset` prior (false: as observed, the reference). The alignment of a point
     /// map to the people leaves a per-frame shift of a few millimetres; where a contact pins the
     /// object, the points and the contact otherwise disagree about where it is, and the pose takes

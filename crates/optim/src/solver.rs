@@ -9,7 +9,7 @@ use crate::adam::{Adam, AdamSettings};
 use crate::objective::{ContactReuse, Evaluation, Objective};
 use crate::problem::Problem;
 use crate::so3::{Pose, exp};
-use crate::state::{ObservationCorrection, ObservationCorrections, PoseGradient, Poses};
+use crate::state::{ObservationCorrections, PoseGradient, Poses, zero_corrections};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -208,30 +208,36 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
-    /// Whether the solver fits object `o`'s per-frame observation scales with the poses, given
-    /// the objective's settings ([`Problem::fits_observation_scale`]; a tied translation pins
-    /// them too).
+    /// Whether the solver fits object `o`'s per-frame observation scales with the poses: the
+    /// objective fits scales ([`Objective::fits_observation_scales`]) and the object's are pinned
+    /// ([`Problem::fits_observation_scale`]; a tied translation pins them too).
     pub fn fits_observation_scale(
         &self,
         problem: &Problem,
-        objective: &crate::settings::ObjectiveSettings,
+        objective: &Objective,
         o: usize,
     ) -> bool {
-        let tied = self.ties_motion(objective)
+        let tied = self.ties_motion(&objective.settings)
             && problem
                 .objects
                 .get(o)
                 .is_some_and(|obj| !obj.is_translational);
-        problem.fits_observation_scale(o, tied)
+        objective.fits_observation_scales() && problem.fits_observation_scale(o, tied)
     }
 
-    /// Whether the solver fits object `o`'s per-frame observation offsets with the poses: where a
-    /// continuous contact ties it to a person ([`Problem::has_continuous_body_contact`]), which
-    /// with the masks pins where the object is while its points shift. A still object's offsets
-    /// would leave its one translation to the masks and contacts alone: nothing but the point map
+    /// Whether the solver fits object `o`'s per-frame observation offsets with the poses: the
+    /// objective fits offsets ([`Objective::fits_observation_offsets`]) and a continuous contact
+    /// ties the object to a person ([`Problem::has_continuous_body_contact`]), which with the
+    /// masks pins where the object is while its points shift. A still object's offsets would
+    /// leave its one translation to the masks and contacts alone: nothing but the point map
     /// measures its depth, so it keeps its points' observed position.
-    pub fn fits_observation_offset(&self, problem: &Problem, o: usize) -> bool {
-        problem.has_continuous_body_contact(o)
+    pub fn fits_observation_offset(
+        &self,
+        problem: &Problem,
+        objective: &Objective,
+        o: usize,
+    ) -> bool {
+        objective.fits_observation_offsets() && problem.has_continuous_body_contact(o)
     }
 
     /// Whether an object the PAG says does not rotate (translate) gets one rotation
@@ -516,12 +522,9 @@ impl Run {
         initial: Poses,
         settings: &SolverSettings,
     ) -> Run {
-        let corrections = objective.fits_observation_corrections().then(|| {
-            initial
-                .iter()
-                .map(|p| vec![ObservationCorrection::default(); p.len()])
-                .collect()
-        });
+        let corrections = objective
+            .fits_observation_corrections()
+            .then(|| zero_corrections(&initial));
         let layout = ParameterLayout::new(problem, objective, settings, &initial);
         Run {
             corrections,
@@ -682,18 +685,10 @@ impl ParameterLayout {
             })
         };
         let scales = (0..poses.len())
-            .map(|o| {
-                let fitted = objective.fits_observation_scales()
-                    && settings.fits_observation_scale(problem, &objective.settings, o);
-                block(fitted, 1)
-            })
+            .map(|o| block(settings.fits_observation_scale(problem, objective, o), 1))
             .collect();
         let offsets = (0..poses.len())
-            .map(|o| {
-                let fitted = objective.fits_observation_offsets()
-                    && settings.fits_observation_offset(problem, o);
-                block(fitted, 3)
-            })
+            .map(|o| block(settings.fits_observation_offset(problem, objective, o), 3))
             .collect();
         ParameterLayout {
             objects,
@@ -1375,19 +1370,19 @@ mod tests {
         assert!(!problem.has_continuous_body_contact(0));
         let settings = drifted_box_settings();
         let objective = Objective::standard(ObjectiveSettings::default());
-        assert!(settings.fits_observation_scale(&problem, &objective.settings, 0));
+        assert!(settings.fits_observation_scale(&problem, &objective, 0));
         let untied = SolverSettings {
             tie_static_motion: false,
             ..settings
         };
-        assert!(!untied.fits_observation_scale(&problem, &objective.settings, 0));
+        assert!(!untied.fits_observation_scale(&problem, &objective, 0));
         let fit = |objective: &Objective| fit_from(&problem, &truth, objective, &settings);
         let mut fixed = Objective::standard(ObjectiveSettings::default());
         assert!(fixed.remove("observation_scale"));
         let (with, without) = (fit(&objective), fit(&fixed));
         let corrections = with.observation_corrections.as_ref().expect("fitted");
         // Its offsets are not fitted: only the point map measures where it stands.
-        assert!(!settings.fits_observation_offset(&problem, 0));
+        assert!(!settings.fits_observation_offset(&problem, &objective, 0));
         assert!(corrections[0].iter().all(|c| c.offset == DVec3::ZERO));
         // σ_t + ln(1 + d_t) is the scale left after undoing the drift: the same in every frame.
         let left: Vec<f64> = corrections[0]

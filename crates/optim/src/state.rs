@@ -30,17 +30,17 @@ pub struct ObservationCorrection {
     pub offset: DVec3,
 }
 
-impl ObservationCorrection {
-    /// The observed point `y` as corrected.
-    #[inline]
-    pub fn apply(&self, y: DVec3) -> DVec3 {
-        y * self.log_scale.exp() + self.offset
-    }
-}
-
 /// Per object per frame, the correction its observed 3D points are taken with (all zero: as
 /// observed).
 pub type ObservationCorrections = Vec<Vec<ObservationCorrection>>;
+
+/// Zero corrections shaped like `poses`: the points as observed.
+pub fn zero_corrections(poses: &Poses) -> ObservationCorrections {
+    poses
+        .iter()
+        .map(|p| vec![ObservationCorrection::default(); p.len()])
+        .collect()
+}
 
 impl PoseGradient {
     /// Zeros shaped like `poses`.
@@ -48,10 +48,7 @@ impl PoseGradient {
         PoseGradient {
             rotation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
             translation: poses.iter().map(|p| vec![DVec3::ZERO; p.len()]).collect(),
-            observation: poses
-                .iter()
-                .map(|p| vec![ObservationCorrection::default(); p.len()])
-                .collect(),
+            observation: zero_corrections(poses),
         }
     }
 

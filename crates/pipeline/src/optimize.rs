@@ -481,18 +481,16 @@ pub fn optimize(
         observation_scales: fitted_corrections(
             observation_corrections.as_ref(),
             |o| {
-                fit.objective.fits_observation_scales()
-                    && fit
-                        .solver
-                        .fits_observation_scale(&problem, &fit.objective.settings, o)
+                fit.solver
+                    .fits_observation_scale(&problem, &fit.objective, o)
             },
             |c| c.log_scale,
         ),
         observation_offsets: fitted_corrections(
             observation_corrections.as_ref(),
             |o| {
-                fit.objective.fits_observation_offsets()
-                    && fit.solver.fits_observation_offset(&problem, o)
+                fit.solver
+                    .fits_observation_offset(&problem, &fit.objective, o)
             },
             |c| c.offset,
         ),

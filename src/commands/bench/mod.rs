@@ -246,13 +246,9 @@ pub fn run(args: BenchArgs) -> Result<u8> {
         let objective = Objective::standard(settings);
         let mut grad = PoseGradient::zeros_like(&poses);
         // The solver's evaluation: at the observation corrections when the objective fits them.
-        let corrections: Option<optim::ObservationCorrections> =
-            objective.fits_observation_corrections().then(|| {
-                poses
-                    .iter()
-                    .map(|p| vec![optim::ObservationCorrection::default(); p.len()])
-                    .collect()
-            });
+        let corrections = objective
+            .fits_observation_corrections()
+            .then(|| optim::zero_corrections(&poses));
         let mut i = 0;
         let ms = one_thread.install(|| {
             time_ms(evaluations, || {

@@ -338,6 +338,9 @@ pub enum RayPass {
     Inside,
     /// It never reaches the inside.
     Missed,
+    /// It leaves the inside nearer than the distance a caller asked for
+    /// ([`DistanceGrid::exit_beyond`]), where the exit is not refined.
+    Before,
 }
 
 impl DistanceGrid {
@@ -358,16 +361,40 @@ impl DistanceGrid {
         max_distance: f64,
         outside: Outside,
     ) -> RayPass {
+        let at_start = self.sample_with_gradient_in(start, outside);
+        self.exit_beyond(start, at_start, dir, 0.0, max_distance, outside)
+    }
+
+    /// [`DistanceGrid::exit_along`] for a caller that needs only exits at least `min_distance`
+    /// along the ray and has sampled the field at `start` already (`at_start`, as
+    /// [`DistanceGrid::sample_with_gradient_in`] gives it). An exit nearer is reported as
+    /// [`RayPass::Before`] without being refined: once inside, the march probes `min_distance`
+    /// itself first, and the refinement stops when it brackets the exit nearer. The probe can
+    /// pass over a gap in the object thinner than the march's step before `min_distance` (the
+    /// exit found is then the one after the gap, as a march may too); exits the march finds
+    /// agree with `exit_along`'s to the refinement's tolerance.
+    pub fn exit_beyond(
+        &self,
+        start: DVec3,
+        at_start: (f64, DVec3),
+        dir: DVec3,
+        min_distance: f64,
+        max_distance: f64,
+        outside: Outside,
+    ) -> RayPass {
         let min_step = 0.5 / self.inv_spacing.max_element();
         let field = |s: f64| self.sample_with_gradient_in(start + dir * s, outside);
         let (mut s, mut inside, mut last_inside) = (0.0, false, 0.0);
+        let (mut value, mut gradient) = at_start;
         for _ in 0..256 {
-            let (value, gradient) = field(s);
             if value < 0.0 {
                 inside = true;
                 last_inside = s;
             } else if inside {
-                return RayPass::Exit(self.refine_exit(start, dir, last_inside, s, outside));
+                if s <= min_distance {
+                    return RayPass::Before;
+                }
+                return self.refine_exit(start, dir, last_inside, s, min_distance, outside);
             }
             // Not yet inside, and either moving away from the nearest surface (past the ray's
             // closest approach to it) or farther from every surface than what is left of the
@@ -378,8 +405,14 @@ impl DistanceGrid {
                 break;
             }
             // 0.9: the interpolant of a distance field can be slightly steeper than 1; a step
-            // past the exit is bracketed and refined.
-            s = (s + (0.9 * value.abs()).max(min_step)).min(max_distance);
+            // past the exit is bracketed and refined. Inside short of `min_distance`, the next
+            // sample is there: outside it, the exit is nearer.
+            let mut next = s + (0.9 * value.abs()).max(min_step);
+            if inside && next < min_distance {
+                next = min_distance;
+            }
+            s = next.min(max_distance);
+            (value, gradient) = field(s);
         }
         match inside {
             true => RayPass::Inside,
@@ -388,22 +421,34 @@ impl DistanceGrid {
     }
 
     /// The root of the field on the ray between `a` (inside) and `b` (outside): Newton's
-    /// method along the ray, kept inside the bracket (bisection where a step would leave it).
-    fn refine_exit(&self, start: DVec3, dir: DVec3, a: f64, b: f64, outside: Outside) -> RayExit {
+    /// method along the ray, kept inside the bracket (bisection where a step would leave it);
+    /// [`RayPass::Before`] once the bracket's outside end is nearer than `min_distance`.
+    fn refine_exit(
+        &self,
+        start: DVec3,
+        dir: DVec3,
+        a: f64,
+        b: f64,
+        min_distance: f64,
+        outside: Outside,
+    ) -> RayPass {
         let (mut a, mut b) = (a, b);
         let mut s = b;
         for _ in 0..60 {
             let (value, gradient) = self.sample_with_gradient_in(start + dir * s, outside);
             if value == 0.0 {
-                return RayExit {
+                return RayPass::Exit(RayExit {
                     distance: s,
                     gradient,
-                };
+                });
             }
             if value < 0.0 {
                 a = s;
             } else {
                 b = s;
+                if b <= min_distance {
+                    return RayPass::Before;
+                }
             }
             let slope = gradient.dot(dir);
             let newton = s - value / slope;
@@ -413,19 +458,19 @@ impl DistanceGrid {
                 0.5 * (a + b)
             };
             if (next - s).abs() <= 1e-13 * (1.0 + s) || b - a <= 1e-13 * (1.0 + b) {
-                return RayExit {
+                return RayPass::Exit(RayExit {
                     distance: s,
                     gradient,
-                };
+                });
             }
             s = next;
         }
         // Not converged (a kink of the interpolant at the root): the outside end.
         let (_, gradient) = self.sample_with_gradient_in(start + dir * b, outside);
-        RayExit {
+        RayPass::Exit(RayExit {
             distance: b,
             gradient,
-        }
+        })
     }
 }
 

@@ -334,6 +334,7 @@ fn ray_exits_match_a_fine_march_through_the_grid() {
             geom::RayPass::Exit(e) => Some(e),
             geom::RayPass::Inside => panic!("{start} {dir}: still inside a 10 cm box after {max}"),
             geom::RayPass::Missed => None,
+            geom::RayPass::Before => panic!("{start} {dir}: no exit was asked to be beyond 0"),
         };
         match (traced, brute(start, dir)) {
             (Some(e), Some(b)) => {
@@ -362,6 +363,63 @@ fn ray_exits_match_a_fine_march_through_the_grid() {
         }
     }
     assert!(found > 50 && missed > 50, "found {found}, missed {missed}");
+}
+
+/// An exit asked to be beyond a distance is `exit_along`'s exit (to the refinement's tolerance)
+/// where that is farther, `Before` where it is nearer, and the same miss or inside answer
+/// otherwise: on a box's and a sphere's signed grids, for rays from inside and outside.
+#[test]
+fn exits_beyond_a_distance_are_the_full_marchs_or_come_before_it() {
+    let shapes = [
+        box_mesh(Vec3::ZERO, Vec3::new(0.3, 0.05, 0.2), 4),
+        uv_sphere(Vec3::new(0.05, 0.0, 0.0), 0.25, 32, 16),
+    ];
+    let mut rng = Rng::new(11);
+    let (mut same, mut before, mut other) = (0, 0, 0);
+    for mesh in &shapes {
+        let sdf = MeshSdf::new(mesh);
+        let lo = DVec3::splat(-0.6);
+        let (grid, _) = DistanceGrid::signed_from_mesh(&sdf, lo, -lo, [41, 41, 41]).unwrap();
+        for _ in 0..400 {
+            let start = DVec3::new(
+                rng.uniform(-0.4, 0.4),
+                rng.uniform(-0.3, 0.3),
+                rng.uniform(-0.4, 0.4),
+            );
+            let dir = DVec3::new(
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+            )
+            .normalize();
+            let (min, max) = (rng.uniform(0.0, 0.4), 1.2);
+            let outside = geom::Outside::Extend;
+            let at_start = grid.sample_with_gradient_in(start, outside);
+            let full = grid.exit_along(start, dir, max, outside);
+            let beyond = grid.exit_beyond(start, at_start, dir, min, max, outside);
+            match (full, beyond) {
+                (geom::RayPass::Exit(a), geom::RayPass::Exit(b)) => {
+                    assert!(a.distance >= min, "{start} {dir}: {a:?} within {min}");
+                    assert!((a.distance - b.distance).abs() < 1e-9, "{a:?} vs {b:?}");
+                    assert!((a.gradient - b.gradient).length() < 1e-6, "{a:?} vs {b:?}");
+                    same += 1;
+                }
+                (geom::RayPass::Exit(a), geom::RayPass::Before) => {
+                    assert!(a.distance <= min, "{start} {dir}: {a:?} beyond {min}");
+                    before += 1;
+                }
+                (a, b) => {
+                    assert_eq!(a, b, "{start} {dir} beyond {min}");
+                    assert!(!matches!(a, geom::RayPass::Exit(_) | geom::RayPass::Before));
+                    other += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        same > 50 && before > 50 && other > 50,
+        "{same} exits, {before} before, {other} misses or inside"
+    );
 }
 
 /// The double-precision distances equal a brute-force f64 search over every triangle of the

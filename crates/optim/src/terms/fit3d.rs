@@ -123,14 +123,15 @@ impl Term for Fit3d {
                     let scaled = *y * point_scale;
                     let y = scaled + correction.offset;
                     let q = pose.apply_inverse(y);
-                    let seen = sight.and_then(|max| {
-                        line_of_sight(&problem.objects[o].sdf, ctx.settings, pose, y, q, max)
-                    });
                     let (d, g) =
                         squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
                             .expect("groups have points");
                     // Never nearer than the nearest model (or part) point: a point labelled
                     // with one part but inside another keeps its distance to its own part.
+                    let seen = sight.and_then(|max| {
+                        let sdf = &problem.objects[o].sdf;
+                        line_of_sight(sdf, ctx.settings, pose, y, q, d.sqrt(), max)
+                    });
                     if let Some(seen) = seen.filter(|s| s.distance * s.distance > d) {
                         let (value, slope) = point_kernel(seen.distance * seen.distance, pointwise);
                         r += value;
@@ -221,15 +222,24 @@ struct SightDistance {
 /// surface nearest to it faces away from the camera at the origin, and its line of sight towards
 /// the camera passes through the model: then the point is measured against the surface the
 /// camera sees along that line. A point with more than `max` of model along its line has the
-/// distance `max` and no gradient: the model would hide it.
+/// distance `max` and no gradient: the model would hide it. `None` too where the distance could
+/// not exceed `floor` (the point's nearest-point distance, which then stands): the exit is then
+/// not refined, or not looked for.
 fn line_of_sight(
     sdf: &DistanceGrid,
     settings: &ObjectiveSettings,
     pose: &Pose,
     y: DVec3,
     q: DVec3,
+    floor: f64,
     max: f64,
 ) -> Option<SightDistance> {
+    // The distance is at most the exit's along the line (a unit normal's share of it), which
+    // is at most `max`; the margin covers the rounding of the normal and the square root.
+    let floor = floor * (1.0 - 1e-9);
+    if max < floor {
+        return None;
+    }
     let (value, normal) = sdf.sample_with_gradient_in(q, settings.sdf_outside);
     // Facing away: the outward normal points along the line of sight y, away from the camera
     // (cos > FACING_AWAY_COS, compared squared). A point farther from the surface than the
@@ -243,7 +253,8 @@ fn line_of_sight(
     }
     let toward = -y.try_normalize()?; // world: from the point to the camera
     let toward_c = pose.rotation.transpose() * toward;
-    let exit = match sdf.exit_along(q, toward_c, max, settings.sdf_outside) {
+    let at_q = (value, normal);
+    let exit = match sdf.exit_beyond(q, at_q, toward_c, floor, max, settings.sdf_outside) {
         RayPass::Exit(exit) => exit,
         RayPass::Inside => {
             return Some(SightDistance {
@@ -252,8 +263,9 @@ fn line_of_sight(
                 d_rotation: DVec3::ZERO,
             });
         }
-        // Beside the model (a point off its silhouette next to a far side): the nearest point.
-        RayPass::Missed => return None,
+        // Beside the model (a point off its silhouette next to a far side), or an exit nearer
+        // than the nearest point: the nearest point.
+        RayPass::Missed | RayPass::Before => return None,
     };
     // The distance is the exit's tangent plane's, p = n̂·(e − y) with e = y + s·toward. Its
     // gradient is the plane's, held to the object as it moves: that of the distance to the
@@ -291,7 +303,8 @@ mod tests {
                 for (t, pose) in poses[o].iter().enumerate() {
                     'points: for y in &object.frames[t].points {
                         let at = |p: &Pose| {
-                            line_of_sight(&object.sdf, &settings, p, *y, p.apply_inverse(*y), max)
+                            let q = p.apply_inverse(*y);
+                            line_of_sight(&object.sdf, &settings, p, *y, q, 0.0, max)
                         };
                         let Some(seen) = at(pose) else { continue };
                         if seen.distance >= max {
@@ -338,6 +351,48 @@ mod tests {
             checked > 20,
             "only {checked} points took the line of sight ({curved} curved)"
         );
+    }
+
+    /// A floor at the nearest-point distance changes no answer the term uses: on random boxes
+    /// filled with observations, a point's line-of-sight distance with the floor is the one
+    /// without it wherever that one beats the nearest point, and absent elsewhere.
+    #[test]
+    fn the_nearest_point_floor_only_drops_line_of_sight_distances_the_term_discards() {
+        let settings = ObjectiveSettings::default();
+        let max = sight_range(&settings).expect("on by default");
+        let (mut kept, mut dropped) = (0, 0);
+        for seed in 0..4 {
+            let (problem, poses) = random_problem(seed, 2, 5, IndexSettings::default());
+            for (o, object) in problem.objects.iter().enumerate() {
+                for (t, pose) in poses[o].iter().enumerate() {
+                    for y in &object.frames[t].points {
+                        let q = pose.apply_inverse(*y);
+                        let (d, _) =
+                            squared_distance_from(&problem, &settings, o, None, q, &mut None)
+                                .expect("points");
+                        let at = |floor: f64| {
+                            line_of_sight(&object.sdf, &settings, pose, *y, q, floor, max)
+                        };
+                        let (full, floored) = (at(0.0), at(d.sqrt()));
+                        let used = full.as_ref().filter(|s| s.distance * s.distance > d);
+                        match (used, floored.filter(|s| s.distance * s.distance > d)) {
+                            (Some(a), Some(b)) => {
+                                assert!((a.distance - b.distance).abs() < 1e-9);
+                                assert!((a.d_rotation - b.d_rotation).length() < 1e-6);
+                                kept += 1;
+                            }
+                            (None, None) => dropped += usize::from(full.is_some()),
+                            (a, b) => panic!(
+                                "seed {seed}: {:?} vs {:?}",
+                                a.map(|s| s.distance),
+                                b.map(|s| s.distance)
+                            ),
+                        }
+                    }
+                }
+            }
+        }
+        assert!(kept > 20 && dropped > 20, "{kept} kept, {dropped} dropped");
     }
 
     /// The signed distance grid of a box of half-extents `half` about the origin, `n` nodes a
@@ -458,6 +513,7 @@ mod tests {
                     &slid,
                     **y,
                     slid.apply_inverse(**y),
+                    0.0,
                     max,
                 )
                 .is_some_and(|s| s.distance > 0.02 && s.distance < max)

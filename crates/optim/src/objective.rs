@@ -360,6 +360,30 @@ mod tests {
     use crate::terms::testing::random_problem;
     use glam::DVec3;
 
+    /// The terms and their groups run on whatever threads are free; the values and gradients
+    /// are summed in a fixed order, so one thread and three give the same bits.
+    #[test]
+    fn an_evaluation_does_not_depend_on_the_thread_count() {
+        let (problem, poses) = random_problem(3, 2, 6, IndexSettings::default());
+        for settings in [ObjectiveSettings::default(), ObjectiveSettings::reference()] {
+            let objective = Objective::standard(settings);
+            let on = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("pool");
+                pool.install(|| {
+                    let mut grad = PoseGradient::zeros_like(&poses);
+                    let e = objective.evaluate(&problem, &poses, 3, 10, &mut grad);
+                    (e.total, e.terms, grad)
+                })
+            };
+            let (one, three) = (on(1), on(3));
+            assert!(one.0.is_finite() && one.0 > 0.0, "{}", one.0);
+            assert_eq!(one, three);
+        }
+    }
+
     #[test]
     fn reused_contact_groups_last_their_evaluations_then_follow_the_poses() {
         // The test person's hands are 0.4 m apart in x; object 0 starts at the left one.

@@ -13,6 +13,7 @@ use crate::so3::Pose;
 use crate::state::PoseGradient;
 use geom::{DistanceGrid, RayPass};
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// The 3D fitting term at object or part level.
 #[derive(Debug, Clone, Copy)]
@@ -71,107 +72,159 @@ impl Term for Fit3d {
         if objects == 0 {
             return 0.0;
         }
+        // The groups' sums in parallel (one restart alone then uses every core), applied in the
+        // groups' order: the result does not depend on the threads.
+        let flat: Vec<(usize, usize, Option<usize>)> = groups
+            .iter()
+            .enumerate()
+            .flat_map(|(o, g)| g.iter().map(move |&(t, part)| (o, t, part)))
+            .collect();
+        let sums: Vec<GroupSums> = flat
+            .par_iter()
+            .map(|&(o, t, part)| group_sums(ctx, o, t, part))
+            .collect();
         let mut total = 0.0;
-        for (o, obj_groups) in groups.iter().enumerate() {
-            let weight = 1.0 / (objects * obj_groups.len().max(1)) as f64;
-            for &(t, part) in obj_groups {
-                let pose = &ctx.poses[o][t];
-                let frame = &problem.objects[o].frames[t];
-                let (mut r, mut sum_g, mut sum_gq) = (0.0, DVec3::ZERO, DVec3::ZERO);
-                let observed = match part {
-                    None => &frame.points,
-                    Some(p) => &frame.part_points[p],
-                };
-                let pointwise = match ctx.settings.fit_kernel {
-                    FitKernel::PointwiseGemanMcClure { rho } => Some(rho * rho),
-                    FitKernel::ReferenceMeanGemanMcClure => None,
-                };
-                // How far along its line of sight a point is followed through the object.
-                let sight = sight_range(ctx.settings);
-                // Exact searches go along the frame's space-filling curve, so that each starts
-                // near its answer (in the stored order when the frames were changed after the
-                // build); grid lookups gain nothing from it.
-                let exact = ctx.settings.distance == crate::settings::DistanceBackend::Exact;
-                let order = problem.objects[o]
-                    .index
-                    .observed_order
-                    .get(t)
-                    .and_then(|f| match part {
-                        None => Some(&f.points),
-                        Some(p) => f.part_points.get(p),
-                    })
-                    .filter(|order| exact && order.len() == observed.len());
-                let mut hint = None;
-                let ordered = order.into_iter().flatten().map(|&i| &observed[i as usize]);
-                let natural = observed
-                    .iter()
-                    .take(if order.is_some() { 0 } else { usize::MAX });
-                // A point budget takes every k-th point along that order.
-                let stride = super::budget_stride(observed.len(), ctx.settings.max_3d_points);
-                let mut n = 0usize;
-                // Gradient sums of the points measured along their line of sight, in the world.
-                let (mut sight_t, mut sight_r) = (DVec3::ZERO, DVec3::ZERO);
-                // The points are taken as e^σ·y + o (scaled about the camera centre, then
-                // shifted); the gradient with respect to σ gathers Σ g·Rᵀe^σy (nearest points)
-                // and the lines' share, that with respect to o is minus the translation's.
-                let corrected = ctx.observation.is_some();
+        for (&(o, t, _), sums) in flat.iter().zip(&sums) {
+            let weight = 1.0 / (objects * groups[o].len().max(1)) as f64;
+            let pose = &ctx.poses[o][t];
+            let GroupSums {
+                r,
+                n,
+                sum_g,
+                sum_gq,
+                sight_t,
+                sight_r,
+                sum_g_dot_q,
+                sight_s,
+            } = *sums;
+            let n = n as f64;
+            let (value, slope) = match ctx.settings.fit_kernel {
+                FitKernel::PointwiseGemanMcClure { .. } => (r / n, 1.0),
+                FitKernel::ReferenceMeanGemanMcClure => {
+                    geman_mcclure(r / n, ctx.settings.robust_rho)
+                }
+            };
+            total += weight * value;
+            let k = scale * weight * slope / n;
+            grad.add_canonical_sums(o, t, pose, sum_g, sum_gq, k);
+            grad.translation[o][t] += sight_t * k;
+            grad.rotation[o][t] += sight_r * k;
+            if ctx.observation.is_some() {
+                // ∂q/∂σ = Rᵀ·e^σy = q + Rᵀ(t − o) for every nearest point; ∂q/∂o = Rᵀ.
                 let correction = ctx.observation_correction(o, t);
-                let point_scale = correction.log_scale.exp();
-                let (mut sum_g_dot_q, mut sight_s) = (0.0, 0.0);
-                for y in ordered.chain(natural).step_by(stride) {
-                    n += 1;
-                    let scaled = *y * point_scale;
-                    let y = scaled + correction.offset;
-                    let q = pose.apply_inverse(y);
-                    let (d, g) =
-                        squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
-                            .expect("groups have points");
-                    // Never nearer than the nearest model (or part) point: a point labelled
-                    // with one part but inside another keeps its distance to its own part.
-                    let seen = sight.and_then(|max| {
-                        let sdf = &problem.objects[o].sdf;
-                        line_of_sight(sdf, ctx.settings, pose, y, q, d.sqrt(), max)
-                    });
-                    if let Some(seen) = seen.filter(|s| s.distance * s.distance > d) {
-                        let (value, slope) = point_kernel(seen.distance * seen.distance, pointwise);
-                        r += value;
-                        let k = 2.0 * seen.distance * slope;
-                        sight_t += seen.d_translation * k;
-                        sight_r += seen.d_rotation * k;
-                        if corrected {
-                            // The point moves along its own line, whose exit stays put.
-                            sight_s -= seen.d_translation.dot(scaled) * k;
-                        }
-                        continue;
-                    }
-                    let (value, slope) = point_kernel(d, pointwise);
-                    r += value;
-                    sum_g += g * slope;
-                    sum_gq += g.cross(q) * slope;
-                    if corrected {
-                        sum_g_dot_q += g.dot(q) * slope;
-                    }
-                }
-                let n = n as f64;
-                let (value, slope) = match pointwise {
-                    Some(_) => (r / n, 1.0),
-                    None => geman_mcclure(r / n, ctx.settings.robust_rho),
-                };
-                total += weight * value;
-                let k = scale * weight * slope / n;
-                grad.add_canonical_sums(o, t, pose, sum_g, sum_gq, k);
-                grad.translation[o][t] += sight_t * k;
-                grad.rotation[o][t] += sight_r * k;
-                if corrected {
-                    // ∂q/∂σ = Rᵀ·e^σy = q + Rᵀ(t − o) for every nearest point; ∂q/∂o = Rᵀ.
-                    let back = pose.rotation.transpose() * (pose.translation - correction.offset);
-                    let c = &mut grad.observation[o][t];
-                    c.log_scale += (sum_g_dot_q + sum_g.dot(back) + sight_s) * k;
-                    c.offset += (pose.rotation * sum_g - sight_t) * k;
-                }
+                let back = pose.rotation.transpose() * (pose.translation - correction.offset);
+                let c = &mut grad.observation[o][t];
+                c.log_scale += (sum_g_dot_q + sum_g.dot(back) + sight_s) * k;
+                c.offset += (pose.rotation * sum_g - sight_t) * k;
             }
         }
         total
+    }
+}
+
+/// One (frame, part) group's sums over its observed points: the kernel's values, their
+/// gradient sums for the nearest points (`Σ g`, `Σ g × q`) and for the lines of sight (world
+/// translation and rotation), and the observation scale's shares.
+#[derive(Debug, Clone, Copy)]
+struct GroupSums {
+    r: f64,
+    n: usize,
+    sum_g: DVec3,
+    sum_gq: DVec3,
+    sight_t: DVec3,
+    sight_r: DVec3,
+    sum_g_dot_q: f64,
+    sight_s: f64,
+}
+
+/// The sums of object `o`'s group (frame `t`, `part` or the whole object).
+fn group_sums(ctx: &Context, o: usize, t: usize, part: Option<usize>) -> GroupSums {
+    let problem = ctx.problem;
+    let pose = &ctx.poses[o][t];
+    let frame = &problem.objects[o].frames[t];
+    let (mut r, mut sum_g, mut sum_gq) = (0.0, DVec3::ZERO, DVec3::ZERO);
+    let observed = match part {
+        None => &frame.points,
+        Some(p) => &frame.part_points[p],
+    };
+    let pointwise = match ctx.settings.fit_kernel {
+        FitKernel::PointwiseGemanMcClure { rho } => Some(rho * rho),
+        FitKernel::ReferenceMeanGemanMcClure => None,
+    };
+    // How far along its line of sight a point is followed through the object.
+    let sight = sight_range(ctx.settings);
+    // Exact searches go along the frame's space-filling curve, so that each starts
+    // near its answer (in the stored order when the frames were changed after the
+    // build); grid lookups gain nothing from it.
+    let exact = ctx.settings.distance == crate::settings::DistanceBackend::Exact;
+    let order = problem.objects[o]
+        .index
+        .observed_order
+        .get(t)
+        .and_then(|f| match part {
+            None => Some(&f.points),
+            Some(p) => f.part_points.get(p),
+        })
+        .filter(|order| exact && order.len() == observed.len());
+    let mut hint = None;
+    let ordered = order.into_iter().flatten().map(|&i| &observed[i as usize]);
+    let natural = observed
+        .iter()
+        .take(if order.is_some() { 0 } else { usize::MAX });
+    // A point budget takes every k-th point along that order.
+    let stride = super::budget_stride(observed.len(), ctx.settings.max_3d_points);
+    let mut n = 0usize;
+    // Gradient sums of the points measured along their line of sight, in the world.
+    let (mut sight_t, mut sight_r) = (DVec3::ZERO, DVec3::ZERO);
+    // The points are taken as e^σ·y + o (scaled about the camera centre, then
+    // shifted); the gradient with respect to σ gathers Σ g·Rᵀe^σy (nearest points)
+    // and the lines' share, that with respect to o is minus the translation's.
+    let corrected = ctx.observation.is_some();
+    let correction = ctx.observation_correction(o, t);
+    let point_scale = correction.log_scale.exp();
+    let (mut sum_g_dot_q, mut sight_s) = (0.0, 0.0);
+    for y in ordered.chain(natural).step_by(stride) {
+        n += 1;
+        let scaled = *y * point_scale;
+        let y = scaled + correction.offset;
+        let q = pose.apply_inverse(y);
+        let (d, g) = squared_distance_from(problem, ctx.settings, o, part, q, &mut hint)
+            .expect("groups have points");
+        // Never nearer than the nearest model (or part) point: a point labelled
+        // with one part but inside another keeps its distance to its own part.
+        let seen = sight.and_then(|max| {
+            let sdf = &problem.objects[o].sdf;
+            line_of_sight(sdf, ctx.settings, pose, y, q, d.sqrt(), max)
+        });
+        if let Some(seen) = seen.filter(|s| s.distance * s.distance > d) {
+            let (value, slope) = point_kernel(seen.distance * seen.distance, pointwise);
+            r += value;
+            let k = 2.0 * seen.distance * slope;
+            sight_t += seen.d_translation * k;
+            sight_r += seen.d_rotation * k;
+            if corrected {
+                // The point moves along its own line, whose exit stays put.
+                sight_s -= seen.d_translation.dot(scaled) * k;
+            }
+            continue;
+        }
+        let (value, slope) = point_kernel(d, pointwise);
+        r += value;
+        sum_g += g * slope;
+        sum_gq += g.cross(q) * slope;
+        if corrected {
+            sum_g_dot_q += g.dot(q) * slope;
+        }
+    }
+    GroupSums {
+        r,
+        n,
+        sum_g,
+        sum_gq,
+        sight_t,
+        sight_r,
+        sum_g_dot_q,
+        sight_s,
     }
 }
 

@@ -341,6 +341,21 @@ mod tests {
     use geom::{MeshSdf, PinholeCamera};
     use glam::{DVec2, Vec3};
 
+    /// Visits every observed point of four random two-box problems whose observations fill
+    /// the boxes' volume: (seed, problem, object, the frame's true pose, the world point).
+    fn each_observed_point(mut visit: impl FnMut(u64, &Problem, usize, &Pose, DVec3)) {
+        for seed in 0..4 {
+            let (problem, poses) = random_problem(seed, 2, 5, IndexSettings::default());
+            for (o, object) in problem.objects.iter().enumerate() {
+                for (t, pose) in poses[o].iter().enumerate() {
+                    for y in &object.frames[t].points {
+                        visit(seed, &problem, o, pose, *y);
+                    }
+                }
+            }
+        }
+    }
+
     /// The distance to the exit's tangent plane and its pose derivatives agree with central
     /// differences, point by point, on random boxes whose observations fill their volume (so that
     /// many points are inside or face a far wall), wherever the exit is on a flat stretch of the
@@ -350,56 +365,48 @@ mod tests {
         let settings = ObjectiveSettings::default();
         let max = sight_range(&settings).expect("on by default");
         let (mut checked, mut curved) = (0, 0);
-        for seed in 0..4 {
-            let (problem, poses) = random_problem(seed, 2, 5, IndexSettings::default());
-            for (o, object) in problem.objects.iter().enumerate() {
-                for (t, pose) in poses[o].iter().enumerate() {
-                    'points: for y in &object.frames[t].points {
-                        let at = |p: &Pose| {
-                            let q = p.apply_inverse(*y);
-                            line_of_sight(&object.sdf, &settings, p, *y, q, 0.0, max)
-                        };
-                        let Some(seen) = at(pose) else { continue };
-                        if seen.distance >= max {
-                            continue;
-                        }
-                        let h = 1e-6;
-                        let mut errors = Vec::new();
-                        for k in 0..6 {
-                            let mut e = DVec3::ZERO;
-                            e[k % 3] = h;
-                            let step = |sign: f64| match k < 3 {
-                                true => pose.retract(e * sign, DVec3::ZERO),
-                                false => pose.retract(DVec3::ZERO, e * sign),
-                            };
-                            let (a, b) = (at(&step(1.0)), at(&step(-1.0)));
-                            let (Some(a), Some(b)) = (a, b) else {
-                                panic!("seed {seed}: the point changed sides within {h}")
-                            };
-                            // The world normal turns with a rotation step; compared in the
-                            // object's frame, it stays on a flat stretch.
-                            let normal = |s: &SightDistance, p: &Pose| {
-                                p.rotation.transpose() * s.d_translation
-                            };
-                            if (normal(&a, &step(1.0)) - normal(&b, &step(-1.0))).length() > 1e-9 {
-                                curved += 1;
-                                continue 'points;
-                            }
-                            let fd = (a.distance - b.distance) / (2.0 * h);
-                            let an = match k < 3 {
-                                true => seen.d_rotation[k],
-                                false => seen.d_translation[k - 3],
-                            };
-                            errors.push((fd, an));
-                        }
-                        checked += 1;
-                        for (fd, an) in errors {
-                            assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "{fd} vs {an}");
-                        }
-                    }
-                }
+        each_observed_point(|seed, problem, o, pose, y| {
+            let object = &problem.objects[o];
+            let at = |p: &Pose| {
+                let q = p.apply_inverse(y);
+                line_of_sight(&object.sdf, &settings, p, y, q, 0.0, max)
+            };
+            let Some(seen) = at(pose) else { return };
+            if seen.distance >= max {
+                return;
             }
-        }
+            let h = 1e-6;
+            let mut errors = Vec::new();
+            for k in 0..6 {
+                let mut e = DVec3::ZERO;
+                e[k % 3] = h;
+                let step = |sign: f64| match k < 3 {
+                    true => pose.retract(e * sign, DVec3::ZERO),
+                    false => pose.retract(DVec3::ZERO, e * sign),
+                };
+                let (a, b) = (at(&step(1.0)), at(&step(-1.0)));
+                let (Some(a), Some(b)) = (a, b) else {
+                    panic!("seed {seed}: the point changed sides within {h}")
+                };
+                // The world normal turns with a rotation step; compared in the
+                // object's frame, it stays on a flat stretch.
+                let normal = |s: &SightDistance, p: &Pose| p.rotation.transpose() * s.d_translation;
+                if (normal(&a, &step(1.0)) - normal(&b, &step(-1.0))).length() > 1e-9 {
+                    curved += 1;
+                    return;
+                }
+                let fd = (a.distance - b.distance) / (2.0 * h);
+                let an = match k < 3 {
+                    true => seen.d_rotation[k],
+                    false => seen.d_translation[k - 3],
+                };
+                errors.push((fd, an));
+            }
+            checked += 1;
+            for (fd, an) in errors {
+                assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "{fd} vs {an}");
+            }
+        });
         assert!(
             checked > 20,
             "only {checked} points took the line of sight ({curved} curved)"
@@ -414,37 +421,28 @@ mod tests {
         let settings = ObjectiveSettings::default();
         let max = sight_range(&settings).expect("on by default");
         let (mut kept, mut dropped) = (0, 0);
-        for seed in 0..4 {
-            let (problem, poses) = random_problem(seed, 2, 5, IndexSettings::default());
-            for (o, object) in problem.objects.iter().enumerate() {
-                for (t, pose) in poses[o].iter().enumerate() {
-                    for y in &object.frames[t].points {
-                        let q = pose.apply_inverse(*y);
-                        let (d, _) =
-                            squared_distance_from(&problem, &settings, o, None, q, &mut None)
-                                .expect("points");
-                        let at = |floor: f64| {
-                            line_of_sight(&object.sdf, &settings, pose, *y, q, floor, max)
-                        };
-                        let (full, floored) = (at(0.0), at(d.sqrt()));
-                        let used = full.as_ref().filter(|s| s.distance * s.distance > d);
-                        match (used, floored.filter(|s| s.distance * s.distance > d)) {
-                            (Some(a), Some(b)) => {
-                                assert!((a.distance - b.distance).abs() < 1e-9);
-                                assert!((a.d_rotation - b.d_rotation).length() < 1e-6);
-                                kept += 1;
-                            }
-                            (None, None) => dropped += usize::from(full.is_some()),
-                            (a, b) => panic!(
-                                "seed {seed}: {:?} vs {:?}",
-                                a.map(|s| s.distance),
-                                b.map(|s| s.distance)
-                            ),
-                        }
-                    }
+        each_observed_point(|seed, problem, o, pose, y| {
+            let object = &problem.objects[o];
+            let q = pose.apply_inverse(y);
+            let (d, _) =
+                squared_distance_from(problem, &settings, o, None, q, &mut None).expect("points");
+            let at = |floor: f64| line_of_sight(&object.sdf, &settings, pose, y, q, floor, max);
+            let (full, floored) = (at(0.0), at(d.sqrt()));
+            let used = full.as_ref().filter(|s| s.distance * s.distance > d);
+            match (used, floored.filter(|s| s.distance * s.distance > d)) {
+                (Some(a), Some(b)) => {
+                    assert!((a.distance - b.distance).abs() < 1e-9);
+                    assert!((a.d_rotation - b.d_rotation).length() < 1e-6);
+                    kept += 1;
                 }
+                (None, None) => dropped += usize::from(full.is_some()),
+                (a, b) => panic!(
+                    "seed {seed}: {:?} vs {:?}",
+                    a.map(|s| s.distance),
+                    b.map(|s| s.distance)
+                ),
             }
-        }
+        });
         assert!(kept > 20 && dropped > 20, "{kept} kept, {dropped} dropped");
     }
 

@@ -81,6 +81,12 @@ fn bench_json_reports_every_term_of_every_configuration_as_a_ratio_to_the_baseli
             );
         }
     }
+    for c in configurations {
+        assert!(
+            c["ms_per_evaluation_all_threads"].as_f64().unwrap() > 0.0,
+            "{c}"
+        );
+    }
     let default = &configurations[1];
     let whole = exact["ms_per_evaluation"].as_f64().unwrap()
         / default["ms_per_evaluation"].as_f64().unwrap();

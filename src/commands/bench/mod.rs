@@ -100,6 +100,9 @@ struct ConfigurationTiming {
     setup_s: f64,
     /// A whole evaluation (every term with its gradient), milliseconds.
     ms_per_evaluation: f64,
+    /// The same on all of the machine's threads (the terms, and the 3D terms' frames, run in
+    /// parallel as when one restart runs alone), milliseconds.
+    ms_per_evaluation_all_threads: f64,
     /// Each term with its gradient, milliseconds; with the baseline's time over this one.
     terms: Vec<TermTiming>,
 }
@@ -250,21 +253,21 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             .fits_observation_corrections()
             .then(|| optim::zero_corrections(&poses));
         let mut i = 0;
-        let ms = one_thread.install(|| {
-            time_ms(evaluations, || {
-                objective.evaluate_reusing(
-                    &objective.settings,
-                    &problem,
-                    &poses,
-                    corrections.as_deref(),
-                    i,
-                    600,
-                    &mut grad,
-                    &mut optim::ContactReuse::default(),
-                );
-                i += 1;
-            })
-        });
+        let mut evaluate = || {
+            objective.evaluate_reusing(
+                &objective.settings,
+                &problem,
+                &poses,
+                corrections.as_deref(),
+                i,
+                600,
+                &mut grad,
+                &mut optim::ContactReuse::default(),
+            );
+            i += 1;
+        };
+        let ms = one_thread.install(|| time_ms(evaluations, &mut evaluate));
+        let ms_all_threads = time_ms(evaluations, &mut evaluate);
         let baseline = configurations.first();
         // The contact groups (body sides, reductions) are resolved once per evaluation and
         // shared by the terms: timed on their own, and given to each term below.
@@ -304,7 +307,8 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             })
             .collect();
         say(format!(
-            "{name:28} {ms:9.2} ms per evaluation with gradient (one thread), setup {setup_s:.2} s"
+            "{name:28} {ms:9.2} ms per evaluation with gradient (one thread; \
+             {ms_all_threads:.2} ms on {threads}), setup {setup_s:.2} s"
         ));
         for t in &terms {
             say(format!(
@@ -316,6 +320,7 @@ pub fn run(args: BenchArgs) -> Result<u8> {
             name,
             setup_s,
             ms_per_evaluation: ms,
+            ms_per_evaluation_all_threads: ms_all_threads,
             terms,
         });
     }

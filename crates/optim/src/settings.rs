@@ -162,11 +162,13 @@ pub struct ObjectiveSettings {
     pub observation_scale: bool,
     /// Whether the observed 3D points of the objects a continuous contact ties to a person are
     /// also taken at a per-frame offset `o` (camera frame, metres) that the solver fits under the
-    /// `observation_offset` prior (false: as observed, the reference). The alignment of a point
+    /// `observation_offset` prior (false: as observed, the reference and a result written before
+    /// it). The alignment of a point
     /// map to the people leaves a per-frame shift of a few millimetres; where a contact pins the
     /// object, the points and the contact otherwise disagree about where it is, and the pose takes
     /// the difference in whatever direction the points constrain least (a turn about an
     /// umbrella's shaft).
+    #[serde(default)]
     pub observation_offset: bool,
     /// Weight ramp.
     pub ramp: WeightRamp,

@@ -997,6 +997,19 @@ mod settings_tests {
         assert!(e.to_string().contains("(0, 1]"), "{e}");
     }
 
+    /// A result written before the observation offsets has no `observation_offset`: its
+    /// settings still parse, with the offsets off.
+    #[test]
+    fn settings_written_before_the_observation_offsets_parse_with_them_off() {
+        let mut v = serde_json::to_value(ObjectiveSettings::default()).expect("serialisable");
+        assert_eq!(v["observation_offset"], true);
+        v.as_object_mut()
+            .expect("an object")
+            .remove("observation_offset");
+        let back: ObjectiveSettings = serde_json::from_value(v).expect("parses");
+        assert!(!back.observation_offset);
+    }
+
     #[test]
     fn settings_serialise_with_names_a_reader_can_parse_back() {
         let s = ObjectiveSettings::default();

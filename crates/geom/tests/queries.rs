@@ -292,6 +292,23 @@ fn sdf_grid_of_a_box_matches_the_analytic_field() {
     );
 }
 
+/// A ray from a uniform point of the box of half-extents `half` about the origin, along a
+/// direction normalised from a uniform point of the unit cube.
+fn random_ray(rng: &mut Rng, half: DVec3) -> (DVec3, DVec3) {
+    let start = DVec3::new(
+        rng.uniform(-half.x, half.x),
+        rng.uniform(-half.y, half.y),
+        rng.uniform(-half.z, half.z),
+    );
+    let dir = DVec3::new(
+        rng.uniform(-1.0, 1.0),
+        rng.uniform(-1.0, 1.0),
+        rng.uniform(-1.0, 1.0),
+    )
+    .normalize();
+    (start, dir)
+}
+
 /// A ray's exit from a box's signed grid equals a brute-force march in steps of 10 µm along the
 /// same interpolated field (the first inside-to-outside crossing after the ray has been inside),
 /// found or missed alike; rays from outside, from inside, through the box and past it.
@@ -319,17 +336,7 @@ fn ray_exits_match_a_fine_march_through_the_grid() {
     let mut rng = Rng::new(5);
     let (mut found, mut missed) = (0, 0);
     for _ in 0..300 {
-        let start = DVec3::new(
-            rng.uniform(-0.5, 0.5),
-            rng.uniform(-0.3, 0.3),
-            rng.uniform(-0.5, 0.5),
-        );
-        let dir = DVec3::new(
-            rng.uniform(-1.0, 1.0),
-            rng.uniform(-1.0, 1.0),
-            rng.uniform(-1.0, 1.0),
-        )
-        .normalize();
+        let (start, dir) = random_ray(&mut rng, DVec3::new(0.5, 0.3, 0.5));
         let traced = match grid.exit_along(start, dir, max, geom::Outside::Extend) {
             geom::RayPass::Exit(e) => Some(e),
             geom::RayPass::Inside => panic!("{start} {dir}: still inside a 10 cm box after {max}"),
@@ -381,17 +388,7 @@ fn exits_beyond_a_distance_are_the_full_marchs_or_come_before_it() {
         let lo = DVec3::splat(-0.6);
         let (grid, _) = DistanceGrid::signed_from_mesh(&sdf, lo, -lo, [41, 41, 41]).unwrap();
         for _ in 0..400 {
-            let start = DVec3::new(
-                rng.uniform(-0.4, 0.4),
-                rng.uniform(-0.3, 0.3),
-                rng.uniform(-0.4, 0.4),
-            );
-            let dir = DVec3::new(
-                rng.uniform(-1.0, 1.0),
-                rng.uniform(-1.0, 1.0),
-                rng.uniform(-1.0, 1.0),
-            )
-            .normalize();
+            let (start, dir) = random_ray(&mut rng, DVec3::new(0.4, 0.3, 0.4));
             let (min, max) = (rng.uniform(0.0, 0.4), 1.2);
             let outside = geom::Outside::Extend;
             let at_start = grid.sample_with_gradient_in(start, outside);

@@ -1177,8 +1177,7 @@ mod tests {
             cx: 320.0,
             cy: 240.0,
         };
-        let drift = scales;
-        let truth: Vec<Pose> = (0..drift.len())
+        let truth: Vec<Pose> = (0..scales.len())
             .map(|t| if still { 0 } else { t })
             .map(|t| Pose {
                 rotation: exp(DVec3::new(0.1, 0.5 + 0.05 * t as f64, 0.0)),
@@ -1187,7 +1186,7 @@ mod tests {
             .collect();
         let mut frames = Vec::new();
         let mut hand = Vec::new();
-        for ((pose, d), shift) in truth.iter().zip(drift).zip(shifts) {
+        for ((pose, d), shift) in truth.iter().zip(scales).zip(shifts) {
             // The faces towards the camera, their points scaled about it by 1 + d, then shifted.
             let seen: Vec<(DVec3, i32)> = model
                 .iter()
@@ -1233,9 +1232,9 @@ mod tests {
         )
         .expect("person");
         let problem = Problem {
-            frame_count: drift.len(),
-            cameras: vec![camera; drift.len()],
-            alignment: vec![crate::problem::Similarity::IDENTITY; drift.len()],
+            frame_count: scales.len(),
+            cameras: vec![camera; scales.len()],
+            alignment: vec![crate::problem::Similarity::IDENTITY; scales.len()],
             objects: vec![object],
             humans: vec![person],
             edges: match still {

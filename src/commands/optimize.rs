@@ -51,6 +51,12 @@ pub struct OptimizeArgs {
     /// every step on the full budgets) [default: 2/3].
     #[arg(long, value_name = "FRACTION")]
     pub coarse: Option<f64>,
+    /// Share of the steps during which the observation corrections (each frame's scale and
+    /// offset of a held object's points) stay at zero, so that the poses first settle on the
+    /// points as observed (docs/objective.md, "Observation offset"; 0: fitted from the first
+    /// step) [default: 1/2].
+    #[arg(long, value_name = "FRACTION")]
+    pub corrections_from: Option<f64>,
     /// Rotations the global search scores per frame.
     #[arg(long, default_value_t = 2048)]
     pub search_rotations: usize,
@@ -210,6 +216,7 @@ impl OptimizeArgs {
             keep: self.keep,
             screen_steps: self.screen_steps,
             coarse: self.coarse,
+            corrections_from: self.corrections_from,
             search_rotations: self.search_rotations,
             yaw: self.yaw.clone(),
             seed: self.seed,

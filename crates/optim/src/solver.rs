@@ -39,6 +39,15 @@ pub struct SolverSettings {
     /// written before this setting).
     #[serde(default = "every_step")]
     pub contact_refresh: usize,
+    /// Share of the steps, in [0, 1), during which the observation corrections (each frame's
+    /// scale and offset of an object's observed points) stay at zero: the poses first settle on
+    /// the points as observed, and only then do the corrections take the drift that contacts and
+    /// masks contradict (by default the second half, as the learning rate decays). Fitted from
+    /// the first step, they co-adapt with poses still far from the answer and can hold a thin
+    /// object in a turned valley (docs/objective.md, "When the corrections are fitted"). 0: from the first
+    /// step (results written before this setting).
+    #[serde(default)]
+    pub corrections_from: f64,
 }
 
 fn every_step() -> usize {
@@ -203,6 +212,7 @@ impl Default for SolverSettings {
                 max_2d_model_points: 800,
             },
             contact_refresh: 10,
+            corrections_from: 0.5,
         }
     }
 }
@@ -257,6 +267,13 @@ impl SolverSettings {
             c,
             "a fraction in [0, 1]",
         )?;
+        let c = self.corrections_from;
+        check(
+            (0.0..1.0).contains(&c),
+            "corrections_from",
+            c,
+            "a fraction in [0, 1)",
+        )?;
         let a = &self.adam;
         let lr = a.learning_rate;
         check(
@@ -307,6 +324,7 @@ impl SolverSettings {
             screening: Screening::NONE,
             coarse: CoarseBudgets::NONE,
             contact_refresh: 1,
+            corrections_from: 0.0,
         }
     }
 }
@@ -603,6 +621,10 @@ impl Run {
                     }
                 }
             }
+            if (step as f64) < settings.corrections_from * settings.steps as f64 {
+                // A zero gradient leaves Adam's moments, and so the corrections, at zero.
+                self.layout.clear_corrections(&mut self.flat);
+            }
             self.adam.set_learning_rate(
                 settings.adam.learning_rate * settings.schedule.factor(step, settings.steps),
             );
@@ -711,6 +733,16 @@ impl ParameterLayout {
     fn offset_slot(&self, o: usize, t: usize) -> Option<usize> {
         let offset = (*self.offsets.get(o)?)?;
         (t < self.frames).then_some(offset + 3 * t)
+    }
+
+    /// Zeroes the observation corrections' slots of `flat`.
+    fn clear_corrections(&self, flat: &mut [f64]) {
+        for offset in self.scales.iter().flatten() {
+            flat[*offset..*offset + self.frames].fill(0.0);
+        }
+        for offset in self.offsets.iter().flatten() {
+            flat[*offset..*offset + 3 * self.frames].fill(0.0);
+        }
     }
 
     /// Offsets of frame `t`'s rotation and translation steps of object `o`.
@@ -988,6 +1020,14 @@ mod settings_tests {
             ..SolverSettings::default()
         };
         assert_eq!(s.validate().expect_err("no steps").setting, "steps");
+        for bad in [1.0, -0.1, f64::NAN] {
+            s = SolverSettings {
+                corrections_from: bad,
+                ..SolverSettings::default()
+            };
+            let e = s.validate().expect_err("corrections from outside [0, 1)");
+            assert_eq!(e.setting, "corrections_from");
+        }
         let o = ObjectiveSettings {
             contact_fraction: 1.5,
             ..ObjectiveSettings::default()
@@ -1093,10 +1133,11 @@ mod tests {
         .remove(0)
     }
 
-    /// The 200 steps, one restart, that the drifted boxes' fits take.
+    /// The 400 steps, one restart, that the drifted boxes' fits take (the observation
+    /// corrections in the second half, as by default).
     fn drifted_box_settings() -> SolverSettings {
         SolverSettings {
-            steps: 200,
+            steps: 400,
             screening: Screening::NONE,
             ..Default::default()
         }
@@ -1257,6 +1298,48 @@ mod tests {
         (problem, truth)
     }
 
+    /// The observation corrections one default-objective restart from `start` ends with.
+    fn corrections_after(
+        problem: &Problem,
+        start: &[Pose],
+        settings: &SolverSettings,
+    ) -> ObservationCorrections {
+        let objective = Objective::standard(ObjectiveSettings::default());
+        fit_from(problem, start, &objective, settings)
+            .observation_corrections
+            .expect("fitted")
+    }
+
+    /// The corrections stay exactly at zero for their share of the steps (the poses settle on
+    /// the points as observed) and are fitted in the steps after it.
+    #[test]
+    fn observation_corrections_wait_for_their_share_of_the_steps() {
+        let (problem, truth) = drifted_held_box();
+        let run = |steps: usize, corrections_from: f64| {
+            let settings = SolverSettings {
+                steps,
+                screening: Screening::NONE,
+                corrections_from,
+                ..Default::default()
+            };
+            corrections_after(&problem, &truth, &settings)
+        };
+        let moved = |c: &ObservationCorrections| {
+            c[0].iter()
+                .filter(|c| c.log_scale != 0.0 || c.offset != DVec3::ZERO)
+                .count()
+        };
+        // Steps 0–3 of 4 all come before 0.99 of them; steps 2 and 3 of 4 after half.
+        assert_eq!(moved(&run(4, 0.99)), 0);
+        let fitted = moved(&run(4, 0.5));
+        assert!(fitted > 0, "no correction moved after the share");
+        assert_eq!(
+            fitted,
+            moved(&run(4, 0.0)),
+            "the same frames move either way"
+        );
+    }
+
     /// Adam's first step is the learning rate whatever the gradient's size; an observation
     /// scale's is taken in metres at the frame's observed depth, so it changes σ by the rate
     /// over that depth (6 m here: 1/600 instead of 1/100), and the points move as far as a
@@ -1267,19 +1350,10 @@ mod tests {
         let settings = SolverSettings {
             steps: 1,
             screening: Screening::NONE,
+            corrections_from: 0.0,
             ..Default::default()
         };
-        let cancel = AtomicBool::new(false);
-        let result = optimize_starts(
-            &problem,
-            &Objective::standard(ObjectiveSettings::default()),
-            vec![vec![truth]],
-            &settings,
-            &cancel,
-            &|_, _, _| {},
-        )
-        .remove(0);
-        let corrections = result.observation_corrections.expect("fitted");
+        let corrections = corrections_after(&problem, &truth, &settings);
         let rate = settings.adam.learning_rate;
         let scales = corrections[0].iter().map(|c| c.log_scale);
         for (t, (sigma, d)) in scales.zip(DRIFT).enumerate() {
@@ -1335,7 +1409,7 @@ mod tests {
     /// A held box whose point map is shifted sideways by up to 1 cm from frame to frame: with the
     /// observation offsets fitted, the masks and the hand keep the box where it is and the offsets
     /// take the shift (within 3 mm); with the points as observed, the 3D fit drags the box along
-    /// (measured: 1.0 mm sideways at worst against 7.2 mm).
+    /// (measured: 1.2 mm sideways at worst against 7.1 mm).
     #[test]
     fn fitted_observation_offsets_take_a_point_map_shift_that_masks_and_contact_contradict() {
         let (problem, truth) = drifted_box(false, [0.0; 6], SHIFT);

@@ -55,6 +55,9 @@ pub struct OptimizeOptions {
     /// Share of the steps fitted on coarse point and pixel budgets (coarse-to-fine; 0: every
     /// step on the full budgets) [default: the solver's, 2/3].
     pub coarse: Option<f64>,
+    /// Share of the steps before the observation corrections are fitted [default: the
+    /// solver's, 1/2].
+    pub corrections_from: Option<f64>,
     /// Rotations the global search scores per frame.
     pub search_rotations: usize,
     /// Initial yaws in degrees when the bundle has no `init` [default: 0, 90, 180, 270].
@@ -110,6 +113,7 @@ impl Default for OptimizeOptions {
             keep: 2,
             screen_steps: None,
             coarse: None,
+            corrections_from: None,
             search_rotations: 2048,
             yaw: None,
             seed: 0,
@@ -323,6 +327,9 @@ impl OptimizeOptions {
         let mut solver = solver;
         if let Some(f) = self.coarse {
             solver.coarse.fraction = f;
+        }
+        if let Some(f) = self.corrections_from {
+            solver.corrections_from = f;
         }
         solver
             .validate()

@@ -196,6 +196,26 @@ fn the_screening_and_the_contact_refresh_follow_the_options() {
 }
 
 #[test]
+fn the_observation_corrections_wait_for_the_share_of_steps_the_options_give() {
+    let fit = |options: OptimizeOptions| options.fit_settings().map(|f| f.solver);
+    let default = fit(OptimizeOptions::default()).expect("valid");
+    assert_eq!(default.corrections_from, 0.5);
+    let set = |f: f64| OptimizeOptions {
+        corrections_from: Some(f),
+        ..OptimizeOptions::default()
+    };
+    assert_eq!(fit(set(0.0)).expect("valid").corrections_from, 0.0);
+    assert_eq!(fit(set(0.25)).expect("valid").corrections_from, 0.25);
+    let e = fit(set(1.0))
+        .expect_err("the corrections never fitted")
+        .to_string();
+    assert!(
+        e.contains("corrections_from") && e.contains("[0, 1)"),
+        "{e}"
+    );
+}
+
+#[test]
 fn the_observation_corrections_follow_the_options() {
     let objective = |options: OptimizeOptions| options.fit_settings().map(|f| f.objective);
     let default = objective(OptimizeOptions::default()).expect("valid");

@@ -52,9 +52,9 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "FRACTION")]
     pub coarse: Option<f64>,
     /// Share of the steps during which the observation corrections (each frame's scale and
-    /// offset of a held object's points) stay at zero, so that the poses first settle on the
-    /// points as observed (docs/objective.md, "Observation offset"; 0: fitted from the first
-    /// step) [default: 1/2].
+    /// offset of an object's observed points) stay at zero, so that the poses first settle on
+    /// the points as observed (docs/objective.md, "When the corrections are fitted"; 0: fitted
+    /// from the first step) [default: 1/2].
     #[arg(long, value_name = "FRACTION")]
     pub corrections_from: Option<f64>,
     /// Rotations the global search scores per frame.

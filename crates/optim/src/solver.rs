@@ -44,8 +44,8 @@ pub struct SolverSettings {
     /// the points as observed, and only then do the corrections take the drift that contacts and
     /// masks contradict (by default the second half, as the learning rate decays). Fitted from
     /// the first step, they co-adapt with poses still far from the answer and can hold a thin
-    /// object in a turned valley (docs/objective.md, "When the corrections are fitted"). 0: from the first
-    /// step (results written before this setting).
+    /// object in a turned valley (docs/objective.md, "When the corrections are fitted"). 0: from
+    /// the first step (results written before this setting).
     #[serde(default)]
     pub corrections_from: f64,
 }

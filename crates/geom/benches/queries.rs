@@ -284,13 +284,8 @@ fn nearest_neighbours_2d(c: &mut Criterion) {
     });
     // The 2D terms' own structure: rebuilt per frame, queried by every mask pixel; pixels 0 and
     // 60 px off the projected cloud (a fit near its answer, and at a poor start).
-    let buckets = PointBuckets2::new(
-        &flat
-            .iter()
-            .map(|p| glam::DVec2::from_array(*p))
-            .collect::<Vec<_>>(),
-        3.0,
-    );
+    let flat_points: Vec<glam::DVec2> = flat.iter().map(|p| glam::DVec2::from_array(*p)).collect();
+    let buckets = PointBuckets2::new(&flat_points, 3.0);
     let far: Vec<glam::DVec2> = pix
         .iter()
         .map(|p| glam::DVec2::new(p[0] * 0.3 + 760.0, p[1]))
@@ -305,6 +300,31 @@ fn nearest_neighbours_2d(c: &mut Criterion) {
     g.bench_function("buckets_60px_off", |b| {
         b.iter(|| {
             far.iter()
+                .map(|&q| buckets.nearest(q).unwrap().1)
+                .sum::<f64>()
+        })
+    });
+    // The same far pixels in raster order, each search starting from the previous answer (as
+    // the 2D terms query a mask).
+    let mut raster = far.clone();
+    raster.sort_by(|a, b| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x)));
+    g.bench_function("buckets_60px_off_raster_hinted", |b| {
+        b.iter(|| {
+            let mut hint = None;
+            raster
+                .iter()
+                .map(|&q| {
+                    let (j, d) = buckets.nearest_from(q, hint).unwrap();
+                    hint = Some((j, flat_points[j]));
+                    d
+                })
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("buckets_60px_off_raster", |b| {
+        b.iter(|| {
+            raster
+                .iter()
                 .map(|&q| buckets.nearest(q).unwrap().1)
                 .sum::<f64>()
         })

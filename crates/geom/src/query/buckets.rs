@@ -7,6 +7,12 @@
 
 use glam::DVec2;
 
+/// Rings of buckets searched around a query's own before the pyramid.
+const RINGS: usize = 2;
+
+/// Buckets per axis at most (2^12), so the pyramid has at most this many levels above them.
+const MAX_LEVELS: usize = 12;
+
 /// A uniform grid of buckets over a 2D point set.
 #[derive(Debug, Clone, Default)]
 pub struct PointBuckets2 {
@@ -63,8 +69,8 @@ impl PointBuckets2 {
         self.origin = lo;
         self.cell = cell;
         self.inv_cell = 1.0 / cell;
-        self.nx = ((extent.x * self.inv_cell) as usize + 1).min(4096);
-        self.ny = ((extent.y * self.inv_cell) as usize + 1).min(4096);
+        self.nx = ((extent.x * self.inv_cell) as usize + 1).min(1 << MAX_LEVELS);
+        self.ny = ((extent.y * self.inv_cell) as usize + 1).min(1 << MAX_LEVELS);
         let cells = self.nx * self.ny;
         let mut counts = vec![0u32; cells + 1];
         let key = |s: &Self, p: DVec2| s.cell_of(p).1 * s.nx + s.cell_of(p).0;
@@ -164,7 +170,6 @@ impl PointBuckets2 {
     /// common case, once a fit is near its answer) without the pyramid. True when the rings
     /// prove `best` the nearest.
     fn search_rings(&self, q: DVec2, best: &mut (u32, f64)) -> bool {
-        const RINGS: usize = 2;
         let (cx, cy) = self.cell_of(q);
         for r in 0..=RINGS.min(self.nx.max(self.ny)) {
             let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
@@ -217,19 +222,46 @@ impl PointBuckets2 {
     /// Index and squared distance of the nearest point to `q` (the lowest index among equally
     /// near ones); `None` when there are no points.
     pub fn nearest(&self, q: DVec2) -> Option<(usize, f64)> {
+        self.nearest_from(q, None)
+    }
+
+    /// [`PointBuckets2::nearest`], bounded from the start by `hint`, one of the set's points
+    /// (its index and position; e.g. the previous query's answer): neighbouring queries far from
+    /// the set then prune from the first cell. The answer is the same as without it.
+    pub fn nearest_from(&self, q: DVec2, hint: Option<(usize, DVec2)>) -> Option<(usize, f64)> {
         if self.items.is_empty() {
             return None;
         }
         let mut best = (u32::MAX, f64::INFINITY);
-        if self.search_rings(q, &mut best) {
+        if let Some((i, p)) = hint {
+            let d = (p - q).length_squared();
+            if d.is_finite() {
+                best = (i as u32, d);
+            }
+        }
+        // The rings prove an answer only within their reach: a hint beyond it skips them.
+        let reach = (RINGS + 1) as f64 * self.cell;
+        let rings_may_settle = best.0 == u32::MAX || best.1 <= reach * reach;
+        if rings_may_settle && self.search_rings(q, &mut best) {
             return Some((best.0 as usize, best.1));
         }
-        // Depth-first, nearer cells first; a cell is skipped when its box is farther than the
-        // best point so far (not when equally far, so ties resolve to the lowest index).
+        self.search_pyramid(q, &mut best);
+        (best.0 != u32::MAX).then_some((best.0 as usize, best.1))
+    }
+
+    /// Depth-first down the pyramid, nearer cells first; a cell is skipped when its box is
+    /// farther than the best point so far (not when equally far, so ties resolve to the lowest
+    /// index). At most 3 cells wait per level above the one searched, plus its 4 children.
+    /// Kept out of line: most queries settle in the rings.
+    #[inline(never)]
+    fn search_pyramid(&self, q: DVec2, best: &mut (u32, f64)) {
         let top = self.levels.len();
-        let mut stack: Vec<(u8, u32, u32, f64)> = Vec::with_capacity(4 * (top + 1));
-        stack.push((top as u8, 0, 0, self.cell_distance(top, 0, 0, q)));
-        while let Some((level, x, y, lower)) = stack.pop() {
+        let mut stack = [(0u8, 0u32, 0u32, 0.0f64); 4 * (MAX_LEVELS + 1)];
+        stack[0] = (top as u8, 0, 0, self.cell_distance(top, 0, 0, q));
+        let mut len = 1;
+        while len > 0 {
+            len -= 1;
+            let (level, x, y, lower) = stack[len];
             if lower > best.1 {
                 continue;
             }
@@ -239,7 +271,7 @@ impl PointBuckets2 {
                 for &(i, p) in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize] {
                     let d = (p - q).length_squared();
                     if d < best.1 || (d == best.1 && i < best.0) {
-                        best = (i, d);
+                        *best = (i, d);
                     }
                 }
                 continue;
@@ -260,10 +292,10 @@ impl PointBuckets2 {
             // Farthest pushed first, so the nearest is searched first.
             children[..n].sort_unstable_by(|a, b| b.2.total_cmp(&a.2));
             for &(u, v, d) in &children[..n] {
-                stack.push(((level - 1) as u8, u, v, d));
+                stack[len] = ((level - 1) as u8, u, v, d);
+                len += 1;
             }
         }
-        (best.0 != u32::MAX).then_some((best.0 as usize, best.1))
     }
 }
 
@@ -288,6 +320,24 @@ mod tests {
                 // the lowest index among equally near points
                 let first = pts.iter().position(|p| (*p - q).length_squared() == want).unwrap();
                 prop_assert_eq!(i, first);
+            }
+        }
+    }
+
+    proptest! {
+        /// Any of the set's points as a hint (near the query or not) gives the answer without
+        /// one, ties included: on a pixel lattice, where ties are common, and off it.
+        #[test]
+        fn a_hint_never_changes_the_answer(pts in prop::collection::vec((0i32..40, 0i32..30), 1..300),
+                                           qs in prop::collection::vec((-60i32..100, -60i32..90, 0usize..300), 1..40),
+                                           jitter in prop::bool::ANY) {
+            let shift = |v: i32, k: usize| v as f64 + if jitter { (k % 7) as f64 * 0.13 } else { 0.0 };
+            let pts: Vec<DVec2> = pts.iter().enumerate().map(|(k, &(x, y))| DVec2::new(shift(x, k), shift(y, k + 3))).collect();
+            let b = PointBuckets2::new(&pts, 3.0);
+            for (x, y, h) in qs {
+                let q = DVec2::new(x as f64 * 0.5, y as f64 * 0.5);
+                let h = h % pts.len();
+                prop_assert_eq!(b.nearest_from(q, Some((h, pts[h]))), b.nearest(q));
             }
         }
     }

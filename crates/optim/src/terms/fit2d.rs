@@ -15,6 +15,10 @@ use crate::state::PoseGradient;
 use geom::query::PointBuckets2;
 use glam::{DMat3, DVec2, DVec3};
 
+/// How far apart (pixels, along each axis) two queries may be for the second to start from the
+/// first one's answer: neighbours in a raster-ordered mask, or in a budget's every other pixel.
+const NEIGHBOUR_PX: f64 = 2.0;
+
 /// The 2D fitting term at object or part level.
 #[derive(Debug, Clone, Copy)]
 pub struct Fit2d {
@@ -111,9 +115,17 @@ impl Term for Fit2d {
                 };
                 // A pixel budget takes every k-th pixel (an even subset of raster-ordered masks).
                 let stride = budget_stride(observed.len(), ctx.settings.max_2d_pixels);
+                // A pixel next to the one before (a mask in raster order) starts its search
+                // from that one's answer, which prunes a far pixel's search from its first
+                // cell; a pixel taken at random (the reference's subsets) starts afresh.
+                let mut last: Option<(DVec2, usize)> = None;
                 for q in observed.iter().step_by(stride) {
                     n += 1;
-                    if let Some((j, d)) = buckets.nearest(*q) {
+                    let hint = last
+                        .filter(|(p, _)| (*q - *p).abs().max_element() <= NEIGHBOUR_PX)
+                        .map(|(_, j)| (j, projected[j]));
+                    if let Some((j, d)) = buckets.nearest_from(*q, hint) {
+                        last = Some((*q, j));
                         let (value, slope) = cost(d);
                         sum += value;
                         hits.push((j, projected[j] - *q, slope));

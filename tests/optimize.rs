@@ -96,6 +96,39 @@ fn optimize_recovers_the_true_poses_and_writes_the_result() {
 }
 
 #[test]
+fn lifting_flags_on_a_lifted_bundle_are_named_as_changing_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = write_scene(&tmp.path().join("scene"), &SceneOptions::default());
+    let out = tmp.path().join("result");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "optimize",
+            b.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--force",
+            "--quiet",
+            "--init",
+            "truth",
+            "--steps",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        hoipage(&args)
+    };
+    let warning = "apply to raw-only bundles and change nothing here";
+    let (stdout, stderr, code) = run(&["--points", "750"]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(stderr.contains(warning), "{stderr}");
+    let (_, stderr, code) = run(&["--no-erode"]);
+    assert_eq!(code, 0);
+    assert!(stderr.contains(warning), "{stderr}");
+    let (_, stderr, code) = run(&[]);
+    assert_eq!(code, 0);
+    assert!(!stderr.contains(warning), "{stderr}");
+}
+
+#[test]
 fn init_truth_starts_one_restart_at_the_ground_truth_and_needs_one() {
     let tmp = tempfile::tempdir().unwrap();
     let opts = SceneOptions::default();

@@ -140,8 +140,11 @@ pub struct OptimizeArgs {
     /// with its defaults), replacing the bundle's alignment for this run.
     #[arg(long)]
     pub align: bool,
-    /// How raw-only bundles are lifted (as `hoipage lift`).
-    #[command(flatten)]
+    /// How raw-only bundles are lifted (as `hoipage lift`); a lifted bundle is fitted as it is.
+    #[command(
+        flatten,
+        next_help_heading = "Lifting raw-only bundles (as `hoipage lift`)"
+    )]
     pub lift: crate::commands::lift::LiftFlags,
 }
 

@@ -552,6 +552,12 @@ fn load_for_fit(
             crate::lift::lift_in_memory(&dir, &manifest_path, &manifest, &opts.lift, progress)?;
         lifted.apply_to(&mut manifest);
         in_memory = lifted.in_memory();
+    } else if opts.lift != lift::LiftSettings::default() {
+        // Lifting settings given for a bundle that is lifted already would otherwise change
+        // nothing without a word.
+        progress.warn(
+            "warning: the bundle's observations are lifted already (observations.objects): the lifting settings (--points, --pixels, --edge-rtol, --no-erode, --depth-window) apply to raw-only bundles and change nothing here; `hoipage lift` re-lifts raw observations with them",
+        );
     }
     if manifest.alignment.is_none() && !manifest.observations.humans.is_empty() && !opts.align {
         progress.note(

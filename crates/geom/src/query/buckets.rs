@@ -28,6 +28,8 @@ pub struct PointBuckets2 {
     /// Occupancy pyramid: level `l` (from 1) has cells of 2^l × 2^l buckets, each with its
     /// point count; the last level is one cell.
     levels: Vec<PyramidLevel>,
+    /// A rebuild's fill cursors, kept for the next.
+    fill: Vec<u32>,
 }
 
 /// One level of the occupancy pyramid.
@@ -72,22 +74,27 @@ impl PointBuckets2 {
         self.nx = ((extent.x * self.inv_cell) as usize + 1).min(1 << MAX_LEVELS);
         self.ny = ((extent.y * self.inv_cell) as usize + 1).min(1 << MAX_LEVELS);
         let cells = self.nx * self.ny;
-        let mut counts = vec![0u32; cells + 1];
-        let key = |s: &Self, p: DVec2| s.cell_of(p).1 * s.nx + s.cell_of(p).0;
+        let key = |s: &Self, p: DVec2| {
+            let (x, y) = s.cell_of(p);
+            y * s.nx + x
+        };
+        let mut fill = std::mem::take(&mut self.fill);
+        fill.clear();
+        fill.resize(cells + 1, 0);
         for p in points.iter().filter(|p| p.is_finite()) {
-            counts[key(self, *p) + 1] += 1;
+            fill[key(self, *p) + 1] += 1;
         }
         for i in 0..cells {
-            counts[i + 1] += counts[i];
+            fill[i + 1] += fill[i];
         }
-        self.starts = counts.clone();
-        self.items.resize(counts[cells] as usize, (0, DVec2::ZERO));
-        let mut fill = counts;
+        self.starts.extend_from_slice(&fill);
+        self.items.resize(fill[cells] as usize, (0, DVec2::ZERO));
         for (i, p) in points.iter().enumerate().filter(|(_, p)| p.is_finite()) {
-            let k = key(self, *p);
-            self.items[fill[k] as usize] = (i as u32, *p);
-            fill[k] += 1;
+            let slot = &mut fill[key(self, *p)];
+            self.items[*slot as usize] = (i as u32, *p);
+            *slot += 1;
         }
+        self.fill = fill;
         self.build_pyramid();
     }
 
@@ -174,24 +181,27 @@ impl PointBuckets2 {
         for r in 0..=RINGS.min(self.nx.max(self.ny)) {
             let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
             let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(self.ny - 1));
-            for y in y0..=y1 {
-                let full_row = r == 0 || y + r == cy || y == cy + r;
-                let left = (cx >= r).then(|| cx - r);
-                let right = (cx + r < self.nx && r > 0).then_some(cx + r);
-                let mut visit = |x: usize| {
-                    let k = y * self.nx + x;
-                    for &(i, p) in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize]
-                    {
-                        let d = (p - q).length_squared();
-                        if d < best.1 || (d == best.1 && i < best.0) {
-                            *best = (i, d);
-                        }
+            // The buckets of a row are contiguous in `items`: a row's run is one slice.
+            let mut scan = |first: usize, last: usize| {
+                let run = self.starts[first] as usize..self.starts[last + 1] as usize;
+                for &(i, p) in &self.items[run] {
+                    let d = (p - q).length_squared();
+                    if d < best.1 || (d == best.1 && i < best.0) {
+                        *best = (i, d);
                     }
-                };
-                if full_row {
-                    (x0..=x1).for_each(&mut visit);
+                }
+            };
+            for y in y0..=y1 {
+                let row = y * self.nx;
+                if r == 0 || y + r == cy || y == cy + r {
+                    scan(row + x0, row + x1);
                 } else {
-                    left.into_iter().chain(right).for_each(&mut visit);
+                    if cx >= r {
+                        scan(row + cx - r, row + cx - r);
+                    }
+                    if cx + r < self.nx {
+                        scan(row + cx + r, row + cx + r);
+                    }
                 }
             }
             // Every bucket not yet searched lies outside the block of rings ≤ r. The nearest
@@ -226,24 +236,28 @@ impl PointBuckets2 {
     }
 
     /// [`PointBuckets2::nearest`], bounded from the start by `hint`, one of the set's points
-    /// (its index and position; e.g. the previous query's answer): neighbouring queries far from
-    /// the set then prune from the first cell. The answer is the same as without it.
+    /// (its index and position; e.g. the previous query's answer) when it is far: neighbouring
+    /// queries far from the set then prune from the first cell. The answer is the same as
+    /// without it.
     pub fn nearest_from(&self, q: DVec2, hint: Option<(usize, DVec2)>) -> Option<(usize, f64)> {
         if self.items.is_empty() {
             return None;
         }
-        let mut best = (u32::MAX, f64::INFINITY);
-        if let Some((i, p)) = hint {
-            let d = (p - q).length_squared();
-            if d.is_finite() {
-                best = (i as u32, d);
-            }
-        }
-        // The rings prove an answer only within their reach: a hint beyond it skips them.
+        // The rings prove an answer only within their reach: a hint beyond it skips them for
+        // the pyramid, bounded by the hint; a hint within it is left out (the rings settle such
+        // a query as fast without one).
         let reach = (RINGS + 1) as f64 * self.cell;
-        let rings_may_settle = best.0 == u32::MAX || best.1 <= reach * reach;
-        if rings_may_settle && self.search_rings(q, &mut best) {
-            return Some((best.0 as usize, best.1));
+        let far_hint = hint
+            .map(|(i, p)| (i as u32, (p - q).length_squared()))
+            .filter(|&(_, d)| d.is_finite() && d > reach * reach);
+        let mut best = (u32::MAX, f64::INFINITY);
+        match far_hint {
+            Some(h) => best = h,
+            None => {
+                if self.search_rings(q, &mut best) {
+                    return Some((best.0 as usize, best.1));
+                }
+            }
         }
         self.search_pyramid(q, &mut best);
         (best.0 != u32::MAX).then_some((best.0 as usize, best.1))

@@ -14,7 +14,8 @@ pub enum ObjectKind {
     Umbrella,
     /// A bar held with both hands and two plates.
     Dumbbell,
-    /// Seat on four legs.
+    /// Seat on four legs, 35.6 cm high: the sitting clip's hips come down to 4 mm over it with
+    /// the stool on the floor.
     Stool,
     /// A long board on two legs.
     IroningBoard,
@@ -22,6 +23,8 @@ pub enum ObjectKind {
     Iron,
     /// A flat tray (base and a low rim), carried on flat hands.
     Tray,
+    /// A trolley pushed by a bar across its back: thin tubes, an open basket, four wheels.
+    Trolley,
     /// A box with a handle cut-out on each side, `half` its half extents.
     Box {
         /// Half extents (x, y, z).
@@ -43,6 +46,7 @@ impl ObjectKind {
             ObjectKind::IroningBoard => "ironing board",
             ObjectKind::Iron => "iron",
             ObjectKind::Tray => "tray",
+            ObjectKind::Trolley => "trolley",
             ObjectKind::Box { .. } => "box",
         }
     }
@@ -71,7 +75,7 @@ impl ObjectKind {
     /// handles. `None`: nothing of it is gripped.
     pub fn grip_axis(&self) -> Option<DVec3> {
         match self {
-            ObjectKind::Suitcase | ObjectKind::Dumbbell => Some(DVec3::X),
+            ObjectKind::Suitcase | ObjectKind::Dumbbell | ObjectKind::Trolley => Some(DVec3::X),
             ObjectKind::Umbrella => Some(DVec3::Y),
             ObjectKind::Iron | ObjectKind::Box { .. } => Some(DVec3::Z),
             _ => None,
@@ -107,6 +111,7 @@ impl ObjectKind {
             ObjectKind::IroningBoard => &["board", "legs"],
             ObjectKind::Iron => &["soleplate", "handle"],
             ObjectKind::Tray => &["base", "rim"],
+            ObjectKind::Trolley => &["handle", "frame", "basket", "wheels"],
             ObjectKind::Box { .. } => &["body", "handles"],
         }
     }
@@ -188,7 +193,7 @@ impl ObjectKind {
                                 "l",
                                 cylinder(
                                     v(0.13 * sx, 0.0, 0.13 * sz),
-                                    v(0.1 * sx, 0.43, 0.1 * sz),
+                                    v(0.1 * sx, 0.316, 0.1 * sz),
                                     0.016,
                                     10,
                                 ),
@@ -198,7 +203,7 @@ impl ObjectKind {
                 merge(&[
                     (
                         "seat",
-                        cylinder(v(0.0, 0.43, 0.0), v(0.0, 0.47, 0.0), 0.18, 32),
+                        cylinder(v(0.0, 0.316, 0.0), v(0.0, 0.356, 0.0), 0.18, 32),
                     ),
                     ("legs", merge(&legs)),
                 ])
@@ -249,6 +254,44 @@ impl ObjectKind {
                             ),
                         ]),
                     ),
+                ])
+            }
+            ObjectKind::Trolley => {
+                // The bar 90 cm up across the back (z = 0), where the pushing clip's hands are at
+                // their lowest; the basket and the wheels ahead (+z), so a person pushing from
+                // behind stands clear of them.
+                let tube = |a: Vec3, b: Vec3| ("t", cylinder(a, b, 0.012, 10));
+                let mut frame = Vec::new();
+                let mut wheels = Vec::new();
+                for sx in [-1.0f32, 1.0] {
+                    let x = 0.22 * sx;
+                    frame.push(tube(v(x, 0.9, 0.0), v(x, 0.56, 0.2)));
+                    for z in [0.2, 0.8] {
+                        frame.push(tube(v(x, 0.33, z), v(x, 0.06, z)));
+                        wheels.push((
+                            "w",
+                            cylinder(v(x - 0.015, 0.06, z), v(x + 0.015, 0.06, z), 0.06, 16),
+                        ));
+                    }
+                }
+                let panel = |c: Vec3, h: Vec3| ("p", box_mesh(c, h, 1));
+                merge(&[
+                    (
+                        "handle",
+                        cylinder(v(-0.25, 0.9, 0.0), v(0.25, 0.9, 0.0), 0.014, 16),
+                    ),
+                    ("frame", merge(&frame)),
+                    (
+                        "basket",
+                        merge(&[
+                            panel(v(0.0, 0.335, 0.5), v(0.24, 0.005, 0.3)),
+                            panel(v(0.235, 0.445, 0.5), v(0.005, 0.115, 0.3)),
+                            panel(v(-0.235, 0.445, 0.5), v(0.005, 0.115, 0.3)),
+                            panel(v(0.0, 0.445, 0.205), v(0.23, 0.115, 0.005)),
+                            panel(v(0.0, 0.445, 0.795), v(0.23, 0.115, 0.005)),
+                        ]),
+                    ),
+                    ("wheels", merge(&wheels)),
                 ])
             }
             ObjectKind::Box { half } => {
@@ -307,6 +350,7 @@ mod tests {
             ObjectKind::IroningBoard,
             ObjectKind::Iron,
             ObjectKind::Tray,
+            ObjectKind::Trolley,
             ObjectKind::Box {
                 half: [0.25, 0.2, 0.2],
             },

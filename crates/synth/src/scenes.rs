@@ -187,7 +187,7 @@ fn yaw(deg: f64) -> DMat3 {
 }
 
 /// The suite's scene names.
-pub const SUITE: [&str; 13] = [
+pub const SUITE: [&str; 14] = [
     "suitcase-carry",
     "umbrella-walk",
     "suitcase-umbrella",
@@ -201,6 +201,7 @@ pub const SUITE: [&str; 13] = [
     "two-people-apart",
     "tray-carry",
     "suitcase-turn-long",
+    "trolley-turn",
 ];
 
 fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpec {
@@ -427,6 +428,24 @@ fn base_scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(0, "body", 0, code::RIGHT_HAND, true),
             ],
             camera: (4.5, -70.0),
+            frames: CLIP_FRAMES,
+        },
+        "trolley-turn" => SceneSpec {
+            name: "trolley-turn",
+            description: "A person pushes a trolley by its bar with both hands and turns a corner.",
+            people: vec![PersonSpec {
+                turn_deg: 90.0,
+                ..person(p1, Clip::Push, 0.0, 0.0, 90.0)
+            }],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Trolley,
+                placement: Placement::UnderBothHands { person: 0 },
+            }],
+            edges: vec![
+                hand_edge(0, "handle", 0, code::LEFT_HAND, true),
+                hand_edge(0, "handle", 0, code::RIGHT_HAND, true),
+            ],
+            camera: (5.5, -60.0),
             frames: CLIP_FRAMES,
         },
         "suitcase-turn" => SceneSpec {
@@ -978,7 +997,8 @@ impl Ctx<'_> {
                             heading * DVec3::X,
                             across,
                         )) * heading;
-                        (r, (l + rr) / 2.0)
+                        // The bar's centre (the dumbbell's origin, the trolley's bar 90 cm up).
+                        (r, (l + rr) / 2.0 - r * o.kind.grip_point())
                     })
                     .collect();
                 (o.kind, poses)
@@ -1120,7 +1140,8 @@ impl Ctx<'_> {
                     .fold(f64::INFINITY, f64::min);
                 let r = self.heading(person);
                 // The seat's top goes GRIP_GAP under the hips; when they are higher than the
-                // seat the stool stays on the floor (a gap), when lower it sinks a little.
+                // seat the stool stays on the floor (a gap: 4 mm in stool-sit), when lower it
+                // sinks (more than a little, and the video's floor would hide its feet).
                 let t0 = DVec3::new(pelvis.x, (low - GRIP_GAP - hi.y as f64).min(0.0), pelvis.z);
                 (o.kind, vec![(r, t0); frames])
             }
@@ -1193,6 +1214,34 @@ mod tests {
                         }
                     }
                 }
+            }
+        }
+    }
+
+    /// No suite object sinks into the floor (y = 0): the video's floor would hide what the
+    /// objective takes for visible.
+    #[test]
+    fn no_object_goes_below_the_floor() {
+        let body = Body::shipped();
+        for name in SUITE {
+            let spec = scene(name).unwrap();
+            let posed = pose_scene(&spec, &body.model, &body.part_labels);
+            for o in &posed.objects {
+                let mesh = o.kind.mesh();
+                let lowest = o
+                    .poses
+                    .iter()
+                    .flat_map(|&(r, x)| {
+                        mesh.positions()
+                            .iter()
+                            .map(move |v| (r * v.as_dvec3() + x).y)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    lowest > -0.005,
+                    "{name} {}: {lowest} m below the floor",
+                    o.name
+                );
             }
         }
     }

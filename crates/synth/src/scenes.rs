@@ -987,6 +987,8 @@ impl Ctx<'_> {
             Placement::UnderBothHands { person } => {
                 // The bar runs through both hands' centres (its +x from the right hand to the
                 // left), so the truth keeps both grips even when the hands are not level.
+                // The bar's centre: the dumbbell's origin, the trolley's bar 90 cm up.
+                let bar = o.kind.grip_point();
                 let poses = (0..frames)
                     .map(|t| {
                         let l = self.grip_centre(person, t, code::LEFT_HAND);
@@ -997,8 +999,7 @@ impl Ctx<'_> {
                             heading * DVec3::X,
                             across,
                         )) * heading;
-                        // The bar's centre (the dumbbell's origin, the trolley's bar 90 cm up).
-                        (r, (l + rr) / 2.0 - r * o.kind.grip_point())
+                        (r, (l + rr) / 2.0 - r * bar)
                     })
                     .collect();
                 (o.kind, poses)

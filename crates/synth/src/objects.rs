@@ -25,6 +25,12 @@ pub enum ObjectKind {
     Tray,
     /// A trolley pushed by a bar across its back: thin tubes, an open basket, four wheels.
     Trolley,
+    /// A bicycle walked by its handlebar, the bar across its back (the person walks behind it):
+    /// a thin frame of tubes, a saddle and two spoked wheels, nearly flat from the side.
+    Bicycle,
+    /// A chair: a square seat 35.6 cm high on four legs and a backrest behind it (the stool's
+    /// seat height, for the sitting clip).
+    Chair,
     /// A box with a handle cut-out on each side, `half` its half extents.
     Box {
         /// Half extents (x, y, z).
@@ -47,6 +53,8 @@ impl ObjectKind {
             ObjectKind::Iron => "iron",
             ObjectKind::Tray => "tray",
             ObjectKind::Trolley => "trolley",
+            ObjectKind::Bicycle => "bicycle",
+            ObjectKind::Chair => "chair",
             ObjectKind::Box { .. } => "box",
         }
     }
@@ -57,6 +65,8 @@ impl ObjectKind {
     pub fn grip_point(&self) -> DVec3 {
         match self {
             ObjectKind::Umbrella => DVec3::new(0.0, -0.03, 0.0),
+            // the bar's centre, where the stem meets it
+            ObjectKind::Bicycle => DVec3::new(0.0, 0.9, 0.0),
             // the +x side handle's centre
             ObjectKind::Box { half } => DVec3::new(
                 half[0] as f64 + BOX_HANDLE_OFFSET,
@@ -75,7 +85,10 @@ impl ObjectKind {
     /// handles. `None`: nothing of it is gripped.
     pub fn grip_axis(&self) -> Option<DVec3> {
         match self {
-            ObjectKind::Suitcase | ObjectKind::Dumbbell | ObjectKind::Trolley => Some(DVec3::X),
+            ObjectKind::Suitcase
+            | ObjectKind::Dumbbell
+            | ObjectKind::Trolley
+            | ObjectKind::Bicycle => Some(DVec3::X),
             ObjectKind::Umbrella => Some(DVec3::Y),
             ObjectKind::Iron | ObjectKind::Box { .. } => Some(DVec3::Z),
             _ => None,
@@ -112,6 +125,8 @@ impl ObjectKind {
             ObjectKind::Iron => &["soleplate", "handle"],
             ObjectKind::Tray => &["base", "rim"],
             ObjectKind::Trolley => &["handle", "frame", "basket", "wheels"],
+            ObjectKind::Bicycle => &["handlebar", "frame", "saddle", "wheels"],
+            ObjectKind::Chair => &["seat", "legs", "backrest"],
             ObjectKind::Box { .. } => &["body", "handles"],
         }
     }
@@ -294,6 +309,74 @@ impl ObjectKind {
                     ("wheels", merge(&wheels)),
                 ])
             }
+            ObjectKind::Bicycle => {
+                // Walked from behind its handlebar (the bar 90 cm up at z = 0, where the pushing
+                // clip's hands are), so the front wheel is the one nearest the person and the
+                // frame runs ahead (+z). Fork blades and stays straddle the wheels at x = ±5 cm;
+                // tyres touch the floor.
+                let tube = |a: Vec3, b: Vec3, r: f32| ("t", cylinder(a, b, r, 10));
+                let mut frame = vec![
+                    tube(v(0.0, 0.9, 0.0), v(0.0, 0.86, 0.03), 0.014),
+                    tube(v(0.0, 0.86, 0.03), v(0.0, 0.7, 0.14), 0.018),
+                    tube(v(-0.05, 0.7, 0.14), v(0.05, 0.7, 0.14), 0.014),
+                    tube(v(0.0, 0.78, 0.08), v(0.0, 0.76, 0.9), 0.016),
+                    tube(v(0.0, 0.76, 0.9), v(0.0, 0.3, 0.85), 0.016),
+                ];
+                for sx in [-1.0f32, 1.0] {
+                    let x = 0.05 * sx;
+                    frame.push(tube(v(x, 0.7, 0.14), v(x, RIM_Y, 0.34), 0.011));
+                    frame.push(tube(v(0.0, 0.3, 0.85), v(x, RIM_Y, 1.4), 0.01));
+                    frame.push(tube(v(0.0, 0.76, 0.9), v(x, RIM_Y, 1.4), 0.009));
+                }
+                let mut wheels = Vec::new();
+                for z in [0.34f32, 1.4] {
+                    wheels.extend(wheel(v(0.0, RIM_Y, z)));
+                }
+                merge(&[
+                    (
+                        "handlebar",
+                        cylinder(v(-0.28, 0.9, 0.0), v(0.28, 0.9, 0.0), 0.015, 16),
+                    ),
+                    ("frame", merge(&frame)),
+                    (
+                        "saddle",
+                        box_mesh(v(0.0, 0.8, 0.93), v(0.07, 0.025, 0.12), 1),
+                    ),
+                    ("wheels", merge(&wheels)),
+                ])
+            }
+            ObjectKind::Chair => {
+                let (top, t) = (0.356f32, 0.03f32);
+                let legs: Vec<(&str, TriMesh)> =
+                    [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+                        .iter()
+                        .map(|&(sx, sz)| {
+                            let c = v(0.17 * sx, 0.0, 0.16 * sz);
+                            ("l", cylinder(c, c + v(0.0, top - t, 0.0), 0.016, 10))
+                        })
+                        .collect();
+                merge(&[
+                    (
+                        "seat",
+                        box_mesh(v(0.0, top - t / 2.0, 0.0), v(0.2, t / 2.0, 0.19), 3),
+                    ),
+                    ("legs", merge(&legs)),
+                    (
+                        "backrest",
+                        merge(&[
+                            ("b", box_mesh(v(0.0, 0.72, -0.215), v(0.2, 0.09, 0.012), 2)),
+                            (
+                                "b",
+                                cylinder(v(0.17, top, -0.215), v(0.17, 0.63, -0.215), 0.014, 10),
+                            ),
+                            (
+                                "b",
+                                cylinder(v(-0.17, top, -0.215), v(-0.17, 0.63, -0.215), 0.014, 10),
+                            ),
+                        ]),
+                    ),
+                ])
+            }
             ObjectKind::Box { half } => {
                 let h = Vec3::from(half);
                 let off = BOX_HANDLE_OFFSET as f32;
@@ -317,6 +400,42 @@ impl ObjectKind {
             }
         }
     }
+}
+
+/// Height of a bicycle wheel's axle: the rim's radius plus the tyre's, so the tyre touches the floor.
+const RIM_Y: f32 = WHEEL_RADIUS + TYRE_RADIUS;
+/// A bicycle wheel's radius to the tyre's centre line, metres.
+const WHEEL_RADIUS: f32 = 0.31;
+/// A bicycle tyre's tube radius, metres.
+const TYRE_RADIUS: f32 = 0.016;
+
+/// A spoked wheel in the y–z plane around `hub`: a tyre of short tube segments, a hub along x and
+/// eight spokes.
+fn wheel(hub: Vec3) -> Vec<(&'static str, TriMesh)> {
+    let at = |phi: f32| hub + WHEEL_RADIUS * Vec3::new(0.0, phi.cos(), phi.sin());
+    let segments = 24;
+    let mut out = Vec::new();
+    for s in 0..segments {
+        let (a, b) = (
+            std::f32::consts::TAU * s as f32 / segments as f32,
+            std::f32::consts::TAU * (s + 1) as f32 / segments as f32,
+        );
+        out.push(("w", cylinder(at(a), at(b), TYRE_RADIUS, 8)));
+    }
+    out.push((
+        "w",
+        cylinder(
+            hub - Vec3::new(0.04, 0.0, 0.0),
+            hub + Vec3::new(0.04, 0.0, 0.0),
+            0.03,
+            12,
+        ),
+    ));
+    for s in 0..8 {
+        let phi = std::f32::consts::TAU * (s as f32 + 0.5) / 8.0;
+        out.push(("w", cylinder(hub, at(phi), 0.004, 4)));
+    }
+    out
 }
 
 /// An OBJ file of `mesh` with one `o` group per mesh group (how hoipage reads part names).
@@ -351,6 +470,8 @@ mod tests {
             ObjectKind::Iron,
             ObjectKind::Tray,
             ObjectKind::Trolley,
+            ObjectKind::Bicycle,
+            ObjectKind::Chair,
             ObjectKind::Box {
                 half: [0.25, 0.2, 0.2],
             },

@@ -187,7 +187,7 @@ fn yaw(deg: f64) -> DMat3 {
 }
 
 /// The suite's scene names.
-pub const SUITE: [&str; 14] = [
+pub const SUITE: [&str; 16] = [
     "suitcase-carry",
     "umbrella-walk",
     "suitcase-umbrella",
@@ -202,6 +202,8 @@ pub const SUITE: [&str; 14] = [
     "tray-carry",
     "suitcase-turn-long",
     "trolley-turn",
+    "bicycle-turn",
+    "bicycle-chair",
 ];
 
 fn person(name: &str, clip: Clip, x: f64, z: f64, heading_deg: f64) -> PersonSpec {
@@ -446,6 +448,57 @@ fn base_scene(name: &str) -> Option<SceneSpec> {
                 hand_edge(0, "handle", 0, code::RIGHT_HAND, true),
             ],
             camera: (5.5, -60.0),
+            frames: CLIP_FRAMES,
+        },
+        "bicycle-turn" => SceneSpec {
+            name: "bicycle-turn",
+            description: "A person walks a bicycle by its handlebar with both hands and turns a corner.",
+            people: vec![PersonSpec {
+                turn_deg: 60.0,
+                ..person(p1, Clip::Push, 0.0, 0.0, 90.0)
+            }],
+            objects: vec![ObjectSpec {
+                kind: ObjectKind::Bicycle,
+                placement: Placement::UnderBothHands { person: 0 },
+            }],
+            edges: vec![
+                hand_edge(0, "handlebar", 0, code::LEFT_HAND, true),
+                hand_edge(0, "handlebar", 0, code::RIGHT_HAND, true),
+            ],
+            camera: (5.5, -70.0),
+            frames: CLIP_FRAMES,
+        },
+        "bicycle-chair" => SceneSpec {
+            name: "bicycle-chair",
+            description: "One person walks a bicycle by its handlebar and turns while another, a few metres away, sits down on a chair.",
+            people: vec![
+                PersonSpec {
+                    turn_deg: 35.0,
+                    ..person(p1, Clip::Push, -1.0, 0.0, 90.0)
+                },
+                person("person 2", Clip::Sit, 2.0, 2.0, 240.0),
+            ],
+            objects: vec![
+                ObjectSpec {
+                    kind: ObjectKind::Bicycle,
+                    placement: Placement::UnderBothHands { person: 0 },
+                },
+                ObjectSpec {
+                    kind: ObjectKind::Chair,
+                    placement: Placement::SeatFor { person: 1 },
+                },
+            ],
+            edges: vec![
+                hand_edge(0, "handlebar", 0, code::LEFT_HAND, true),
+                hand_edge(0, "handlebar", 0, code::RIGHT_HAND, true),
+                EdgeSpec {
+                    object: (1, "seat"),
+                    other: Ok((1, code::HIPS)),
+                    continuous: false,
+                    relatively_static: true,
+                },
+            ],
+            camera: (6.5, -60.0),
             frames: CLIP_FRAMES,
         },
         "suitcase-turn" => SceneSpec {

@@ -217,10 +217,18 @@ pub enum ProblemError {
 
 /// Settings for the static structures.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct IndexSettings {
-    /// Resolution (nodes along the longest axis) of the squared-distance grids of the fast
-    /// backend; 0 builds none (exact k-d tree queries only).
+    /// Least resolution (nodes along the longest axis) of the squared-distance grids of the
+    /// fast backend; 0 builds none (exact k-d tree queries only).
     pub distance_grid_nodes: usize,
+    /// Largest cell of those grids, metres (finer than `distance_grid_nodes` gives on a large
+    /// object): trilinear interpolation across a part thinner than a cell moves the field's
+    /// minimum towards the part's middle, which biases the fit of thin tubes, rims and grips by
+    /// up to their radius (docs/objective.md, "Distance backends"). 0: no limit.
+    pub distance_grid_max_cell: f64,
+    /// At most this many nodes per grid, whatever the cell limit asks (memory: 4 bytes a node).
+    pub distance_grid_max_total: usize,
     /// Margin around the canonical points covered by those grids, metres.
     pub distance_grid_margin: f64,
     /// At most this many canonical points (spread evenly) are projected by the 2D terms; 0
@@ -232,6 +240,8 @@ impl Default for IndexSettings {
     fn default() -> Self {
         IndexSettings {
             distance_grid_nodes: 96,
+            distance_grid_max_cell: 0.01,
+            distance_grid_max_total: 1 << 22,
             distance_grid_margin: 0.15,
             max_projected_points: 1500,
         }
@@ -243,8 +253,8 @@ impl IndexSettings {
     pub fn exact() -> IndexSettings {
         IndexSettings {
             distance_grid_nodes: 0,
-            distance_grid_margin: 0.15,
             max_projected_points: 0,
+            ..IndexSettings::default()
         }
     }
 }
@@ -546,15 +556,19 @@ impl ObjectIndex {
             .map(|(pp, &t)| BarAxis::of(pp, t))
             .collect();
         let (lo, hi) = bounds(points);
+        // Each set's grid covers its own points' box (a part's, the whole object's) and the
+        // margin; beyond it the value keeps growing, where the fit's kernel is flat already.
         let grid_of = |pp: &[DVec3]| -> Option<DistanceGrid> {
             if settings.distance_grid_nodes < 2 || pp.is_empty() {
                 return None;
             }
+            let (plo, phi) = bounds(pp);
+            let margin = DVec3::splat(settings.distance_grid_margin);
             squared_distance_grid(
                 pp,
-                lo - DVec3::splat(settings.distance_grid_margin),
-                hi + DVec3::splat(settings.distance_grid_margin),
-                settings.distance_grid_nodes,
+                plo - margin,
+                phi + margin,
+                grid_cell(&settings, phi - plo + 2.0 * margin),
             )
         };
         ObjectIndex {
@@ -586,15 +600,35 @@ impl ObjectIndex {
     }
 }
 
-/// A squared-distance grid to a point set with cubic cells, `nodes` along the longest axis.
-fn squared_distance_grid(
-    points: &[DVec3],
-    min: DVec3,
-    max: DVec3,
-    nodes: usize,
-) -> Option<DistanceGrid> {
+/// The cell of a squared-distance grid over a box of `extent`: `distance_grid_nodes` along its
+/// longest axis, finer where that leaves cells over `distance_grid_max_cell`, but never more
+/// than `distance_grid_max_total` nodes.
+fn grid_cell(settings: &IndexSettings, extent: DVec3) -> f64 {
+    let nodes = settings.distance_grid_nodes.max(2);
+    let mut h = extent.max_element() / (nodes - 1) as f64;
+    if settings.distance_grid_max_cell > 0.0 {
+        h = h.min(settings.distance_grid_max_cell);
+    }
+    let total = |h: f64| {
+        [0, 1, 2]
+            .map(|a| (extent[a] / h).ceil() + 1.0)
+            .iter()
+            .product::<f64>()
+    };
+    let cap = (settings.distance_grid_max_total.max(8)) as f64;
+    if total(h) > cap {
+        // Grow the cell until the node count fits (the count falls as the cube of h).
+        h *= (total(h) / cap).cbrt();
+        while total(h) > cap {
+            h *= 1.01;
+        }
+    }
+    h
+}
+
+/// A squared-distance grid to a point set with cubic cells of side `h`.
+fn squared_distance_grid(points: &[DVec3], min: DVec3, max: DVec3, h: f64) -> Option<DistanceGrid> {
     let extent = max - min;
-    let h = extent.max_element() / (nodes - 1) as f64;
     let dims = [0, 1, 2].map(|a| ((extent[a] / h).ceil() as usize + 1).max(2));
     let max = min
         + DVec3::new(
@@ -917,6 +951,104 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn grid_cells_follow_the_node_count_the_cell_limit_and_the_memory_cap() {
+        let s = IndexSettings::default();
+        // A 60 cm box: 96 nodes along it give 6.3 mm cells, under the 1 cm limit.
+        let small = grid_cell(&s, DVec3::new(0.6, 0.3, 0.2));
+        assert!((small - 0.6 / 95.0).abs() < 1e-12, "{small}");
+        // A 2 m bicycle's box: the limit.
+        assert_eq!(grid_cell(&s, DVec3::new(0.9, 1.2, 2.0)), 0.01);
+        // A 12 m bus: the cap on nodes, not the limit.
+        let big = DVec3::new(2.6, 3.2, 12.0);
+        let h = grid_cell(&s, big);
+        let nodes: f64 = [0, 1, 2]
+            .map(|a| (big[a] / h).ceil() + 1.0)
+            .iter()
+            .product();
+        assert!(
+            h > 0.01 && nodes <= s.distance_grid_max_total as f64,
+            "{h} {nodes}"
+        );
+        assert!(
+            nodes > 0.9 * s.distance_grid_max_total as f64,
+            "{h} {nodes}"
+        );
+        // No limit: the node count alone.
+        let free = IndexSettings {
+            distance_grid_max_cell: 0.0,
+            ..s
+        };
+        assert!((grid_cell(&free, DVec3::new(0.9, 1.2, 2.0)) - 2.0 / 95.0).abs() < 1e-12);
+    }
+
+    /// A thin ring as large as a bicycle wheel (a 1.6 cm tyre on a 62 cm circle, in a 1.7 m
+    /// object): in the default grid the distance near the tyre is the exact one within half a
+    /// cell (5 mm), and so is the field's minimum across the tyre from its surface. With the 96
+    /// nodes alone (2.2 cm cells) the minimum sat a centimetre inside, near the tyre's middle,
+    /// which pulls observed surface points into it: the bicycle's fit was 1 cm off that way.
+    #[test]
+    fn a_thin_tyre_on_a_large_object_keeps_its_surface_in_the_default_grid() {
+        let (rw, rt) = (0.31, 0.016);
+        let ring = |cz: f64| {
+            tube(rt, 400, move |s| {
+                let a = s * std::f64::consts::TAU;
+                (
+                    DVec3::new(0.0, rw * a.cos(), cz + rw * a.sin()),
+                    DVec3::new(0.0, -a.sin(), a.cos()),
+                )
+            })
+        };
+        let mut points = ring(0.0);
+        points.extend(ring(1.1));
+        let labels = vec![0; points.len()];
+        let exact_tree =
+            geom::query::KdTree::new(&points.iter().map(|p| p.to_array()).collect::<Vec<_>>());
+        let worst = |settings: IndexSettings| {
+            let index = ObjectIndex::build(&points, &labels, 1, settings);
+            let grid = index.all_grid.as_ref().unwrap();
+            let mut worst_gap = 0.0f64;
+            let mut worst_minimum: f64 = 0.0;
+            for k in 0..60 {
+                // Along the tyre's outward normal through its surface at angle a.
+                let a = k as f64 * 0.1047;
+                let outward = DVec3::new(0.0, a.cos(), a.sin());
+                let surface = outward * (rw + rt);
+                for i in -10..=30 {
+                    let p = surface + outward * (i as f64 * 0.001);
+                    let exact = exact_tree.nearest(&p.to_array()).unwrap().1.sqrt();
+                    worst_gap = worst_gap.max((grid.sample(p).max(0.0).sqrt() - exact).abs());
+                }
+                // Where the field is least along the normal, from 1 cm inside to 3 cm outside.
+                let (at, _) = (-10..=30)
+                    .map(|i| {
+                        (
+                            i as f64 * 0.001,
+                            grid.sample(surface + outward * (i as f64 * 0.001)),
+                        )
+                    })
+                    .fold((0.0, f64::INFINITY), |b, c| if c.1 < b.1 { c } else { b });
+                if at.abs() > worst_minimum.abs() {
+                    worst_minimum = at;
+                }
+            }
+            (worst_gap, worst_minimum)
+        };
+        // 1 cm cells: the minimum within half a cell of the surface.
+        let (gap, minimum) = worst(IndexSettings::default());
+        assert!(gap < 0.0055, "distance off by {gap} m");
+        assert!(
+            minimum.abs() <= 0.0055,
+            "minimum {minimum} m from the surface"
+        );
+        // 2.2 cm cells: a centimetre or more inside (the search's end), the tyre's middle.
+        let (gap, minimum) = worst(IndexSettings {
+            distance_grid_max_cell: 0.0,
+            ..IndexSettings::default()
+        });
+        assert!(gap > 0.009 && minimum <= -0.01, "{gap} {minimum}");
     }
 
     #[test]

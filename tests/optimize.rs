@@ -95,27 +95,30 @@ fn optimize_recovers_the_true_poses_and_writes_the_result() {
     assert!(Path::new(&out.join("restarts/poses_1.npy")).exists());
 }
 
+/// `hoipage optimize BUNDLE -o OUT --force --quiet --init truth --steps 1 EXTRA…`.
+fn one_step_from_truth(bundle: &Path, out: &Path, extra: &[&str]) -> (String, String, i32) {
+    let mut args = vec![
+        "optimize",
+        bundle.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--force",
+        "--quiet",
+        "--init",
+        "truth",
+        "--steps",
+        "1",
+    ];
+    args.extend_from_slice(extra);
+    hoipage(&args)
+}
+
 #[test]
 fn lifting_flags_on_a_lifted_bundle_are_named_as_changing_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let b = write_scene(&tmp.path().join("scene"), &SceneOptions::default());
     let out = tmp.path().join("result");
-    let run = |extra: &[&str]| {
-        let mut args = vec![
-            "optimize",
-            b.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--force",
-            "--quiet",
-            "--init",
-            "truth",
-            "--steps",
-            "1",
-        ];
-        args.extend_from_slice(extra);
-        hoipage(&args)
-    };
+    let run = |extra: &[&str]| one_step_from_truth(&b, &out, extra);
     let warning = "apply to raw-only bundles and change nothing here";
     let (stdout, stderr, code) = run(&["--points", "750"]);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
@@ -126,6 +129,25 @@ fn lifting_flags_on_a_lifted_bundle_are_named_as_changing_nothing() {
     let (_, stderr, code) = run(&[]);
     assert_eq!(code, 0);
     assert!(!stderr.contains(warning), "{stderr}");
+}
+
+#[test]
+fn the_grid_cell_limit_is_recorded_and_a_bad_one_refused_before_any_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let b = write_scene(&tmp.path().join("scene"), &SceneOptions::default());
+    let out = tmp.path().join("result");
+    let run = |cell: &str| one_step_from_truth(&b, &out, &["--grid-cell", cell]);
+    for bad in ["-0.01", "NaN", "inf"] {
+        let (stdout, stderr, code) = run(bad);
+        assert_ne!(code, 0, "{bad}: {stdout}");
+        assert!(stderr.contains("--grid-cell"), "{bad}: {stderr}");
+        assert!(!out.exists(), "{bad}: output left behind");
+    }
+    let (stdout, stderr, code) = run("0.004");
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["settings"]["index"]["distance_grid_max_cell"], 0.004);
 }
 
 #[test]

@@ -94,6 +94,12 @@ pub struct OptimizeArgs {
     /// about a pixel accurate at their boundary (docs/objective.md).
     #[arg(long, value_name = "PIXELS")]
     pub mask_tolerance: Option<f64>,
+    /// Distance grids with cells of at most this many metres (e.g. 0.01) where the default 96
+    /// nodes along an object's longest axis give coarser ones: a large object with thin parts
+    /// (a bicycle's tubes) is otherwise fitted up to their radius off (docs/objective.md,
+    /// "Distance backends"). More memory and set-up time.
+    #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
+    pub grid_cell: Option<f64>,
     /// The object's 2D term measures only its mask's pixels against the projected object (the
     /// reference), not also the projected object's visible points against the mask: a
     /// projection may then grow past its mask unpenalized (docs/objective.md).
@@ -232,6 +238,7 @@ impl OptimizeArgs {
             contact_fraction: self.contact_fraction,
             contact_tolerance: self.contact_tolerance,
             mask_tolerance: self.mask_tolerance,
+            grid_cell: self.grid_cell,
             one_sided_masks: self.one_sided_masks,
             nearest_points: self.nearest_points,
             scale_prior: self.scale_prior,

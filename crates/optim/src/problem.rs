@@ -222,10 +222,11 @@ pub struct IndexSettings {
     /// Least resolution (nodes along the longest axis) of the squared-distance grids of the
     /// fast backend; 0 builds none (exact k-d tree queries only).
     pub distance_grid_nodes: usize,
-    /// Largest cell of those grids, metres (finer than `distance_grid_nodes` gives on a large
-    /// object): trilinear interpolation across a part thinner than a cell moves the field's
-    /// minimum towards the part's middle, which biases the fit of thin tubes, rims and grips by
-    /// up to their radius (docs/objective.md, "Distance backends"). 0: no limit.
+    /// Largest cell of those grids, metres, where `distance_grid_nodes` gives coarser ones (a
+    /// large object): trilinear interpolation across a part thinner than a cell moves the
+    /// field's minimum towards the part's middle, which biases the fit of thin tubes, rims and
+    /// grips by up to their radius (docs/objective.md, "Distance backends"). 0, the default: no
+    /// limit (see there why).
     pub distance_grid_max_cell: f64,
     /// At most this many nodes per grid, whatever the cell limit asks (memory: 4 bytes a node).
     pub distance_grid_max_total: usize,
@@ -240,7 +241,7 @@ impl Default for IndexSettings {
     fn default() -> Self {
         IndexSettings {
             distance_grid_nodes: 96,
-            distance_grid_max_cell: 0.01,
+            distance_grid_max_cell: 0.0,
             distance_grid_max_total: 1 << 22,
             distance_grid_margin: 0.15,
             max_projected_points: 1500,
@@ -556,20 +557,14 @@ impl ObjectIndex {
             .map(|(pp, &t)| BarAxis::of(pp, t))
             .collect();
         let (lo, hi) = bounds(points);
-        // Each set's grid covers its own points' box (a part's, the whole object's) and the
-        // margin; beyond it the value keeps growing, where the fit's kernel is flat already.
+        // Every grid (the object's and each part's) covers the object's box and the margin.
+        let margin = DVec3::splat(settings.distance_grid_margin);
+        let cell = grid_cell(&settings, hi - lo + 2.0 * margin);
         let grid_of = |pp: &[DVec3]| -> Option<DistanceGrid> {
             if settings.distance_grid_nodes < 2 || pp.is_empty() {
                 return None;
             }
-            let (plo, phi) = bounds(pp);
-            let margin = DVec3::splat(settings.distance_grid_margin);
-            squared_distance_grid(
-                pp,
-                plo - margin,
-                phi + margin,
-                grid_cell(&settings, phi - plo + 2.0 * margin),
-            )
+            squared_distance_grid(pp, lo - margin, hi + margin, cell)
         };
         ObjectIndex {
             projected_points: geom::sample::even_point_subset(
@@ -955,7 +950,10 @@ mod tests {
 
     #[test]
     fn grid_cells_follow_the_node_count_the_cell_limit_and_the_memory_cap() {
-        let s = IndexSettings::default();
+        let s = IndexSettings {
+            distance_grid_max_cell: 0.01,
+            ..IndexSettings::default()
+        };
         // A 60 cm box: 96 nodes along it give 6.3 mm cells, under the 1 cm limit.
         let small = grid_cell(&s, DVec3::new(0.6, 0.3, 0.2));
         assert!((small - 0.6 / 95.0).abs() < 1e-12, "{small}");
@@ -976,21 +974,19 @@ mod tests {
             nodes > 0.9 * s.distance_grid_max_total as f64,
             "{h} {nodes}"
         );
-        // No limit: the node count alone.
-        let free = IndexSettings {
-            distance_grid_max_cell: 0.0,
-            ..s
-        };
+        // No limit (the default): the node count alone.
+        let free = IndexSettings::default();
         assert!((grid_cell(&free, DVec3::new(0.9, 1.2, 2.0)) - 2.0 / 95.0).abs() < 1e-12);
     }
 
     /// A thin ring as large as a bicycle wheel (a 1.6 cm tyre on a 62 cm circle, in a 1.7 m
-    /// object): in the default grid the distance near the tyre is the exact one within half a
-    /// cell (5 mm), and so is the field's minimum across the tyre from its surface. With the 96
-    /// nodes alone (2.2 cm cells) the minimum sat a centimetre inside, near the tyre's middle,
-    /// which pulls observed surface points into it: the bicycle's fit was 1 cm off that way.
+    /// object): with 1 cm cells the distance near the tyre is the exact one within half a cell
+    /// (5 mm), and so is the field's minimum across the tyre from its surface. With the 96 nodes
+    /// alone (the default, 2.2 cm cells here) the minimum sits a centimetre inside, near the
+    /// tyre's middle, which pulls observed surface points into it: the synthetic bicycle's fit
+    /// from its truth on exact observations ends 1 cm off that way.
     #[test]
-    fn a_thin_tyre_on_a_large_object_keeps_its_surface_in_the_default_grid() {
+    fn a_thin_tyre_on_a_large_object_keeps_its_surface_with_1_cm_cells() {
         let (rw, rt) = (0.31, 0.016);
         let ring = |cz: f64| {
             tube(rt, 400, move |s| {
@@ -1037,17 +1033,17 @@ mod tests {
             (worst_gap, worst_minimum)
         };
         // 1 cm cells: the minimum within half a cell of the surface.
-        let (gap, minimum) = worst(IndexSettings::default());
+        let (gap, minimum) = worst(IndexSettings {
+            distance_grid_max_cell: 0.01,
+            ..IndexSettings::default()
+        });
         assert!(gap < 0.0055, "distance off by {gap} m");
         assert!(
             minimum.abs() <= 0.0055,
             "minimum {minimum} m from the surface"
         );
         // 2.2 cm cells: a centimetre or more inside (the search's end), the tyre's middle.
-        let (gap, minimum) = worst(IndexSettings {
-            distance_grid_max_cell: 0.0,
-            ..IndexSettings::default()
-        });
+        let (gap, minimum) = worst(IndexSettings::default());
         assert!(gap > 0.009 && minimum <= -0.01, "{gap} {minimum}");
     }
 

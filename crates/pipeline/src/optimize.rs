@@ -78,6 +78,9 @@ pub struct OptimizeOptions {
     /// Mask pixels within this distance (pixels) of the projected object cost nothing [default:
     /// the objective's].
     pub mask_tolerance: Option<f64>,
+    /// Largest cell of the distance grids, metres [default: none, 96 nodes along the object's
+    /// longest axis].
+    pub grid_cell: Option<f64>,
     /// Only the mask-to-model side of the object's 2D term (the reference's).
     pub one_sided_masks: bool,
     /// The object-level 3D term measures observed points to the nearest model point too (the
@@ -123,6 +126,7 @@ impl Default for OptimizeOptions {
             contact_fraction: None,
             contact_tolerance: None,
             mask_tolerance: None,
+            grid_cell: None,
             one_sided_masks: false,
             nearest_points: false,
             scale_prior: None,
@@ -237,6 +241,14 @@ impl OptimizeOptions {
         }
         if let Some(m) = self.mask_tolerance {
             settings.mask_tolerance_px = m;
+        }
+        if let Some(h) = self.grid_cell {
+            if !(h.is_finite() && h >= 0.0) {
+                return Err(PipelineError::Options(format!(
+                    "--grid-cell is {h}; expected a length in metres ≥ 0 (0: no limit)"
+                )));
+            }
+            index.distance_grid_max_cell = h;
         }
         if self.one_sided_masks {
             settings.two_sided_masks = false;

@@ -1168,13 +1168,20 @@ impl Ctx<'_> {
                 };
                 let poses = (0..frames)
                     .map(|t| {
-                        let pelvis = self.people[person].motion.transl[t];
-                        let reach = self
+                        let hands: Vec<DVec3> = self
                             .part(person, t, code::LEFT_HAND)
                             .chain(self.part(person, t, code::RIGHT_HAND))
-                            .map(|p| (p - pelvis).dot(fwd))
+                            .collect();
+                        let reach = hands
+                            .iter()
+                            .map(|p| p.dot(fwd))
                             .fold(f64::NEG_INFINITY, f64::max);
-                        let c = pelvis + fwd * (reach + GRIP_GAP + half[2] as f64);
+                        // Across, the box keeps the hands' middle (where the palms are), not
+                        // the pelvis's, which sways under them: the palms then keep their
+                        // place on the box as its PAG says (relatively static).
+                        let middle = hands.iter().sum::<DVec3>() / hands.len().max(1) as f64;
+                        let c =
+                            middle + fwd * (reach - middle.dot(fwd) + GRIP_GAP + half[2] as f64);
                         (r, DVec3::new(c.x, 0.0, c.z))
                     })
                     .collect();

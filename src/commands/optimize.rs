@@ -97,7 +97,8 @@ pub struct OptimizeArgs {
     /// Distance grids with cells of at most this many metres (e.g. 0.01) where the default 96
     /// nodes along an object's longest axis give coarser ones: a large object with thin parts
     /// (a bicycle's tubes) is otherwise fitted up to their radius off (docs/objective.md,
-    /// "Distance backends"). More memory and set-up time.
+    /// "Distance backends"). Costs memory and time: on a 2 m bicycle at 0.01, about 2× the
+    /// peak memory and 10 s more to build and search.
     #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
     pub grid_cell: Option<f64>,
     /// The object's 2D term measures only its mask's pixels against the projected object (the

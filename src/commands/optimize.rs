@@ -98,7 +98,7 @@ pub struct OptimizeArgs {
     /// nodes along an object's longest axis give coarser ones: a large object with thin parts
     /// (a bicycle's tubes) is otherwise fitted up to their radius off (docs/objective.md,
     /// "Distance backends"). Costs memory and time: on a 2 m bicycle at 0.01, about 2× the
-    /// peak memory and 10 s more to build and search.
+    /// peak memory and 16 s more to build the grids and search.
     #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
     pub grid_cell: Option<f64>,
     /// The object's 2D term measures only its mask's pixels against the projected object (the

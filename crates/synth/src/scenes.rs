@@ -1040,7 +1040,8 @@ impl Ctx<'_> {
             Placement::UnderBothHands { person } => {
                 // The bar runs through both hands' centres (its +x from the right hand to the
                 // left), so the truth keeps both grips even when the hands are not level.
-                // The bar's centre: the dumbbell's origin, the trolley's bar 90 cm up.
+                // The bar's centre: the object's grip point (the dumbbell's origin, the
+                // trolley's and the bicycle's bars 90 cm up).
                 let bar = o.kind.grip_point();
                 let poses = (0..frames)
                     .map(|t| {

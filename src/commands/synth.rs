@@ -45,6 +45,10 @@ pub struct SynthArgs {
     /// Point-map rotation drift per frame, degrees [default: 0].
     #[arg(long)]
     pub rotation_drift_deg: Option<f64>,
+    /// The bundle's people sit and stand this many metres lower than the video's, as a tracked
+    /// body sinks into seats and floors [default: 0].
+    #[arg(long, value_name = "METRES")]
+    pub body_sink: Option<f64>,
     /// Write raw observations (a point map and a label mask per frame, people included) for
     /// `hoipage lift` and `hoipage align`, instead of lifted sets.
     #[arg(long)]
@@ -86,6 +90,9 @@ impl SynthArgs {
         }
         if let Some(v) = self.rotation_drift_deg {
             n.rotation_drift_deg = v;
+        }
+        if let Some(v) = self.body_sink {
+            n.body_sink = v;
         }
         n
     }

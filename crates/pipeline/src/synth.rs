@@ -45,6 +45,7 @@ pub fn check_noise(noise: &NoiseSettings) -> Result<()> {
         ("--part-confusion", noise.part_confusion),
         ("--missing-frames", noise.missing_frames),
         ("--rotation-drift-deg", noise.rotation_drift_deg),
+        ("--body-sink", noise.body_sink),
     ] {
         if !(v.is_finite() && v >= 0.0)
             || (name.ends_with("confusion") || name.ends_with("frames")) && v > 1.0

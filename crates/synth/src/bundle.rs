@@ -109,9 +109,14 @@ pub fn write_bundle(
     let mut humans = Vec::new();
     for p in &scene.people {
         let rel = format!("humans/{}_motion.npz", bundle::write::file_stem(&p.name));
+        // The scene's world is y-up, its floor at y = 0.
+        let mut motion = p.motion.clone();
+        for t in &mut motion.transl {
+            t.y -= noise.body_sink;
+        }
         out.write(
             &rel,
-            &bundle::body::encode_motion(&p.motion.transformed(
+            &bundle::body::encode_motion(&motion.transformed(
                 cam.rotation,
                 -(cam.rotation * cam.centre),
                 j0,

@@ -40,6 +40,10 @@ pub struct NoiseSettings {
     /// Raw observations only: fraction of depth-edge pixels whose depth is smeared towards the
     /// neighbour across the edge (MoGe's flying pixels).
     pub flying_pixels: f64,
+    /// The bundle's people are this much (metres) lower than the people the video shows: a
+    /// tracked body (GVHMR) knows no scene and sinks into the seat it sits on or the floor it
+    /// stands on (0 by default: the bundle's people are the video's).
+    pub body_sink: f64,
 }
 
 impl Default for NoiseSettings {
@@ -55,6 +59,7 @@ impl Default for NoiseSettings {
             points_per_object: 1500,
             rotation_drift_deg: 0.0,
             flying_pixels: 0.5,
+            body_sink: 0.0,
         }
     }
 }
@@ -132,4 +137,41 @@ pub fn synthesize_as(
     Ok(bundle::write_bundle(
         dir, &posed, noise, seed, &body, form, video,
     )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A body sink lowers the bundle's people by that much along the scene's up axis in every
+    /// frame, and changes nothing the video shows: the observations and the truth stay.
+    #[test]
+    fn a_body_sink_lowers_the_bundles_people_and_nothing_else() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let write = |name: &str, sink: f64| {
+            let noise = NoiseSettings {
+                body_sink: sink,
+                ..NoiseSettings::none()
+            };
+            synthesize("stool-sit", &dir.path().join(name), 0, &noise).expect("synth");
+            dir.path().join(name)
+        };
+        let (exact, sunk) = (write("exact", 0.0), write("sunk", 0.025));
+        let motion = |d: &std::path::Path| {
+            ::bundle::body::read_motion(&d.join("humans/person_1_motion.npz")).expect("motion")
+        };
+        let (a, b) = (motion(&exact), motion(&sunk));
+        let first = b.transl[0] - a.transl[0];
+        assert!((first.length() - 0.025).abs() < 1e-9, "{first}");
+        // The camera looks down at the scene, so the world's down has a positive camera y.
+        assert!(first.y > 0.01, "{first}");
+        for (x, y) in a.transl.iter().zip(&b.transl) {
+            assert!((*y - *x - first).length() < 1e-9);
+        }
+        assert_eq!(a.global_orient, b.global_orient);
+        for file in ["observed/stool.npz", "gt/poses.npy"] {
+            let read = |d: &std::path::Path| std::fs::read(d.join(file)).expect("written");
+            assert!(read(&exact) == read(&sunk), "{file} differs");
+        }
+    }
 }

@@ -89,6 +89,12 @@ pub struct OptimizeArgs {
     /// and planned contacts are only this accurate (docs/objective.md).
     #[arg(long, value_name = "METRES")]
     pub contact_tolerance: Option<f64>,
+    /// A contact edge's body part (the hips on a seat, a palm on a box) may be this many metres
+    /// inside the edge's object before `intersect` pushes the object out (default 0.03; 0, the
+    /// reference, pushes at any depth): a tracked body sits into seats, and the push moves the
+    /// object off its observations. A gripping hand never pushes (docs/objective.md).
+    #[arg(long, value_name = "METRES")]
+    pub contact_penetration: Option<f64>,
     /// Mask pixels closer than this many pixels to the projected object cost nothing in the 2D
     /// terms (default 1; 0, the reference, pulls every pixel onto the projection): masks are only
     /// about a pixel accurate at their boundary (docs/objective.md).
@@ -238,6 +244,7 @@ impl OptimizeArgs {
             }),
             contact_fraction: self.contact_fraction,
             contact_tolerance: self.contact_tolerance,
+            contact_penetration: self.contact_penetration,
             mask_tolerance: self.mask_tolerance,
             grid_cell: self.grid_cell,
             one_sided_masks: self.one_sided_masks,

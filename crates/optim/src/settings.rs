@@ -206,6 +206,13 @@ pub struct ObjectiveSettings {
     /// grid have a floor of about a centimetre (0: the reference).
     #[serde(default)]
     pub contact_tolerance: f64,
+    /// A body–object contact edge's body-part vertices may be this deep (metres) inside the
+    /// edge's object before they push it out: a tracked body knows no scene and sits into a
+    /// seat or presses into what it leans on, and pushing the object out from under the hips
+    /// moves it off its observations (0: the reference, every vertex pushes; a hand gripping a
+    /// part never pushes it, whatever this is).
+    #[serde(default)]
+    pub contact_penetration: f64,
     /// Which edges `is_rel_static` holds still.
     pub static_contact: StaticContact,
     /// What translation smoothness is measured against.
@@ -236,6 +243,7 @@ impl Default for ObjectiveSettings {
             contact_fraction: 0.02,
             grip_ratio: 0.6,
             contact_tolerance: 0.015,
+            contact_penetration: 0.03,
             static_contact: StaticContact::ContinuousEdges,
             smooth_frame: SmoothFrame::Holder,
         }
@@ -292,6 +300,13 @@ impl ObjectiveSettings {
             c,
             "a length in [0, 0.5] m",
         )?;
+        let p = self.contact_penetration;
+        check(
+            p.is_finite() && (0.0..=0.5).contains(&p),
+            "contact_penetration",
+            p,
+            "a depth in [0, 0.5] m",
+        )?;
         let m = self.mask_tolerance_px;
         check(
             m.is_finite() && (0.0..=50.0).contains(&m),
@@ -342,6 +357,7 @@ impl ObjectiveSettings {
             contact_fraction: 1.0,
             grip_ratio: 0.0,
             contact_tolerance: 0.0,
+            contact_penetration: 0.0,
             static_contact: StaticContact::AsFlagged,
             smooth_frame: SmoothFrame::World,
         }

@@ -1035,6 +1035,29 @@ mod settings_tests {
         let e = o.validate().expect_err("fraction above 1");
         assert_eq!(e.setting, "contact_fraction");
         assert!(e.to_string().contains("(0, 1]"), "{e}");
+        for bad in [-0.01, 0.6, f64::NAN, f64::INFINITY] {
+            let o = ObjectiveSettings {
+                contact_penetration: bad,
+                ..ObjectiveSettings::default()
+            };
+            let e = o
+                .validate()
+                .expect_err("a penetration allowance outside [0, 0.5] m");
+            assert_eq!(e.setting, "contact_penetration");
+        }
+    }
+
+    /// A result written before the contact penetration allowance has no `contact_penetration`:
+    /// its settings parse with every vertex pushing, as then.
+    #[test]
+    fn settings_written_before_the_penetration_allowance_parse_with_none() {
+        let mut v = serde_json::to_value(ObjectiveSettings::default()).expect("serialisable");
+        assert_eq!(v["contact_penetration"], 0.03);
+        v.as_object_mut()
+            .expect("an object")
+            .remove("contact_penetration");
+        let back: ObjectiveSettings = serde_json::from_value(v).expect("parses");
+        assert_eq!(back.contact_penetration, 0.0);
     }
 
     /// A result written before the observation offsets has no `observation_offset`: its

@@ -75,6 +75,9 @@ pub struct OptimizeOptions {
     pub contact_fraction: Option<f64>,
     /// Body contacts within this distance (metres) cost nothing [default: the objective's].
     pub contact_tolerance: Option<f64>,
+    /// A contact edge's body part may be this deep (metres) inside its object before it pushes
+    /// the object out [default: the objective's].
+    pub contact_penetration: Option<f64>,
     /// Mask pixels within this distance (pixels) of the projected object cost nothing [default:
     /// the objective's].
     pub mask_tolerance: Option<f64>,
@@ -125,6 +128,7 @@ impl Default for OptimizeOptions {
             contact_side: None,
             contact_fraction: None,
             contact_tolerance: None,
+            contact_penetration: None,
             mask_tolerance: None,
             grid_cell: None,
             one_sided_masks: false,
@@ -238,6 +242,9 @@ impl OptimizeOptions {
         }
         if let Some(c) = self.contact_tolerance {
             settings.contact_tolerance = c;
+        }
+        if let Some(p) = self.contact_penetration {
+            settings.contact_penetration = p;
         }
         if let Some(m) = self.mask_tolerance {
             settings.mask_tolerance_px = m;
